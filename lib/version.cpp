@@ -1,0 +1,4 @@
+#include "lib/version.hpp"
+namespace graincal {
+const char* version() { return GRAINCAL_VERSION; }
+}
