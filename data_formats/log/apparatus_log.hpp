@@ -25,6 +25,14 @@ struct Phase {
   int direction = 0;  // shear legs: +1 forward, -1 reversed; 0 otherwise
 };
 
+// Where a metadata value came from, so later checks (require_radii) can name it:
+// the log's `# key:` line, the sidecar file (line 0) or the command line (file "command line").
+struct MetadataOrigin {
+  std::string file;
+  std::size_t line = 0;
+  std::size_t column = 0;
+};
+
 struct ApparatusLog {
   std::string source_path;  // as given by the user, for messages
   std::string source_sha256;
@@ -36,6 +44,8 @@ struct ApparatusLog {
   std::optional<double> poisson;
   std::optional<double> normal_force_setpoint_N;
   std::map<std::string, std::string> metadata;  // every key as written, carried into results
+  std::map<std::string, MetadataOrigin> metadata_origin;  // key -> where its winning value is
+  std::size_t header_line = 0;  // 1-based line of the column header (0: not read from a file)
 
   std::vector<double> time_s;
   std::vector<double> normal_disp_m;

@@ -1,0 +1,299 @@
+// Phases from arm motion. Each arm's velocity is the least-squares slope of its
+// displacement over a window of 2w+1 rows: a slope, not a difference of neighbours,
+// because a slow arm (0.005 um per row) moves by less than the sensor's resolution
+// (0.01 um) between samples. w grows until the noise of that slope is a small part of
+// the arm's typical speed. An arm moves where |slope| exceeds both a noise threshold
+// and a fraction of its typical speed; contact is the smoothed normal force above its
+// baseline by more than the load cell's noise. Runs shorter than a few rows (a
+// velocity crossing zero at a reversal, a noise spike) are merged into a neighbour.
+#include "data_formats/log/phase_segmentation.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <string>
+
+namespace graincal {
+namespace {
+
+double metadata_number(const ApparatusLog& log, const char* key, double fallback) {
+  const auto it = log.metadata.find(key);
+  if (it == log.metadata.end()) return fallback;
+  char* end = nullptr;
+  const double value = std::strtod(it->second.c_str(), &end);
+  return (end != it->second.c_str() && std::isfinite(value) && value > 0.0) ? value : fallback;
+}
+
+double quantile(std::vector<double> values, double q) {
+  if (values.empty()) return 0.0;
+  const auto k = static_cast<std::size_t>(q * static_cast<double>(values.size() - 1));
+  std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(k), values.end());
+  return values[k];
+}
+
+// Per-sample noise from second differences (blind to steady motion), never below
+// half the resolution (a quantised, still signal has second differences of zero).
+double sample_noise(const std::vector<double>& x, double resolution) {
+  if (x.size() < 3) return resolution;
+  std::vector<double> d2;
+  const std::size_t stride = std::max<std::size_t>(1, x.size() / 200000);  // bounded cost on huge logs
+  d2.reserve(x.size() / stride);
+  for (std::size_t i = 1; i + 1 < x.size(); i += stride) d2.push_back(std::abs(x[i + 1] - 2.0 * x[i] + x[i - 1]));
+  const double sigma = 1.4826 * quantile(std::move(d2), 0.5) / std::sqrt(6.0);
+  return std::max(sigma, 0.5 * resolution);
+}
+
+// Least-squares slope (per row) of x over [i-w, i+w] clipped to the log, from prefix sums.
+std::vector<double> window_slope(const std::vector<double>& x, std::size_t w) {
+  const std::size_t n = x.size();
+  std::vector<long double> s0(n + 1, 0.0L), s1(n + 1, 0.0L);
+  const long double origin = n ? x[0] : 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const long double v = x[i] - origin;
+    s0[i + 1] = s0[i] + v;
+    s1[i + 1] = s1[i] + v * static_cast<long double>(i);
+  }
+  std::vector<double> slope(n, 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t a = i > w ? i - w : 0;
+    const std::size_t b = std::min(n - 1, i + w);
+    const long double m = static_cast<long double>(b - a + 1);
+    if (b <= a) continue;
+    const long double mean_index = 0.5L * static_cast<long double>(a + b);
+    const long double sum = s0[b + 1] - s0[a];
+    const long double sum_ix = s1[b + 1] - s1[a];
+    const long double sxx = m * (m * m - 1.0L) / 12.0L;
+    slope[i] = static_cast<double>((sum_ix - mean_index * sum) / sxx);
+  }
+  return slope;
+}
+
+struct ArmMotion {
+  std::vector<int> sign;  // +1 advancing, -1 retracting, 0 still
+  std::size_t window = 4;
+  bool moves = false;
+};
+
+ArmMotion arm_motion(const std::vector<double>& x, double resolution) {
+  ArmMotion out;
+  const std::size_t n = x.size();
+  out.sign.assign(n, 0);
+  if (n < 3) return out;
+  const double noise = sample_noise(x, resolution);
+  const std::size_t cap = std::max<std::size_t>(4, std::min<std::size_t>(64, n / 20));
+  std::vector<double> slope;
+  double threshold = 0.0;
+  for (std::size_t w = 4;; w = std::min(cap, w + w / 2)) {
+    slope = window_slope(x, w);
+    const double m = static_cast<double>(2 * w + 1);
+    const double slope_noise = noise / std::sqrt(m * (m * m - 1.0) / 12.0);
+    std::vector<double> speed(slope.size());
+    for (std::size_t i = 0; i < slope.size(); ++i) speed[i] = std::abs(slope[i]);
+    const double typical = quantile(std::move(speed), 0.9);
+    const double noise_threshold = 5.0 * slope_noise;
+    out.window = w;
+    out.moves = typical > 2.0 * noise_threshold &&
+                std::abs(*std::max_element(x.begin(), x.end()) - *std::min_element(x.begin(), x.end())) >
+                    10.0 * resolution;
+    threshold = std::max(noise_threshold, 0.3 * typical);
+    if (noise_threshold <= 0.15 * typical || w >= cap) break;
+  }
+  if (!out.moves) return out;
+  for (std::size_t i = 0; i < n; ++i) out.sign[i] = slope[i] > threshold ? 1 : slope[i] < -threshold ? -1 : 0;
+  return out;
+}
+
+// A row's label before runs are formed; `idle` = no arm moves and out of contact,
+// which takes the label of the phase before it.
+enum class RowLabel { approach, load, hold, unload, shear_forward, shear_back, idle };
+
+PhaseKind kind_of(RowLabel label) {
+  switch (label) {
+    case RowLabel::approach: return PhaseKind::approach;
+    case RowLabel::load: return PhaseKind::load;
+    case RowLabel::hold: return PhaseKind::hold;
+    case RowLabel::unload: return PhaseKind::unload;
+    case RowLabel::shear_forward:
+    case RowLabel::shear_back: return PhaseKind::shear;
+    case RowLabel::idle: return PhaseKind::unclassified;
+  }
+  return PhaseKind::unclassified;
+}
+
+struct Run {
+  RowLabel label;
+  std::size_t begin, end;
+  std::size_t size() const { return end - begin; }
+};
+
+std::vector<Run> runs_of(const std::vector<RowLabel>& labels) {
+  std::vector<Run> runs;
+  for (std::size_t i = 0; i < labels.size();) {
+    std::size_t j = i + 1;
+    while (j < labels.size() && labels[j] == labels[i]) ++j;
+    runs.push_back({labels[i], i, j});
+    i = j;
+  }
+  return runs;
+}
+
+void coalesce(std::vector<Run>& runs) {
+  std::vector<Run> out;
+  for (const Run& r : runs) {
+    if (!out.empty() && out.back().label == r.label) out.back().end = r.end;
+    else out.push_back(r);
+  }
+  runs.swap(out);
+}
+
+// Merges every run shorter than min_rows into a neighbour, shortest first: into the
+// neighbours when both carry one label, else into the longer neighbour.
+void merge_short_runs(std::vector<Run>& runs, std::size_t min_rows) {
+  coalesce(runs);
+  while (runs.size() > 1) {
+    std::size_t shortest = 0;
+    for (std::size_t i = 1; i < runs.size(); ++i)
+      if (runs[i].size() < runs[shortest].size()) shortest = i;
+    if (runs[shortest].size() >= min_rows) break;
+    const bool has_left = shortest > 0, has_right = shortest + 1 < runs.size();
+    if (has_left && has_right && runs[shortest - 1].label != runs[shortest + 1].label) {
+      // Between two different phases (a velocity crossing zero at a turnaround): the
+      // boundary goes to the middle of the short run.
+      const std::size_t middle = runs[shortest].begin + runs[shortest].size() / 2;
+      runs[shortest - 1].end = middle;
+      runs[shortest + 1].begin = middle;
+      runs.erase(runs.begin() + static_cast<std::ptrdiff_t>(shortest));
+    } else {
+      runs[shortest].label = runs[has_left ? shortest - 1 : 1].label;
+    }
+    coalesce(runs);
+  }
+}
+
+double baseline_of(const std::vector<double>& force, double force_resolution) {
+  const std::size_t head = std::min<std::size_t>(force.size(), std::max<std::size_t>(10, force.size() / 50));
+  std::vector<double> first(force.begin(), force.begin() + static_cast<std::ptrdiff_t>(head));
+  const double median = quantile(std::move(first), 0.5);
+  // A log that starts far above the load cell's resolution starts in contact (a
+  // tangential test under its normal force): the zero of the load cell is the baseline.
+  return std::abs(median) < 10.0 * force_resolution ? median : 0.0;
+}
+
+std::vector<double> moving_average(const std::vector<double>& x, std::size_t w) {
+  const std::size_t n = x.size();
+  std::vector<double> prefix(n + 1, 0.0), out(n, 0.0);
+  for (std::size_t i = 0; i < n; ++i) prefix[i + 1] = prefix[i] + x[i];
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t a = i > w ? i - w : 0, b = std::min(n - 1, i + w);
+    out[i] = (prefix[b + 1] - prefix[a]) / static_cast<double>(b - a + 1);
+  }
+  return out;
+}
+
+// The resolution to judge a signal by: the metadata's, else the sensor default, but
+// never coarser than the smallest step the signal actually takes (a foreign
+// instrument with a finer sensor writes steps far below the bench's 0.02 N).
+double effective_resolution(const std::vector<double>& x, double declared, bool from_metadata) {
+  if (from_metadata) return declared;
+  double smallest = declared;
+  for (std::size_t i = 1; i < x.size(); ++i) {
+    const double step = std::abs(x[i] - x[i - 1]);
+    if (step > 0.0 && step < smallest) smallest = step;
+  }
+  return smallest;
+}
+
+}  // namespace
+
+std::vector<Phase> split_shear_legs(const ApparatusLog& log, std::size_t begin, std::size_t end,
+                                    const SegmentationSettings& settings) {
+  end = std::min(end, log.rows());
+  if (begin >= end) return {};
+  const std::vector<double> x(log.tangential_disp_m.begin() + static_cast<std::ptrdiff_t>(begin),
+                              log.tangential_disp_m.begin() + static_cast<std::ptrdiff_t>(end));
+  const double disp_resolution = effective_resolution(
+      x, metadata_number(log, "disp_resolution_um", settings.disp_resolution_m * 1e6) * 1e-6,
+      log.metadata.count("disp_resolution_um") > 0);
+  const ArmMotion motion = arm_motion(x, disp_resolution);
+  std::vector<RowLabel> labels(x.size(), RowLabel::idle);
+  for (std::size_t i = 0; i < x.size(); ++i)
+    if (motion.sign[i] != 0) labels[i] = motion.sign[i] > 0 ? RowLabel::shear_forward : RowLabel::shear_back;
+  // A still row belongs to the leg around it.
+  for (std::size_t i = 1; i < labels.size(); ++i)
+    if (labels[i] == RowLabel::idle) labels[i] = labels[i - 1];
+  for (std::size_t i = labels.size(); i-- > 1;)
+    if (labels[i - 1] == RowLabel::idle) labels[i - 1] = labels[i];
+  std::vector<Run> runs = runs_of(labels);
+  merge_short_runs(runs, std::max(settings.min_phase_rows, motion.window));
+  std::vector<Phase> legs;
+  for (const Run& r : runs)
+    legs.push_back(Phase{PhaseKind::shear, begin + r.begin, begin + r.end,
+                         r.label == RowLabel::shear_back ? -1 : r.label == RowLabel::shear_forward ? 1 : 0});
+  if (legs.size() == 1 && legs[0].direction == 0) legs[0].direction = 1;
+  return legs;
+}
+
+void orient_shear_legs(std::vector<Phase>& phases) {
+  int first = 0;
+  for (const Phase& p : phases)
+    if (p.kind == PhaseKind::shear && p.direction != 0) {
+      first = p.direction;
+      break;
+    }
+  if (first == 0) return;
+  for (Phase& p : phases)
+    if (p.kind == PhaseKind::shear) p.direction *= first;
+}
+
+std::vector<Phase> segment_phases(const ApparatusLog& log, const SegmentationSettings& settings) {
+  const std::size_t n = log.rows();
+  if (n == 0) return {};
+  const bool force_declared = log.metadata.count("force_resolution_N") > 0;
+  const bool disp_declared = log.metadata.count("disp_resolution_um") > 0;
+  const double force_resolution = effective_resolution(
+      log.normal_force_N, metadata_number(log, "force_resolution_N", settings.force_resolution_N), force_declared);
+  const double disp_default = metadata_number(log, "disp_resolution_um", settings.disp_resolution_m * 1e6) * 1e-6;
+
+  const ArmMotion normal =
+      arm_motion(log.normal_disp_m, effective_resolution(log.normal_disp_m, disp_default, disp_declared));
+  const ArmMotion tangential =
+      arm_motion(log.tangential_disp_m, effective_resolution(log.tangential_disp_m, disp_default, disp_declared));
+
+  const double force_noise = sample_noise(log.normal_force_N, force_resolution);
+  const double baseline = baseline_of(log.normal_force_N, force_resolution);
+  const std::vector<double> smooth_force = moving_average(log.normal_force_N, std::max<std::size_t>(2, normal.window / 2));
+  const double contact_threshold = baseline + std::max(3.0 * force_noise, 1.5 * force_resolution);
+
+  std::vector<RowLabel> labels(n, RowLabel::idle);
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool contact = smooth_force[i] > contact_threshold;
+    if (tangential.sign[i] != 0) labels[i] = tangential.sign[i] > 0 ? RowLabel::shear_forward : RowLabel::shear_back;
+    else if (normal.sign[i] > 0) labels[i] = contact ? RowLabel::load : RowLabel::approach;
+    else if (normal.sign[i] < 0) labels[i] = RowLabel::unload;  // retraction, also past separation
+    else if (contact) labels[i] = RowLabel::hold;
+  }
+  // Idle rows (still, out of contact) continue the phase before them; at the start, approach.
+  for (std::size_t i = 0; i < n; ++i)
+    if (labels[i] == RowLabel::idle) labels[i] = i == 0 ? RowLabel::approach : labels[i - 1];
+
+  std::vector<Run> runs = runs_of(labels);
+  const std::size_t window = std::max(normal.moves ? normal.window : 0, tangential.moves ? tangential.window : 0);
+  merge_short_runs(runs, std::max(settings.min_phase_rows, window));
+
+  std::vector<Phase> phases;
+  phases.reserve(runs.size());
+  for (const Run& r : runs)
+    phases.push_back(Phase{kind_of(r.label), r.begin, r.end,
+                           r.label == RowLabel::shear_forward ? 1 : r.label == RowLabel::shear_back ? -1 : 0});
+  orient_shear_legs(phases);
+  return phases;
+}
+
+std::vector<PhaseKind> phase_kind_per_row(const std::vector<Phase>& phases, std::size_t rows) {
+  std::vector<PhaseKind> kinds(rows, PhaseKind::unclassified);
+  for (const Phase& p : phases)
+    for (std::size_t i = p.begin; i < std::min(p.end, rows); ++i) kinds[i] = p.kind;
+  return kinds;
+}
+
+}  // namespace graincal

@@ -1,0 +1,129 @@
+#pragma once
+// The GrainCal store: one HDF5 file holding imported apparatus logs and every result
+// the later stages compute from them, so a pipeline can resume and skip stages whose
+// inputs have not changed.
+//
+// Layout (format 1; every float dataset is float64 in SI units, with a `units` attribute):
+//   /                          attrs graincal_store_format = 1
+//   /index                     table of imported logs, in import order:
+//                              {sha256, source_name, test, specimen, rows}
+//   /logs/<sha256>/            one group per log, named by the SHA-256 of its file bytes
+//       time_s normal_disp_m normal_force_N tangential_disp_m tangential_force_N
+//       phases                 table {kind (string), begin, end (row, end exclusive), direction}
+//       attrs                  test, specimen, material, phases_from_column and, when known,
+//                              radius1_m, radius2_m, poisson, normal_force_setpoint_N
+//       metadata/  attrs       every metadata key of the log, as written (text)
+//       provenance/ attrs      source_path, source_name, source_sha256, reader_version,
+//                              header_line, metadata_origin (JSON: key -> {file, line, column})
+//   A channel may be empty (e.g. no tangential columns in a normal test); else it has
+//   as many samples as time_s.
+//   /fits/<sha>/, /diagnoses/<sha>/, /dem/...   results, through put_document/put_array
+//   /stages/<stage>/ attrs     key -> input hash, for skipping unchanged stages
+//
+// Writes go through a StoreTransaction, which works on a copy and renames it over the
+// store on commit (see atomic_file.hpp): an interrupted write leaves the old store intact.
+// Objects carry no modification times, so the same imports give the same bytes.
+#include <cstddef>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "data_formats/log/apparatus_log.hpp"
+#include "data_formats/store/store_error.hpp"
+
+namespace graincal::store {
+
+inline constexpr int kStoreFormat = 1;
+
+struct LogEntry {
+  std::string sha256;
+  std::string source_name;  // file name of the log as imported
+  TestKind test = TestKind::normal;
+  std::string specimen;
+  std::size_t rows = 0;
+};
+
+struct OpenFile;  // the HDF5 file and the index read from it (store.cpp)
+
+// Everything that can be read: what Store (read-only) and StoreTransaction (its own
+// uncommitted writes included) both offer.
+class StoreView {
+ public:
+  const std::filesystem::path& path() const { return path_; }
+
+  std::vector<LogEntry> list_logs() const;
+  bool has_log(std::string_view sha256) const;
+  ApparatusLog load_log(std::string_view sha256) const;  // throws StoreError when absent
+
+  // Results written by later stages; nullopt when the object does not exist.
+  // group_path is absolute ("/fits/<sha>"); name is one path component.
+  std::optional<nlohmann::json> get_document(std::string_view group_path, std::string_view name) const;
+  std::optional<std::vector<double>> get_array(std::string_view group_path, std::string_view name) const;
+  std::optional<std::string> get_stage_hash(std::string_view stage, std::string_view key) const;
+
+ protected:
+  StoreView();
+  ~StoreView();
+  StoreView(StoreView&&) noexcept;
+  std::filesystem::path path_;
+  std::unique_ptr<OpenFile> file_;
+};
+
+// A store opened read-only. Throws StoreError naming the file when it does not exist,
+// is not HDF5, or is HDF5 but not a GrainCal store (or a newer format).
+class Store : public StoreView {
+ public:
+  static Store open(const std::filesystem::path& path);
+  Store(Store&&) noexcept = default;
+
+ private:
+  Store() = default;
+};
+
+struct TransactionOptions {
+  // Called at each named point of the write: "copied", "log-written" (after each new
+  // log), "index-written", "closed", "synced", "renamed". For fault-injection tests.
+  std::function<void(std::string_view point)> on_step;
+};
+
+// One atomic write. Until commit() nothing is visible at path(); destroying an
+// uncommitted transaction (or the process dying) leaves the store as it was.
+// A missing store file is created on commit.
+class StoreTransaction : public StoreView {
+ public:
+  explicit StoreTransaction(const std::filesystem::path& path, TransactionOptions options = {});
+  ~StoreTransaction();
+  StoreTransaction(const StoreTransaction&) = delete;
+  StoreTransaction& operator=(const StoreTransaction&) = delete;
+
+  // Adds a log under /logs/<log.source_sha256>; returns false (and writes nothing) when
+  // those bytes are already in the store. reader_version goes into its provenance.
+  bool put_log(const ApparatusLog& log, std::string_view reader_version);
+
+  // JSON text as a scalar UTF-8 string dataset (attr content_type = application/json);
+  // an existing object of that name is replaced. /logs, /index and /stages are reserved.
+  void put_document(std::string_view group_path, std::string_view name, const nlohmann::json& document);
+  void put_array(std::string_view group_path, std::string_view name, std::span<const double> values,
+                 std::string_view units = "");
+  void put_stage_hash(std::string_view stage, std::string_view key, std::string_view hash);
+
+  bool changed() const { return changed_; }
+  void commit();  // flush, close, fsync, rename over the store, fsync the directory
+
+ private:
+  struct Pending;
+  std::unique_ptr<Pending> pending_;
+  TransactionOptions options_;
+  bool changed_ = false;
+  void step(std::string_view point) const;
+  void write_log_group(const ApparatusLog& log, const std::string& name, std::string_view reader_version);
+};
+
+}  // namespace graincal::store

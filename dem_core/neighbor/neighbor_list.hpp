@@ -1,0 +1,66 @@
+#pragma once
+// Verlet half list over cell bins, for a periodic (possibly triclinic) cell.
+//   Bins are a regular grid in FRACTIONAL coordinates with n_k = ⌊d_k / r_cut⌋ bins along
+//   edge k (d_k the cell's plane spacing), so two points in non-adjacent bins are farther
+//   apart than r_cut; n_k ≥ 3 makes the 27-bin stencil visit each image of a partner once.
+//   A pair (i, j) is kept once, with j > i (Newton's third law), when
+//   |x_j + h n − x_i| < r_i + r_j + skin; n ∈ {−1,0,1}³ is stored as an image code so that
+//   the shift h n follows the deforming cell between rebuilds.
+// Reference: Allen & Tildesley (2017) Computer Simulation of Liquids §5.3 (Verlet lists,
+// cell structures).
+#include <cstdint>
+#include <vector>
+
+#include "dem_core/cell/periodic_cell.hpp"
+
+namespace graincal::dem {
+
+// Per-pair state read only when the pair touches: the tangential spring xi (displacement
+// of j relative to i at the contact, kept with the pair so the hot loop never looks
+// anything up) and the pair constants fixed at the rebuild (materials, radii, masses).
+struct PairState {
+  double xi[3];
+  double R_star;      // m
+  double m_star;      // kg, m_i m_j / (m_i + m_j)
+  double E_star;      // Pa
+  double G_star;      // Pa
+  double mu;
+  double damping_factor;  // α(e) √(m* (4/3) E*), kg^½ Pa^½: η_n = damping_factor √a
+};
+
+// Hot part: partner and image code; bit 31 of `image` flags a live tangential history.
+struct NeighbourList {
+  static constexpr std::uint32_t kLive = 1u << 31;
+  std::vector<std::uint32_t> begin;  // CSR by i, size n+1
+  std::vector<std::uint32_t> j;
+  std::vector<std::uint32_t> image;  // (n0+1) + 3 (n1+1) + 9 (n2+1)  | kLive
+  std::vector<PairState> state;
+  std::size_t size() const { return j.size(); }
+};
+
+inline Eigen::Vector3d image_shift_multiplier(std::uint32_t code) {
+  return Eigen::Vector3d(double(int(code % 3) - 1), double(int(code / 3 % 3) - 1),
+                         double(int(code / 9) - 1));
+}
+
+struct BinGrid {
+  int n[3] = {0, 0, 0};
+  std::vector<std::uint32_t> bin_of;  // per particle
+  int count() const { return n[0] * n[1] * n[2]; }
+};
+
+// Bins every particle (positions must lie in the cell, s ∈ [0,1)³). Throws
+// std::invalid_argument when the cell is thinner than 3 r_cut along some direction.
+BinGrid bin_particles(const PeriodicCell& cell, const double* x, const double* y,
+                      const double* z, std::size_t n, double r_cut);
+
+// Permutation `order` (new index → old index) that sorts particles by bin (stable).
+std::vector<std::uint32_t> spatial_order(const BinGrid& grid);
+
+// Half list of particles already sorted by bin (`grid` built on the sorted positions).
+// History is left zero; the caller transfers it.
+void build_half_list(const PeriodicCell& cell, const BinGrid& grid, const double* x,
+                     const double* y, const double* z, const double* radius, std::size_t n,
+                     double skin, NeighbourList& list);
+
+}  // namespace graincal::dem

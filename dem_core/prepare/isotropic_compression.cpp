@@ -1,0 +1,204 @@
+#include "dem_core/prepare/isotropic_compression.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+#include <unordered_map>
+
+#include <Eigen/Dense>
+
+#include "lib/laws/contact_geometry.hpp"
+#include "lib/laws/hertz.hpp"
+#include "lib/laws/mindlin.hpp"
+
+namespace graincal::dem {
+namespace {
+
+struct Loop {
+  System& sys;
+  const CompressionSettings& s;
+  CompressionReport& rep;
+  double d_mean = 0, rho = 0, rate_qs = 0;
+  long budget_steps = 0;
+
+  double sigma(int k) const { return sys.measures().stress_Pa(k, k); }
+  double max_error(double target) const {
+    double e = 0;
+    for (int k = 0; k < 3; ++k) e = std::max(e, std::abs(sigma(k) - target) / s.target_pressure_Pa);
+    return e;
+  }
+  bool out_of_budget() {
+    if (rep.steps >= s.max_steps) {
+      rep.failure = "step budget (" + std::to_string(s.max_steps) + ") exhausted";
+      return true;
+    }
+    if (s.stop_requested && s.stop_requested()) {
+      rep.stopped = true;
+      rep.failure = "stopped by signal";
+      return true;
+    }
+    return false;
+  }
+  void chunk(long n, const char* stage) {
+    sys.run(n);
+    rep.steps += n;
+    if (s.progress) s.progress(std::min(1.0, double(rep.steps) / double(s.max_steps)), stage);
+  }
+  // Servo to `target`; returns when every σ_kk is within tolerance and the packing is
+  // balanced, false when stopped or out of steps.
+  bool servo_to(double target, bool from_gas, const char* stage) {
+    bool gas = from_gas;
+    for (;;) {
+      if (out_of_budget()) return false;
+      const double p = sys.measures().mean_stress_Pa;
+      if (gas && p > 0.05 * target) gas = false;
+      Eigen::Matrix3d L = Eigen::Matrix3d::Zero();
+      if (gas) {
+        L.diagonal().setConstant(-s.gas_strain_per_step / sys.time_step());
+      } else {
+        double rmax = 0;
+        for (int k = 0; k < 3; ++k) {
+          const double err = (target - sigma(k)) / s.target_pressure_Pa;
+          L(k, k) = -rate_qs * std::clamp(s.servo_gain * err / s.stress_tolerance, -1.0, 1.0);
+          rmax = std::max(rmax, std::abs(L(k, k)));
+        }
+        if (p > 0) rep.max_inertial_number = std::max(rep.max_inertial_number,
+                                                      inertial_number(rmax, d_mean, rho, p));
+      }
+      sys.set_velocity_gradient(L);
+      chunk(gas ? std::min<long>(50, s.check_every) : s.check_every, stage);
+      if (!gas && max_error(target) < s.stress_tolerance &&
+          sys.packing_measures().unbalanced_force_ratio < s.unbalanced_tolerance)
+        return true;
+    }
+  }
+  // Fixed cell, damped, until balanced; returns false when stopped/out of steps.
+  bool hold(const char* stage) {
+    sys.set_velocity_gradient(Eigen::Matrix3d::Zero());
+    const double z0 = sys.packing_measures().mechanical_coordination;
+    long held = 0;
+    for (;;) {
+      if (out_of_budget()) return false;
+      chunk(s.check_every, stage);
+      held += s.check_every;
+      const PackingMeasures pm = sys.packing_measures();
+      if (held >= 10 * s.check_every && pm.unbalanced_force_ratio < 0.5 * s.unbalanced_tolerance) {
+        rep.Z_mechanical_change = std::abs(pm.mechanical_coordination - z0);
+        return true;
+      }
+    }
+  }
+};
+
+}  // namespace
+
+double near_coulomb_fraction(const System& sys, double tol) {
+  const Particles& p = sys.particles();
+  std::unordered_map<std::uint32_t, std::size_t> at;
+  at.reserve(p.size());
+  for (std::size_t k = 0; k < p.size(); ++k) at[p.id[k]] = k;
+  const Eigen::Matrix3d h = sys.cell().h, hinv = h.inverse();
+  const auto& mats = sys.materials();
+  std::size_t touching = 0, near = 0;
+  for (const ContactRecord& c : sys.contacts()) {
+    const std::size_t a = at.at(c.id_a), b = at.at(c.id_b);
+    Eigen::Vector3d dx(p.x[b] - p.x[a], p.y[b] - p.y[a], p.z[b] - p.z[a]);
+    Eigen::Vector3d sfrac = hinv * dx;
+    for (int k = 0; k < 3; ++k) sfrac[k] -= std::round(sfrac[k]);
+    dx = h * sfrac;
+    const double delta = p.radius[a] + p.radius[b] - dx.norm();
+    if (!(delta > 0)) continue;
+    const Material& ma = mats[p.material[a]];
+    const Material& mb = mats[p.material[b]];
+    const double E_star = effective_modulus(ma.E_Pa, ma.poisson, mb.E_Pa, mb.poisson);
+    const double G_star = effective_shear_modulus(ma.E_Pa, ma.poisson, mb.E_Pa, mb.poisson);
+    const double R_star = effective_radius(p.radius[a], p.radius[b]);
+    const double mu = std::min(ma.friction, mb.friction);
+    const double fn = laws::hertz_force(delta, E_star, R_star);
+    const double ft = laws::mindlin_no_slip_stiffness(G_star, laws::hertz_contact_radius(delta, R_star)) *
+                      std::sqrt(c.xi_x * c.xi_x + c.xi_y * c.xi_y + c.xi_z * c.xi_z);
+    ++touching;
+    if (mu > 0 && ft >= (1.0 - tol) * mu * fn) ++near;
+  }
+  return touching ? double(near) / double(touching) : 0.0;
+}
+
+CompressionReport compress_isotropic(System& sys, const CompressionSettings& s) {
+  if (!(s.target_pressure_Pa > 0))
+    throw std::invalid_argument("compress_isotropic: target_pressure_Pa must be > 0");
+  if (!(s.inertial_number > 0 && s.inertial_number < 1e-3))
+    throw std::invalid_argument("compress_isotropic: inertial_number must lie in (0, 1e-3) (quasi-static)");
+  if (!(s.local_damping >= 0 && s.local_damping < 1))
+    throw std::invalid_argument("compress_isotropic: local_damping must lie in [0, 1)");
+  if (s.check_every < 1) throw std::invalid_argument("compress_isotropic: check_every must be ≥ 1");
+  const auto t0 = std::chrono::steady_clock::now();
+  CompressionReport rep;
+  Loop loop{sys, s, rep};
+  const Particles& p = sys.particles();
+  loop.d_mean = 2.0 * std::accumulate(p.radius.begin(), p.radius.end(), 0.0) / double(p.size());
+  loop.rho = sys.materials().at(0).density_kg_m3 * sys.settings().density_scale;
+  loop.rate_qs = s.inertial_number * std::sqrt(s.target_pressure_Pa / loop.rho) / loop.d_mean;
+  const double sim0 = sys.time();
+
+  sys.set_local_damping(s.local_damping);
+  const bool from_gas = sys.measures().mean_stress_Pa < 0.1 * s.target_pressure_Pa;
+  bool ok = loop.servo_to(s.target_pressure_Pa, from_gas, "compress");
+  if (ok && s.reload_from > 0 && s.reload_from < 1)
+    ok = loop.servo_to(s.reload_from * s.target_pressure_Pa, false, "unload") &&
+         loop.servo_to(s.target_pressure_Pa, false, "reload");
+  // Hold at fixed cell until balanced; where the relaxation has moved σ off the target,
+  // servo again (small corrections) and hold again.
+  for (int round = 0; ok; ++round) {
+    ok = loop.hold("hold");
+    if (!ok) break;
+    if (loop.max_error(s.target_pressure_Pa) < s.stress_tolerance) break;
+    if (round == 20) { ok = false; rep.failure = "stress does not stay at the target after 20 holds"; break; }
+    ok = loop.servo_to(s.target_pressure_Pa, false, "correct");
+  }
+  if (ok) {
+    // Creep test: servo off, local damping off (the next stage's conditions).
+    sys.set_local_damping(0.0);
+    const long n = std::max<long>(1, std::lround(s.creep_interval_s / sys.time_step()));
+    const double p0 = sys.measures().mean_stress_Pa;
+    sys.run(n);
+    rep.steps += n;
+    const double p1 = sys.measures().mean_stress_Pa;
+    rep.creep_interval_s = double(n) * sys.time_step();
+    rep.creep_relative_change = (p1 - p0) / p0;
+    rep.creep_rate_Pa_per_ms = (p1 - p0) / (rep.creep_interval_s * 1e3);
+    rep.creep_ok = std::abs(rep.creep_relative_change) < s.creep_tolerance;
+  }
+  sys.set_local_damping(0.0);
+  sys.set_velocity_gradient(Eigen::Matrix3d::Zero());
+
+  const PackingMeasures pm = sys.packing_measures();
+  const StepMeasures& m = sys.measures();
+  rep.p_Pa = m.mean_stress_Pa;
+  rep.q_Pa = m.deviator_stress_Pa;
+  for (int k = 0; k < 3; ++k) rep.sigma_Pa[k] = m.stress_Pa(k, k);
+  rep.max_stress_error = loop.max_error(s.target_pressure_Pa);
+  rep.solid_fraction = pm.solid_fraction;
+  rep.void_ratio = pm.solid_fraction > 0 ? 1.0 / pm.solid_fraction - 1.0 : 0.0;
+  rep.Z = m.coordination;
+  rep.Z_mechanical = pm.mechanical_coordination;
+  rep.rattler_fraction = pm.rattler_fraction;
+  rep.unbalanced_force_ratio = pm.unbalanced_force_ratio;
+  rep.sliding_fraction = pm.sliding_fraction;
+  rep.near_limit_fraction = near_coulomb_fraction(sys);
+  rep.simulated_s = sys.time() - sim0;
+  rep.seconds_wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (ok) {
+    std::string fail;
+    if (!(rep.max_stress_error < s.stress_tolerance)) fail += "stress off target after creep test; ";
+    if (!(rep.unbalanced_force_ratio < s.unbalanced_tolerance)) fail += "unbalanced force ratio; ";
+    if (!(rep.Z_mechanical_change < s.z_tolerance)) fail += "mechanical Z not stable; ";
+    if (!rep.creep_ok) fail += "creep above tolerance; ";
+    rep.failure = fail;
+    rep.converged = fail.empty();
+  }
+  return rep;
+}
+
+}  // namespace graincal::dem

@@ -1,0 +1,74 @@
+#pragma once
+// Stress-controlled isotropic compression of a periodic packing to a target p′, and the
+// checks that say the sample is ready (stated, measured, reported):
+//   (1) stress:   every principal stress σ_kk within `stress_tolerance` (0.5%) of p′_target
+//   (2) balance:  mean unbalanced force ratio  mean|ΣF_i| / mean|f_c| < `unbalanced_tolerance`
+//   (3) fabric:   mechanical coordination Z_m (rattlers removed) changes by < `z_tolerance`
+//                 over the last hold
+//   (4) no creep: with the servo off (fixed cell, local damping off, contact damping on)
+//                 |Δp′|/p′ < `creep_tolerance` (0.1%) over `creep_interval_s`.
+// Servo: per principal direction, ε̇_k = −ε̇_qs · clip(g (p′_t − σ_kk)/p′_t, −1, 1) with
+// ε̇_qs the rate at which the inertial number I = ε̇ d̄ √(ρ/p′_t) equals `inertial_number`
+// (quasi-static, I < 1e-3; GDR MiDi 2004). A loose gas (p′ ≈ 0, no inertial number to
+// speak of) is compressed at `gas_strain_per_step` per step, checked every 50 steps, until
+// p′ reaches 5% of the target; from there on the servo rate is capped at ε̇_qs. Local (non-viscous)
+// damping α absorbs the kinetic energy (Cundall & Strack 1979; Itasca PFC manual).
+// Contacts that slid during loading sit at the Coulomb limit; they are taken off it the way
+// a laboratory sample is — the last approach to p′_t is a reload from `reload_from` × p′_t
+// (a small unload–reload, during which the normal forces grow and the tangential ones
+// barely change) — then held at fixed cell until balanced.
+// Density scaling is NOT used: at a given I the number of steps does not depend on it
+// (steps ∝ ε d √(ρ/p′)/(I dt) and dt ∝ √ρ), so it would only add inertia error.
+#include <functional>
+#include <string>
+
+#include "dem_core/system.hpp"
+
+namespace graincal::dem {
+
+struct CompressionSettings {
+  double target_pressure_Pa = 1.0e5;
+  double stress_tolerance = 0.005;
+  double unbalanced_tolerance = 1.0e-3;
+  double z_tolerance = 0.02;
+  double creep_tolerance = 0.001;
+  double creep_interval_s = 1.0e-3;
+  double inertial_number = 2.0e-4;  // servo rate cap, quasi-static stages
+  double gas_strain_per_step = 1.0e-5;
+  double servo_gain = 0.5;
+  double local_damping = 0.7;
+  double reload_from = 0.98;       // 0 or 1: no unload–reload
+  long check_every = 200;          // steps between measures
+  long max_steps = 2'000'000;
+  std::function<bool()> stop_requested;                    // polled between chunks
+  std::function<void(double fraction, const std::string& stage)> progress;
+};
+
+struct CompressionReport {
+  bool converged = false, stopped = false;
+  std::string failure;                // which criterion failed, when not converged
+  long steps = 0;
+  double seconds_wall = 0, simulated_s = 0;
+  // final state
+  double p_Pa = 0, q_Pa = 0, sigma_Pa[3] = {0, 0, 0};
+  double max_stress_error = 0;        // max_k |σ_kk − p′_t| / p′_t
+  double void_ratio = 0, solid_fraction = 0;
+  double Z = 0, Z_mechanical = 0, rattler_fraction = 0, Z_mechanical_change = 0;
+  double unbalanced_force_ratio = 0;
+  double sliding_fraction = 0;        // engine: at the Coulomb limit in the last step
+  double near_limit_fraction = 0;     // |f_t| ≥ 0.99 μ f_n (LAMMPS comparison)
+  double max_inertial_number = 0;     // over the quasi-static stages
+  double creep_relative_change = 0;   // (p′_end − p′_start)/p′_start over the interval
+  double creep_rate_Pa_per_ms = 0;
+  double creep_interval_s = 0;
+  bool creep_ok = false;
+};
+
+// Runs on `system` (which keeps the compressed state, servo off, local damping off).
+CompressionReport compress_isotropic(System& system, const CompressionSettings& settings);
+
+// |f_t| / (μ f_n) ≥ 1 − tol for the fraction returned (tangential force k_t ξ, as the engine
+// evaluates it, with ξ from the contact history and δ from the positions).
+double near_coulomb_fraction(const System& system, double tolerance = 0.01);
+
+}  // namespace graincal::dem

@@ -1,0 +1,28 @@
+#pragma once
+// Between the engine and its file: a System as a formats::DemState (plain arrays, particles
+// in stable-id order) and back. The engine settings that a continuation needs (time step,
+// skin, damping, density scale) travel in DemState::run, the materials as run scalars when
+// there is one material or as per-particle arrays when there are several. Restoring builds
+// a System with the same settings and hands it the contact history.
+// Lives beside prepare/ because prepare is its first user; the checkpoint of a long run
+// (StopSignal → write → exit 130/143) uses the same pair of functions.
+#include "data_formats/state/dem_state.hpp"
+#include "dem_core/system.hpp"
+
+namespace graincal::dem {
+
+// base_step/base_time_s: what the System's own counters start from (a restarted System
+// counts from zero; the file keeps counting).
+formats::DemState to_state(const System& system, std::uint64_t base_step = 0,
+                           double base_time_s = 0.0);
+// A checkpoint that a restart continues bit-identically: forces a neighbour rebuild in the
+// running System first (the engine re-sorts particles and re-derives the pair list at a
+// rebuild), so that the running System and one restored from the file are in the same
+// state — same particle storage order (kept in extra_arrays["storage_order_id"]), same
+// list, same forces. The running System then continues exactly as a restored one would.
+formats::DemState checkpoint_state(System& system, std::uint64_t base_step = 0,
+                                   double base_time_s = 0.0);
+// threads: 0 keeps the thread count stored in the state's settings.
+System system_from_state(const formats::DemState& state, int threads = 0);
+
+}  // namespace graincal::dem

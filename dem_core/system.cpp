@@ -1,0 +1,484 @@
+// System: construction, validation, the velocity-Verlet step and the neighbour rebuild.
+// The force loop is in system_forces.cpp, the packing measures in measure/.
+#include "dem_core/system.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <numeric>
+#include <stdexcept>
+#include <string>
+
+#include <Eigen/Dense>
+
+#include "dem_core/contact/tsuji_damping.hpp"
+#include "dem_core/integrate/timestep.hpp"
+#include "dem_core/system_impl.hpp"
+#include "lib/laws/contact_geometry.hpp"
+
+namespace graincal::dem {
+
+void Particles::resize(std::size_t n) {
+  for (auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
+                  &radius, &mass, &inertia})
+    a->resize(n, 0.0);
+  material.resize(n, 0);
+  const std::size_t old = id.size();
+  id.resize(n);
+  for (std::size_t i = old; i < n; ++i) id[i] = std::uint32_t(i);
+}
+
+namespace {
+
+std::string where(const char* field, std::size_t i) {
+  return std::string("particle ") + std::to_string(i) + ": " + field;
+}
+
+void validate_material(const Material& m, std::size_t k) {
+  const std::string w = "material " + std::to_string(k) + ": ";
+  if (!(m.E_Pa > 0)) throw std::invalid_argument(w + "E_Pa must be positive, got " + std::to_string(m.E_Pa));
+  if (!(m.poisson > -1.0 && m.poisson < 0.5))
+    throw std::invalid_argument(w + "poisson must lie in (-1, 0.5), got " + std::to_string(m.poisson));
+  if (!(m.friction >= 0)) throw std::invalid_argument(w + "friction must be >= 0, got " + std::to_string(m.friction));
+  if (!(m.density_kg_m3 > 0))
+    throw std::invalid_argument(w + "density_kg_m3 must be positive, got " + std::to_string(m.density_kg_m3));
+}
+
+}  // namespace
+
+void System::Impl::setup() {
+  cell.validate();
+  if (materials.empty()) throw std::invalid_argument("System: at least one Material is needed");
+  for (std::size_t k = 0; k < materials.size(); ++k) validate_material(materials[k], k);
+  if (!(settings.density_scale > 0))
+    throw std::invalid_argument("EngineSettings: density_scale must be positive");
+  if (!(settings.local_damping >= 0 && settings.local_damping < 1))
+    throw std::invalid_argument("EngineSettings: local_damping must lie in [0, 1)");
+  if (!(settings.tangential_damping_ratio >= 0))
+    throw std::invalid_argument("EngineSettings: tangential_damping_ratio must be >= 0");
+  if (!(settings.dt_safety > 0 && settings.dt_safety <= 1))
+    throw std::invalid_argument("EngineSettings: dt_safety must lie in (0, 1]");
+  alpha_n = settings.contact_damping ? tsuji_alpha(settings.restitution) : 0.0;
+
+  const std::size_t n = p.radius.size();
+  if (n < 2) throw std::invalid_argument("System: at least two particles are needed");
+  if (p.x.size() != n || p.y.size() != n || p.z.size() != n)
+    throw std::invalid_argument("Particles: x, y, z and radius must have the same length");
+  const bool have_mass = p.mass.size() == n && p.inertia.size() == n;
+  const bool have_id = p.id.size() == n;
+  std::vector<std::uint32_t> ids = p.id;
+  std::vector<std::uint16_t> mats = p.material;
+  std::vector<double> mass = p.mass, inertia = p.inertia;
+  p.resize(n);
+  if (!have_id) std::iota(p.id.begin(), p.id.end(), 0u); else p.id = ids;
+  if (mats.size() == n) p.material = mats; else std::fill(p.material.begin(), p.material.end(), 0);
+  std::vector<char> seen(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!(p.radius[i] > 0)) throw std::invalid_argument(where("radius must be positive", i));
+    if (p.material[i] >= materials.size())
+      throw std::invalid_argument(where("material index out of range", i));
+    if (p.id[i] >= n || seen[p.id[i]]++)
+      throw std::invalid_argument(where("ids must be a permutation of 0..n-1", i));
+    if (!std::isfinite(p.x[i]) || !std::isfinite(p.y[i]) || !std::isfinite(p.z[i]))
+      throw std::invalid_argument(where("position must be finite", i));
+  }
+  uniform_material = std::all_of(p.material.begin(), p.material.end(),
+                                 [&](std::uint16_t m) { return m == p.material[0]; });
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r = p.radius[i];
+    const double m = have_mass && mass[i] > 0
+                         ? mass[i]
+                         : materials[p.material[i]].density_kg_m3 * settings.density_scale *
+                               4.0 / 3.0 * std::numbers::pi * r * r * r;
+    p.mass[i] = m;
+    p.inertia[i] = have_mass && inertia[i] > 0 ? inertia[i] : 0.4 * m * r * r;
+  }
+  inv_mass.resize(n);
+  inv_inertia.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    inv_mass[i] = 1.0 / p.mass[i];
+    inv_inertia[i] = 1.0 / p.inertia[i];
+  }
+
+  // Rayleigh step of the smallest sphere of each material, at the (scaled) density
+  dt_rayleigh = INFINITY;
+  double r_min = INFINITY;
+  r_max = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Material& m = materials[p.material[i]];
+    dt_rayleigh = std::min(dt_rayleigh, graincal::dem::rayleigh_time_step(
+                                            p.radius[i], m.density_kg_m3 * settings.density_scale,
+                                            m.E_Pa, m.poisson));
+    r_min = std::min(r_min, p.radius[i]);
+    r_max = std::max(r_max, p.radius[i]);
+  }
+  dt = settings.time_step_s > 0 ? settings.time_step_s : settings.dt_safety * dt_rayleigh;
+  skin = settings.skin_m > 0 ? settings.skin_m : 0.2 * r_min;
+
+  const int T = settings.threads > 0 ? settings.threads : omp_get_max_threads();
+  threads.assign(std::max(1, T), ThreadBuffer{});
+  for (std::size_t t = 1; t < threads.size(); ++t)
+    for (auto* a : {&threads[t].fx, &threads[t].fy, &threads[t].fz, &threads[t].tx,
+                    &threads[t].ty, &threads[t].tz})
+      a->assign(n, 0.0);
+  dsx.assign(n, 0.0);
+  dsy.assign(n, 0.0);
+  dsz.assign(n, 0.0);
+  affine = !cell.velocity_gradient.isZero(0.0);
+  list_valid = false;
+}
+
+void System::Impl::fill_pair_constants(std::size_t i, std::size_t j, PairState& s) const {
+  const Material& a = materials[p.material[i]];
+  const Material& b = materials[p.material[j]];
+  s.R_star = effective_radius(p.radius[i], p.radius[j]);
+  s.m_star = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
+  if (p.material[i] == p.material[j]) {
+    s.E_star = effective_modulus(a.E_Pa, a.poisson);
+    s.G_star = effective_shear_modulus(a.E_Pa, a.poisson);
+  } else {
+    s.E_star = effective_modulus(a.E_Pa, a.poisson, b.E_Pa, b.poisson);
+    s.G_star = effective_shear_modulus(a.E_Pa, a.poisson, b.E_Pa, b.poisson);
+  }
+  s.mu = std::min(a.friction, b.friction);
+  s.damping_factor = alpha_n * std::sqrt(s.m_star * (4.0 / 3.0) * s.E_star);
+}
+
+void System::Impl::permute(const std::vector<std::uint32_t>& order) {
+  const std::size_t n = order.size();
+  std::vector<double> tmp(n);
+  auto apply = [&](std::vector<double>& a) {
+    for (std::size_t k = 0; k < n; ++k) tmp[k] = a[order[k]];
+    a.swap(tmp);
+  };
+  for (auto* a : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz, &p.fx, &p.fy,
+                  &p.fz, &p.tx, &p.ty, &p.tz, &p.radius, &p.mass, &p.inertia, &inv_mass,
+                  &inv_inertia})
+    apply(*a);
+  std::vector<std::uint16_t> m(n);
+  std::vector<std::uint32_t> id(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    m[k] = p.material[order[k]];
+    id[k] = p.id[order[k]];
+  }
+  p.material.swap(m);
+  p.id.swap(id);
+}
+
+namespace {
+struct HistoryKey {
+  std::uint64_t key;
+  double xi[3];
+  bool operator<(const HistoryKey& o) const { return key < o.key; }
+};
+std::uint64_t pair_key(std::uint32_t a, std::uint32_t b) {
+  return a < b ? (std::uint64_t(a) << 32) | b : (std::uint64_t(b) << 32) | a;
+}
+}  // namespace
+
+void System::Impl::rebuild() {
+  const std::size_t n = p.size();
+  // 1. the live tangential history, keyed by stable ids, ξ oriented from lower id
+  std::vector<HistoryKey> old;
+  if (pending_history_set) {
+    for (const auto& r : pending_history) {
+      if (r.id_a >= n || r.id_b >= n || r.id_a == r.id_b)
+        throw std::invalid_argument("set_contacts: ids out of range or equal");
+      const double sg = r.id_a < r.id_b ? 1.0 : -1.0;
+      old.push_back({pair_key(r.id_a, r.id_b), {sg * r.xi_x, sg * r.xi_y, sg * r.xi_z}});
+    }
+    pending_history.clear();
+    pending_history_set = false;
+  } else if (list_valid || !list.j.empty()) {
+    for (std::size_t i = 0; i + 1 < list.begin.size(); ++i)
+      for (std::uint32_t q = list.begin[i]; q < list.begin[i + 1]; ++q) {
+        if (!(list.image[q] & NeighbourList::kLive)) continue;
+        const std::uint32_t j = list.j[q];
+        const double sg = p.id[i] < p.id[j] ? 1.0 : -1.0;
+        const double* xi = list.state[q].xi;
+        old.push_back({pair_key(p.id[i], p.id[j]), {sg * xi[0], sg * xi[1], sg * xi[2]}});
+      }
+  }
+  std::sort(old.begin(), old.end());
+
+  // 2. wrap into the cell, sort spatially by bin, list
+  const Eigen::Matrix3d hinv = cell.h.inverse();
+  for (std::size_t i = 0; i < n; ++i) {
+    Eigen::Vector3d s = hinv * Eigen::Vector3d(p.x[i], p.y[i], p.z[i]);
+    for (int k = 0; k < 3; ++k) {
+      s[k] -= std::floor(s[k]);
+      if (s[k] >= 1.0) s[k] = 0.0;
+    }
+    const Eigen::Vector3d x = cell.h * s;
+    p.x[i] = x[0];
+    p.y[i] = x[1];
+    p.z[i] = x[2];
+  }
+  const double r_cut = 2 * r_max + skin;
+  BinGrid grid = bin_particles(cell, p.x.data(), p.y.data(), p.z.data(), n, r_cut);
+  const std::vector<std::uint32_t> order = spatial_order(grid);
+  permute(order);
+  {
+    std::vector<std::uint32_t> b(n);
+    for (std::size_t k = 0; k < n; ++k) b[k] = grid.bin_of[order[k]];
+    grid.bin_of.swap(b);
+  }
+  build_half_list(cell, grid, p.x.data(), p.y.data(), p.z.data(), p.radius.data(), n, skin, list);
+
+  // 3. pair constants and history transfer
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t q = list.begin[i]; q < list.begin[i + 1]; ++q) {
+      const std::uint32_t j = list.j[q];
+      PairState& s = list.state[q];
+      fill_pair_constants(i, j, s);
+      if (old.empty()) continue;
+      const HistoryKey probe{pair_key(p.id[i], p.id[j]), {}};
+      auto it = std::lower_bound(old.begin(), old.end(), probe);
+      if (it == old.end() || it->key != probe.key) continue;
+      const double sg = p.id[i] < p.id[j] ? 1.0 : -1.0;
+      for (int k = 0; k < 3; ++k) s.xi[k] = sg * it->xi[k];
+      list.image[q] |= NeighbourList::kLive;
+    }
+
+  // 4. thread partition: contiguous rows with about equal pair counts
+  const std::size_t T = threads.size(), P = list.size();
+  std::size_t row = 0;
+  for (std::size_t t = 0; t < T; ++t) {
+    ThreadBuffer& b = threads[t];
+    b.lo = row;
+    const std::size_t target = (t + 1 == T) ? P : P * (t + 1) / T;
+    while (row < n && list.begin[row] < target) ++row;
+    if (t + 1 == T) row = n;
+    b.hi = row;
+    b.touch_hi = b.hi;
+    for (std::size_t q = list.begin[b.lo]; q < list.begin[b.hi]; ++q)
+      b.touch_hi = std::max<std::size_t>(b.touch_hi, list.j[q] + 1);
+  }
+
+  std::fill(dsx.begin(), dsx.end(), 0.0);
+  std::fill(dsy.begin(), dsy.end(), 0.0);
+  std::fill(dsz.begin(), dsz.end(), 0.0);
+  max_disp2 = 0;
+  h_at_rebuild = cell.h;
+  list_valid = true;
+  ++rebuilds;
+}
+
+bool System::Impl::needs_rebuild() const {
+  if (!list_valid) return true;
+  // pair distances change by the non-affine motion (≤ 2 max|Δx|) plus the affine
+  // deformation since the rebuild (≤ ‖F − I‖ r_cut): rebuild before the skin is used up
+  const Eigen::Matrix3d F = cell.h * h_at_rebuild.inverse() - Eigen::Matrix3d::Identity();
+  const double affine_growth = F.norm() * (2 * r_max + skin);
+  return 2.0 * std::sqrt(max_disp2) + affine_growth > skin;
+}
+
+void System::Impl::half_kick(bool measure_energy) {
+  const std::size_t n = p.size();
+  const double h = 0.5 * dt;
+  const double alpha = settings.local_damping;
+  const Eigen::Matrix3d L = cell.velocity_gradient;
+  const bool sllod = affine;
+  const int T = thread_count();
+  auto kick = [&](std::size_t lo, std::size_t hi) {
+    double* __restrict vx = p.vx.data(); double* __restrict vy = p.vy.data();
+    double* __restrict vz = p.vz.data(); double* __restrict wx = p.wx.data();
+    double* __restrict wy = p.wy.data(); double* __restrict wz = p.wz.data();
+    const double* __restrict im = inv_mass.data();
+    const double* __restrict ii = inv_inertia.data();
+    if (alpha > 0) {  // PFC local damping: F −= α |F| sign(v), per component
+      auto damp = [alpha](double f, double v) {
+        return f - alpha * std::abs(f) * (v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0));
+      };
+      for (std::size_t i = lo; i < hi; ++i) {
+        const double fx = damp(p.fx[i], vx[i]), fy = damp(p.fy[i], vy[i]), fz = damp(p.fz[i], vz[i]);
+        const double tx = damp(p.tx[i], wx[i]), ty = damp(p.ty[i], wy[i]), tz = damp(p.tz[i], wz[i]);
+        vx[i] += h * fx * im[i]; vy[i] += h * fy * im[i]; vz[i] += h * fz * im[i];
+        wx[i] += h * tx * ii[i]; wy[i] += h * ty * ii[i]; wz[i] += h * tz * ii[i];
+      }
+    } else {
+      for (std::size_t i = lo; i < hi; ++i) {
+        vx[i] += h * p.fx[i] * im[i]; vy[i] += h * p.fy[i] * im[i]; vz[i] += h * p.fz[i] * im[i];
+        wx[i] += h * p.tx[i] * ii[i]; wy[i] += h * p.ty[i] * ii[i]; wz[i] += h * p.tz[i] * ii[i];
+      }
+    }
+    if (sllod)  // du/dt = F/m − L u (SLLOD): the streaming part is carried by the cell
+      for (std::size_t i = lo; i < hi; ++i) {
+        const double u0 = vx[i], u1 = vy[i], u2 = vz[i];
+        vx[i] -= h * (L(0, 0) * u0 + L(0, 1) * u1 + L(0, 2) * u2);
+        vy[i] -= h * (L(1, 0) * u0 + L(1, 1) * u1 + L(1, 2) * u2);
+        vz[i] -= h * (L(2, 0) * u0 + L(2, 1) * u1 + L(2, 2) * u2);
+      }
+    if (!measure_energy) return 0.0;
+    double e = 0;
+    for (std::size_t i = lo; i < hi; ++i)
+      e += p.mass[i] * (vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i]) +
+           p.inertia[i] * (wx[i] * wx[i] + wy[i] * wy[i] + wz[i] * wz[i]);
+    return 0.5 * e;
+  };
+  if (T == 1) {
+    threads[0].partial = kick(0, n);
+  } else {
+#pragma omp parallel num_threads(T)
+    {
+      const int t = omp_get_thread_num();
+      threads[t].partial = kick(n * t / T, n * (t + 1) / T);
+    }
+  }
+  if (!measure_energy) return;
+  double e = 0;
+  for (const auto& b : threads) e += b.partial;  // fixed order: deterministic
+  measures.kinetic_energy_J = e;
+}
+
+void System::Impl::measure_kinetic_energy() {
+  double e = 0;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    e += 0.5 * (p.mass[i] * (p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]) +
+                p.inertia[i] * (p.wx[i] * p.wx[i] + p.wy[i] * p.wy[i] + p.wz[i] * p.wz[i]));
+  measures.kinetic_energy_J = e;
+}
+
+void System::Impl::drift() {
+  const std::size_t n = p.size();
+  const Eigen::Matrix3d F = Eigen::Matrix3d::Identity() + cell.velocity_gradient * dt;
+  const bool aff = affine;
+  const int T = thread_count();
+  auto move = [&](int t) {
+    const std::size_t lo = n * t / T, hi = n * (t + 1) / T;
+    double m2 = 0;
+    for (std::size_t i = lo; i < hi; ++i) {
+      const double ux = p.vx[i] * dt, uy = p.vy[i] * dt, uz = p.vz[i] * dt;
+      if (aff) {
+        const double x = p.x[i], y = p.y[i], z = p.z[i];
+        p.x[i] = F(0, 0) * x + F(0, 1) * y + F(0, 2) * z + ux;
+        p.y[i] = F(1, 0) * x + F(1, 1) * y + F(1, 2) * z + uy;
+        p.z[i] = F(2, 0) * x + F(2, 1) * y + F(2, 2) * z + uz;
+      } else {
+        p.x[i] += ux;
+        p.y[i] += uy;
+        p.z[i] += uz;
+      }
+      dsx[i] += ux;
+      dsy[i] += uy;
+      dsz[i] += uz;
+      m2 = std::max(m2, dsx[i] * dsx[i] + dsy[i] * dsy[i] + dsz[i] * dsz[i]);
+    }
+    threads[t].partial = m2;
+  };
+  if (T == 1) {
+    move(0);
+  } else {
+#pragma omp parallel num_threads(T)
+    move(omp_get_thread_num());
+  }
+  double m2 = 0;
+  for (const auto& b : threads) m2 = std::max(m2, b.partial);
+  max_disp2 = m2;
+  if (aff) cell.h = F * cell.h;
+}
+
+void System::Impl::step() {
+  half_kick(false);
+  drift();
+  if (needs_rebuild()) rebuild();
+  compute_forces();
+  half_kick(true);
+  time += dt;
+  ++steps;
+}
+
+// ---- public API ----
+
+System::System(PeriodicCell cell, Particles particles, std::vector<Material> materials,
+               EngineSettings settings)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->cell = std::move(cell);
+  impl_->p = std::move(particles);
+  impl_->materials = std::move(materials);
+  impl_->settings = settings;
+  impl_->setup();
+  impl_->rebuild();
+  impl_->compute_forces(false);
+  impl_->measure_kinetic_energy();
+}
+System::~System() = default;
+System::System(System&&) noexcept = default;
+System& System::operator=(System&&) noexcept = default;
+
+void System::run(long steps) {
+  if (!impl_->list_valid) {
+    impl_->rebuild();
+    impl_->compute_forces(false);
+  }
+  for (long s = 0; s < steps; ++s) impl_->step();
+}
+
+void System::set_velocity_gradient(const Eigen::Matrix3d& L) {
+  if (!L.allFinite()) throw std::invalid_argument("set_velocity_gradient: L must be finite");
+  impl_->cell.velocity_gradient = L;
+  impl_->affine = !L.isZero(0.0);
+}
+void System::set_time_step(double dt) {
+  if (!(dt > 0)) throw std::invalid_argument("set_time_step: dt must be positive");
+  impl_->dt = dt;
+}
+void System::set_local_damping(double alpha) {
+  if (!(alpha >= 0 && alpha < 1)) throw std::invalid_argument("set_local_damping: alpha must lie in [0, 1)");
+  impl_->settings.local_damping = alpha;
+}
+void System::set_contact_damping(bool on) {
+  impl_->settings.contact_damping = on;
+  impl_->alpha_n = on ? tsuji_alpha(impl_->settings.restitution) : 0.0;
+  impl_->list_valid = false;  // the pair damping factors are refreshed at the rebuild
+}
+double System::time_step() const { return impl_->dt; }
+double System::rayleigh_time_step() const { return impl_->dt_rayleigh; }
+double System::time() const { return impl_->time; }
+long System::steps_done() const { return impl_->steps; }
+const PeriodicCell& System::cell() const { return impl_->cell; }
+const Particles& System::particles() const { return impl_->p; }
+const std::vector<Material>& System::materials() const { return impl_->materials; }
+const EngineSettings& System::settings() const { return impl_->settings; }
+const StepMeasures& System::measures() const { return impl_->measures; }
+long System::neighbour_rebuilds() const { return impl_->rebuilds; }
+
+void System::set_cell(const PeriodicCell& cell) {
+  cell.validate();
+  impl_->cell = cell;
+  impl_->affine = !cell.velocity_gradient.isZero(0.0);
+  impl_->list_valid = false;
+}
+Particles& System::mutable_particles() { return impl_->p; }
+void System::invalidate() {
+  // keep the live history across the edit, then re-derive masses and the list
+  impl_->pending_history = contacts();
+  impl_->pending_history_set = true;
+  impl_->setup();
+  impl_->rebuild();
+  impl_->compute_forces(false);
+  impl_->measure_kinetic_energy();
+}
+
+void System::set_contacts(const std::vector<ContactRecord>& records) {
+  impl_->pending_history = records;
+  impl_->pending_history_set = true;
+  impl_->rebuild();
+  impl_->compute_forces(false);
+}
+
+double shear_rate(const Eigen::Matrix3d& L) {
+  const Eigen::Matrix3d D = 0.5 * (L + L.transpose());
+  const Eigen::Matrix3d Dd = D - D.trace() / 3.0 * Eigen::Matrix3d::Identity();
+  return std::sqrt(2.0 * (Dd.array() * Dd.array()).sum());
+}
+
+double inertial_number(double shear_rate_per_s, double diameter_m, double density_kg_m3,
+                       double pressure_Pa) {
+  if (!(pressure_Pa > 0)) throw std::invalid_argument("inertial_number: pressure must be positive");
+  return std::abs(shear_rate_per_s) * diameter_m * std::sqrt(density_kg_m3 / pressure_Pa);
+}
+
+}  // namespace graincal::dem

@@ -1,0 +1,60 @@
+#pragma once
+// Internal state of graincal::dem::System (not part of the public API).
+#include <vector>
+
+#include "dem_core/contact/hertz_mindlin_contact.hpp"
+#include "dem_core/neighbor/neighbor_list.hpp"
+#include "dem_core/system.hpp"
+
+namespace graincal::dem {
+
+// Per-thread accumulators; thread 0 writes forces straight into the particles' arrays.
+struct ThreadBuffer {
+  std::vector<double> fx, fy, fz, tx, ty, tz;
+  std::size_t lo = 0, hi = 0;       // rows i of this thread
+  std::size_t touch_hi = 0;         // 1 + largest index written (rows and partners)
+  double stress[9] = {};
+  std::size_t contacts = 0, sliding = 0;
+  double partial = 0;               // scratch for ordered reductions
+};
+
+struct System::Impl {
+  PeriodicCell cell;
+  Particles p;
+  std::vector<Material> materials;
+  EngineSettings settings;
+
+  bool uniform_material = true;
+  std::vector<double> inv_mass, inv_inertia;
+  double dt = 0, dt_rayleigh = 0, skin = 0, r_max = 0, time = 0;
+  long steps = 0, rebuilds = 0;
+  bool list_valid = false;
+  double alpha_n = 0;
+  bool affine = false;              // L ≠ 0
+
+  NeighbourList list;
+  Eigen::Matrix3d h_at_rebuild = Eigen::Matrix3d::Identity();
+  std::vector<double> dsx, dsy, dsz;  // non-affine displacement since the rebuild
+  double max_disp2 = 0;
+
+  std::vector<ContactRecord> pending_history;  // from set_contacts / invalidate
+  bool pending_history_set = false;
+
+  std::vector<ThreadBuffer> threads;
+  StepMeasures measures;
+
+  int thread_count() const { return int(threads.size()); }
+  void setup();                      // validate, masses, dt, thread buffers
+  void rebuild();                    // wrap, sort, list, transfer history
+  bool needs_rebuild() const;
+  void compute_forces(bool commit = true);  // false: no history advance (re-evaluation)
+  void half_kick(bool measure_energy);
+  void drift();
+  void measure_kinetic_energy();
+  void step();
+  void permute(const std::vector<std::uint32_t>& order);
+  double pair_mu(std::size_t i, std::size_t j) const;
+  void fill_pair_constants(std::size_t i, std::size_t j, PairState& s) const;
+};
+
+}  // namespace graincal::dem

@@ -1,0 +1,313 @@
+#include "lib/diagnosis/diagnosis.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "lib/diagnosis/log_rows.hpp"
+#include "lib/effects/registry.hpp"
+
+namespace graincal::diagnosis {
+
+namespace {
+
+using effects::ErasedLayer;
+using effects::ErasedModel;
+using effects::kMaxParameters;
+using effects::Layer;
+using effects::Row;
+using effects::RowKind;
+
+std::string fmt(double v, int precision = 4) {
+  std::ostringstream s;
+  s.precision(precision);
+  s << v;
+  return s.str();
+}
+
+struct Stack {
+  std::shared_ptr<const Layer> layer;
+  std::vector<fit::FitParameterSpec> specs;
+  std::vector<std::string> effects;
+};
+
+struct Evaluated {
+  fit::FitSummary summary;
+  std::vector<double> values;  // used parameters, physical
+};
+
+Evaluated solve(const Stack& stack, const PreparedLog& prep, const fit::FitOptions& options) {
+  std::vector<fit::FitParameterSpec> specs = stack.specs;
+  const std::size_t used = specs.size();
+  for (std::size_t i = used; i < std::size_t(kMaxParameters); ++i)
+    specs.push_back({"unused_" + std::to_string(i), "", 0.0, -1.0, 1.0, 1.0, true});
+  ErasedModel model{ErasedLayer{stack.layer}, prep.data};
+  fit::FitProblem<ErasedModel> problem(model, specs, prep.samples);
+  Evaluated e;
+  e.summary = problem.solve(options);
+  e.summary.parameters.resize(used);
+  for (const auto& p : e.summary.parameters) e.values.push_back(p.value);
+  // Drop the padding from the message ("at a bound" can only name used ones: they are fixed).
+  return e;
+}
+
+// Model prediction at row k with values p (double).
+double predict(const Stack& stack, const PreparedLog& prep, const std::vector<double>& values, std::size_t k,
+               double x_shift = 0) {
+  double p[kMaxParameters] = {};
+  for (std::size_t i = 0; i < values.size(); ++i) p[i] = values[i];
+  const Row& r = prep.data->rows[k];
+  const effects::Point<double> q{r.x + x_shift, r.carried + x_shift, 0.0, 0.0, &r, prep.data.get()};
+  return stack.layer->eval(p, q);
+}
+
+// Residuals in force units: displacement residuals × the model's tangent stiffness.
+std::vector<double> force_residuals(const Stack& stack, const PreparedLog& prep, const Evaluated& e) {
+  std::vector<double> out(prep.samples.size());
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    const double r = e.summary.residuals[k];
+    const Row& row = prep.data->rows[k];
+    if (row.kind != RowKind::contact) {
+      out[k] = r;
+      continue;
+    }
+    const double h = std::max(1e-4, 1e-3 * std::abs(row.x));
+    const double slope = (predict(stack, prep, e.values, k, h) - predict(stack, prep, e.values, k, -h)) / (2 * h);
+    out[k] = slope > 0 ? r / slope : 0.0;
+  }
+  return out;
+}
+
+double rms(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x * x;
+  return v.empty() ? 0 : std::sqrt(s / double(v.size()));
+}
+
+// Collapse consecutive rows of one kind that read the same quantised force.
+ResidualVerdict verdict_of(const PreparedLog& prep, const Evaluated& e, const std::vector<double>& rF,
+                           const ResidualTestSettings& settings) {
+  std::vector<double> z, r, force, time;
+  const auto& rows = prep.data->rows;
+  std::size_t k = 0;
+  while (k < rows.size()) {
+    std::size_t j = k + 1;
+    const double key = prep.tangential ? rows[k].y : rows[k].x;
+    while (j < rows.size() && rows[j].kind == rows[k].kind && (prep.tangential ? rows[j].y : rows[j].x) == key &&
+           rows[j].leg == rows[k].leg && rows[j].log_row == rows[j - 1].log_row + 1)
+      ++j;
+    double sz = 0, sr = 0, sf = 0, st = 0;
+    for (std::size_t i = k; i < j; ++i) {
+      sz += e.summary.residuals[i] / prep.samples[i].sigma;
+      sr += rF[i];
+      sf += prep.tangential ? rows[i].x : rows[i].x;
+      st += rows[i].t;
+    }
+    const double n = double(j - k);
+    z.push_back(sz / std::sqrt(n));
+    r.push_back(sr / n);
+    force.push_back(sf / n);
+    time.push_back(st / n);
+    k = j;
+  }
+  return test_residuals(z, r, force, time, settings);
+}
+
+std::string where_of(const ResidualVerdict& v, bool tangential) {
+  std::ostringstream s;
+  const char* xname = tangential ? "tangential displacement" : "force";
+  const char* xunit = tangential ? " m" : " N";
+  auto worst = [](const std::vector<BinMean>& bins) {
+    const BinMean* w = nullptr;
+    for (const auto& b : bins)
+      if (!w || std::abs(b.mean_z) > std::abs(w->mean_z)) w = &b;
+    return w;
+  };
+  bool any = false;
+  for (const auto& t : v.tests) {
+    if (t.p_value * double(v.tests.size()) > 0.01) continue;
+    if (any) s << "; ";
+    any = true;
+    if (t.name == "trend_force") {
+      if (const BinMean* b = worst(v.force_bins))
+        s << "trend in " << xname << ": largest mean residual " << fmt(b->mean_r) << " N (" << fmt(b->mean_z, 3)
+          << " sigma) for " << xname << " " << fmt(b->lo) << ".." << fmt(b->hi) << xunit;
+    } else if (t.name == "trend_time") {
+      if (const BinMean* b = worst(v.time_bins))
+        s << "trend in time: largest mean residual " << fmt(b->mean_r) << " N (" << fmt(b->mean_z, 3) << " sigma) for t "
+          << fmt(b->lo) << ".." << fmt(b->hi) << " s";
+    } else if (t.name == "spectral") {
+      s << "periodic component, period " << fmt(v.peak_period_s) << " s (" << t.detail << ")";
+    } else {
+      s << t.name << ": " << t.detail;
+    }
+    s << " [p = " << fmt(t.p_value, 3) << "]";
+  }
+  return s.str();
+}
+
+}  // namespace
+
+DiagnosisResult diagnose(const ApparatusLog& log, const DiagnosisSettings& settings) {
+  DiagnosisResult result;
+  const PreparedLog prep0 = prepare_log(log, settings.base_law);
+  result.base_law = prep0.base_law;
+  result.base_includes = prep0.base_includes;
+  result.test = prep0.tangential ? "tangential" : "normal";
+  result.residual_unit = prep0.tangential ? "N" : "m";
+  const double k = 5.0;
+  result.white_rule = "white = every one of the 5 residual tests (runs, ljung_box, trend_force, trend_time, spectral) "
+                      "has p > " + fmt(settings.tests.alpha / k) + " (alpha " + fmt(settings.tests.alpha) +
+                      " Bonferroni-corrected over 5 tests); p-value reported = min(1, 5 min p)";
+  if (!prep0.message.empty()) {
+    result.message = prep0.message;
+    return result;
+  }
+  PreparedLog prep = prep0;
+  Stack stack{prep.base_layer, prep.base_specs, {}};
+
+  // Base fit, reweight with its slopes, refit: the weights are then held for every model.
+  Evaluated current = solve(stack, prep, settings.fit);
+  for (std::size_t i = 0; i < stack.specs.size(); ++i) stack.specs[i].initial = current.values[i];
+  for (std::size_t j = 0; j < prep.samples.size(); ++j) {
+    const Row& r = prep.data->rows[j];
+    const double h = r.kind == RowKind::shear ? 1e-9 : std::max(1e-4, 1e-3 * std::abs(r.x));
+    if (r.kind == RowKind::free) continue;
+    const double slope = (predict(stack, prep, current.values, j, h) - predict(stack, prep, current.values, j, -h)) / (2 * h);
+    const double sx = r.kind == RowKind::shear ? prep.data->disp_sigma_m : prep.data->force_sigma_N;
+    const double sy = r.kind == RowKind::shear ? prep.data->force_sigma_N : prep.data->disp_sigma_m;
+    prep.samples[j].sigma = std::sqrt(sy * sy + slope * slope * sx * sx);
+  }
+  current = solve(stack, prep, settings.fit);
+  for (std::size_t i = 0; i < stack.specs.size(); ++i) stack.specs[i].initial = current.values[i];
+
+  const auto residual_N = [&](const Stack& s, const Evaluated& e) { return force_residuals(s, prep, e); };
+  std::vector<double> rF = residual_N(stack, current);
+  DiagnosisStep base;
+  base.fit = current.summary;
+  base.verdict = verdict_of(prep, current, rF, settings.tests);
+  base.rmse_N = rms(rF);
+  result.steps.push_back(base);
+  result.before = current.summary;
+  result.residual_before_N = rF;
+  for (const Row& r : prep.data->rows) result.time_s.push_back(r.t), result.force_N.push_back(r.kind == RowKind::shear ? r.y : r.x);
+
+  // Candidate effects.
+  std::vector<const effects::EffectEntry*> pool;
+  const auto kind = prep.tangential ? effects::EffectKind::tangential : effects::EffectKind::normal;
+  if (!settings.candidates.empty()) {
+    for (const auto& name : settings.candidates) pool.push_back(&effects::find_effect(name));
+  } else {
+    for (const auto& e : effects::effect_registry())
+      if (e.kind == kind) pool.push_back(&e);
+  }
+  pool.erase(std::remove_if(pool.begin(), pool.end(),
+                            [&](const effects::EffectEntry* e) {
+                              return e->kind != kind || std::find(prep.base_includes.begin(), prep.base_includes.end(),
+                                                                  e->name) != prep.base_includes.end();
+                            }),
+             pool.end());
+
+  while (int(stack.effects.size()) < settings.max_effects && !pool.empty()) {
+    struct Best {
+      std::size_t index = 0;
+      Stack stack;
+      Evaluated eval;
+      double delta_bic = -1e300;
+      bool found = false;
+    } best;
+    std::vector<CandidateTrial> trials;
+    for (std::size_t c = 0; c < pool.size(); ++c) {
+      CandidateTrial trial;
+      trial.effect = pool[c]->name;
+      effects::EffectInstance inst = pool[c]->factory(stack.layer, *prep.data);
+      if (!inst.not_applicable.empty()) {
+        trial.rejected_because = "not applicable: " + inst.not_applicable;
+        trials.push_back(trial);
+        continue;
+      }
+      if (int(stack.specs.size() + inst.parameters.size()) > kMaxParameters) {
+        trial.rejected_because = "stack would exceed " + std::to_string(kMaxParameters) + " parameters";
+        trials.push_back(trial);
+        continue;
+      }
+      Stack cand{inst.layer, stack.specs, stack.effects};
+      for (const auto& ep : inst.parameters)
+        cand.specs.push_back({ep.name, ep.unit, ep.initial, ep.lower, ep.upper, ep.scale, false});
+      cand.effects.push_back(pool[c]->name);
+      Evaluated e = solve(cand, prep, settings.fit);
+      trial.bic = e.summary.goodness.bic;
+      trial.delta_bic = current.summary.goodness.bic - e.summary.goodness.bic;
+      const std::size_t own0 = stack.specs.size();
+      std::string why;
+      for (std::size_t i = own0; i < cand.specs.size(); ++i) {
+        const auto& fp = e.summary.parameters[i];
+        trial.own_parameters.push_back(fp);
+        const auto& ep = inst.parameters[i - own0];
+        if (fp.at_bound && why.empty()) why = fp.name + " on its fit bound (not a finding)";
+        const double a = std::abs(fp.value);
+        if (why.empty() && (a < ep.plausible_low || a > ep.plausible_high))
+          why = fp.name + " = " + fmt(fp.value) + " " + fp.unit + " outside the plausible " + fmt(ep.plausible_low) +
+                ".." + fmt(ep.plausible_high) + " (" + ep.why + ")";
+      }
+      // Correlation of the new parameters with every other free one.
+      const auto& names = e.summary.correlation_names;
+      const auto& C = e.summary.correlation;
+      double rho = 0;
+      for (std::size_t a = 0; a < names.size(); ++a) {
+        bool own = false;
+        for (std::size_t i = own0; i < cand.specs.size(); ++i) own = own || names[a] == cand.specs[i].name;
+        if (!own) continue;
+        for (std::size_t b = 0; b < names.size(); ++b)
+          if (b != a && std::isfinite(C(a, b))) rho = std::max(rho, std::abs(C(a, b)));
+      }
+      trial.max_correlation = rho;
+      if (!e.summary.converged && why.empty()) why = "fit did not converge: " + e.summary.message;
+      if (C.size() == 0 && why.empty()) why = "covariance not available (not identifiable)";
+      if (why.empty() && rho >= settings.max_correlation)
+        why = "not identifiable: |correlation| " + fmt(rho) + " >= " + fmt(settings.max_correlation);
+      if (why.empty() && !(trial.delta_bic > settings.delta_bic_threshold))
+        why = "delta BIC " + fmt(trial.delta_bic) + " <= " + fmt(settings.delta_bic_threshold);
+      trial.rejected_because = why;
+      trial.admissible = why.empty();
+      if (trial.admissible && trial.delta_bic > best.delta_bic) {
+        best.found = true;
+        best.index = c;
+        best.stack = cand;
+        best.eval = e;
+        best.delta_bic = trial.delta_bic;
+      }
+      trials.push_back(trial);
+    }
+    result.steps.back().trials = trials;
+    if (!best.found) break;
+    stack = best.stack;
+    for (std::size_t i = 0; i < stack.specs.size(); ++i) stack.specs[i].initial = best.eval.values[i];
+    current = best.eval;
+    rF = residual_N(stack, current);
+    DiagnosisStep step;
+    step.effect_added = pool[best.index]->name;
+    step.fit = current.summary;
+    step.verdict = verdict_of(prep, current, rF, settings.tests);
+    step.delta_bic = best.delta_bic;
+    step.rmse_N = rms(rF);
+    result.steps.push_back(step);
+    result.effects_found.push_back(step.effect_added);
+    pool.erase(pool.begin() + std::ptrdiff_t(best.index));
+  }
+
+  result.after = current.summary;
+  result.residual_after_N = rF;
+  const double Fmax = std::max(prep.data->max_force_N, 1e-12);
+  result.error_before = {result.steps.front().rmse_N, 100.0 * result.steps.front().rmse_N / Fmax};
+  result.error_after = {result.steps.back().rmse_N, 100.0 * result.steps.back().rmse_N / Fmax};
+  const ResidualVerdict& final_v = result.steps.back().verdict;
+  result.unexplained_structure = !final_v.white;
+  if (result.unexplained_structure)
+    result.unexplained_where = "no registered effect explains it: " + where_of(final_v, prep.tangential);
+  result.usable = true;
+  return result;
+}
+
+}  // namespace graincal::diagnosis

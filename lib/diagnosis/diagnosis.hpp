@@ -1,0 +1,86 @@
+#pragma once
+// The diagnosis search: from a base law's fit of the whole log to the apparatus effects
+// its residual calls for.
+//   1. fit the base law (Ceres, lib/fit/fit_problem.hpp) and test its residual
+//      (lib/diagnosis/residual_tests.hpp);
+//   2. for every registered effect of the log's kind (lib/effects/registry.hpp) not yet in
+//      the stack, fit stack+effect and judge it:
+//        - applicable (the data can identify it: holds for creep, approach for force_offset…)
+//        - converged; its own parameters not on a fit bound (a bound is not a finding)
+//        - identifiable: |correlation| of its parameters with every other < 0.99
+//        - plausible: |value| within the magnitude a real bench could have (effect header)
+//        - ΔBIC = BIC(stack) − BIC(stack+effect) > 10 (Kass & Raftery 1995: "very strong")
+//   3. accept the admissible one with the largest ΔBIC; repeat from 2 until none is.
+//      The search does not stop at a white residual: an effect absorbed by correlated
+//      parameters can leave the residual white and the parameters biased; ΔBIC > 10
+//      still asks for the effect to pay for itself.
+//   4. verdict on the final residual: white, or "unexplained structure", located in force
+//      and time (the bin with the largest mean residual) and sized, plus a spectral peak.
+// Residuals are tested after collapsing runs of consecutive rows that read the same
+// quantised force (0.02 N steps): their quantisation error is a sawtooth in force, not
+// noise; the run mean (scaled by √n) is.
+#include <string>
+#include <vector>
+
+#include "data_formats/log/apparatus_log.hpp"
+#include "lib/diagnosis/residual_tests.hpp"
+#include "lib/fit/fit_summary.hpp"
+
+namespace graincal::diagnosis {
+
+struct DiagnosisSettings {
+  std::string base_law;  // "" = by test kind (hertz_plastic_offset / mindlin_deresiewicz)
+  double delta_bic_threshold = 10.0;
+  double max_correlation = 0.99;
+  int max_effects = 4;
+  std::vector<std::string> candidates;  // empty: every registered effect of the log's kind
+  ResidualTestSettings tests;
+  fit::FitOptions fit;
+};
+
+struct CandidateTrial {
+  std::string effect;
+  bool admissible = false;
+  std::string rejected_because;  // empty when admissible
+  double bic = 0, delta_bic = 0;
+  double max_correlation = 0;
+  std::vector<fit::FittedParameter> own_parameters;
+};
+
+struct DiagnosisStep {
+  std::string effect_added;  // "" for the base fit
+  fit::FitSummary fit;       // the whole stack after this step
+  ResidualVerdict verdict;
+  double delta_bic = 0;      // against the previous step
+  double rmse_N = 0;
+  std::vector<CandidateTrial> trials;  // the candidates tried after this step
+};
+
+struct ErrorMeasure {
+  double rmse_N = 0;           // RMS force error over the rows used (displacement residuals × tangent stiffness)
+  double rmse_pct_of_max = 0;  // of the largest force of the log
+};
+
+struct DiagnosisResult {
+  std::string test;  // normal | tangential
+  std::string base_law;
+  std::vector<std::string> base_includes;
+  bool usable = false;
+  std::string message;
+  std::vector<DiagnosisStep> steps;
+  std::vector<std::string> effects_found;
+  bool unexplained_structure = false;
+  std::string unexplained_where;
+  ErrorMeasure error_before, error_after;
+  fit::FitSummary before, after;
+  std::string white_rule;
+  // per data row, for plots: time, the force, residual in force units before / after
+  std::vector<double> time_s, force_N, residual_before_N, residual_after_N;
+  std::string residual_unit;  // of the fit residuals (m for normal, N for tangential)
+};
+
+// Never throws for data it cannot diagnose (usable = false, message says why); throws
+// std::invalid_argument for missing geometry, an unknown base law or effect.
+DiagnosisResult diagnose(const ApparatusLog& log, const DiagnosisSettings& settings = {});
+
+}  // namespace graincal::diagnosis

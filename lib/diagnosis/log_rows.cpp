@@ -1,0 +1,231 @@
+#include "lib/diagnosis/log_rows.hpp"
+
+#include <gsl/gsl_fit.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "data_formats/log/phase_segmentation.hpp"
+#include "lib/effects/asperity_layer.hpp"
+#include "lib/effects/normal_base.hpp"
+#include "lib/effects/tangential_base.hpp"
+#include "lib/fit/log_access.hpp"
+#include "lib/fit/noise_floor.hpp"
+#include "lib/fit/tangential_fit.hpp"
+#include "lib/laws/hertz_plastic_offset.hpp"
+#include "lib/laws/mindlin_deresiewicz.hpp"
+
+namespace graincal::diagnosis {
+
+namespace {
+
+using effects::Row;
+using effects::RowKind;
+
+PreparedLog prepare_normal(const ApparatusLog& log, const std::string& base_law) {
+  PreparedLog out;
+  out.base_law = base_law;
+  auto data = std::make_shared<effects::Data>();
+  const double res_F = fit::metadata_number(log, "force_resolution_N").value_or(0.02);
+  const double res_d = fit::metadata_number(log, "disp_resolution_um").value_or(0.01) * 1e-6;
+  const ContactGeometry geometry = fit::geometry_of(log);
+  const auto phases = fit::phases_of(log, res_F, res_d);
+  const auto& F = log.normal_force_N;
+  const auto& D = log.normal_disp_m;
+  const auto& t = log.time_s;
+  const auto load = std::find_if(phases.begin(), phases.end(), [](const Phase& p) { return p.kind == PhaseKind::load; });
+  if (load == phases.end()) {
+    out.message = "no loading branch in this log: nothing to diagnose";
+    return out;
+  }
+  std::size_t ab = load->begin, ae = load->begin;
+  for (auto it = phases.begin(); it != load; ++it)
+    if (it->kind == PhaseKind::approach) ab = std::min(ab, it->begin), ae = std::max(ae, it->end);
+  const fit::NoiseFloor noise = fit::estimate_noise_floor(t, D, F, ab, ae, res_F, res_d);
+  if (noise.rows < 10) {
+    out.message = "only " + std::to_string(noise.rows) + " approach rows: noise floor and load-cell zero not seen";
+    return out;
+  }
+  const double Fb = noise.baseline_force_N;
+  const double threshold = 3.0 * noise.force_sigma_N;
+  const double F_lo = std::max(2.0 * res_F, threshold);
+  std::size_t contact = log.rows();
+  for (std::size_t i = ab; i + 5 <= log.rows(); ++i) {
+    bool above = true;
+    for (std::size_t j = i; j < i + 5 && above; ++j) above = F[j] - Fb > threshold;
+    if (above) { contact = i; break; }
+  }
+  if (contact >= log.rows()) {
+    out.message = "force never leaves the noise floor: no contact";
+    return out;
+  }
+  const auto kinds = phase_kind_per_row(phases, log.rows());
+  double carried = -1e300;
+  for (std::size_t i = ab; i < log.rows(); ++i) {
+    if (i >= contact) carried = std::max(carried, F[i]);
+    Row r;
+    r.t = t[i];
+    r.log_row = i;
+    if (i < contact && kinds[i] == PhaseKind::approach && i + 10 < contact) {
+      r.kind = RowKind::free;
+      r.x = F[i];
+      r.y = F[i];
+    } else if (i >= contact && F[i] - Fb >= F_lo &&
+               (kinds[i] == PhaseKind::load || kinds[i] == PhaseKind::hold || kinds[i] == PhaseKind::unload)) {
+      r.kind = RowKind::contact;
+      r.x = F[i];
+      r.y = D[i];
+      r.carried = carried;
+      data->max_force_N = std::max(data->max_force_N, F[i] - Fb);
+    } else {
+      continue;
+    }
+    data->rows.push_back(r);
+  }
+  for (const Phase& p : phases)
+    if (p.kind == PhaseKind::hold && p.end > p.begin + 2) data->holds.push_back({t[p.begin], t[p.end - 1]});
+  data->duration_s = t.back() - t.front();
+  data->force_sigma_N = noise.force_sigma_N;
+  data->disp_sigma_m = noise.disp_sigma_m;
+
+  // Starting values: F^{2/3} linear in δ on the upper half of the first loading branch.
+  std::vector<double> xs, ys;
+  for (std::size_t i = load->begin; i < load->end; ++i)
+    if (F[i] - Fb >= 0.5 * data->max_force_N) xs.push_back(D[i]), ys.push_back(std::cbrt((F[i] - Fb) * (F[i] - Fb)));
+  double E0 = 5e10, origin = D[contact];
+  if (xs.size() >= 3) {
+    double c0, c1, c00, c01, c11, ss;
+    gsl_fit_linear(xs.data(), 1, ys.data(), 1, xs.size(), &c0, &c1, &c00, &c01, &c11, &ss);
+    if (c1 > 0) {
+      const double E_star = 3.0 * std::pow(c1, 1.5) / (4.0 * std::sqrt(geometry.R_star()));
+      E0 = 2.0 * (1.0 - geometry.nu * geometry.nu) * E_star;
+      origin = -c0 / c1;
+    }
+  }
+  effects::HertzBase hertz{geometry.nu, geometry.R_star()};
+  const auto& desc = laws::hertz_plastic_offset_parameters();
+  out.base_specs = {{"E_Pa", "Pa", std::clamp(E0, 2e8, 1e12), desc[0].lower, desc[0].upper, 1e9, false}};
+  if (base_law == "hertz") {
+    out.base_layer = effects::erase(hertz);
+    out.base_specs.push_back({"contact_disp_m", "m", origin, -3e-3, 3e-3, 1e-6, false});
+  } else {
+    out.base_layer = effects::erase(effects::AsperityLayer<effects::HertzBase>{hertz});
+    const double d0 = std::clamp(origin - D[contact], 1e-8, 5e-6);
+    out.base_specs.push_back({"contact_disp_m", "m", D[contact], -3e-3, 3e-3, 1e-6, false});
+    out.base_specs.push_back({"plastic_offset_m", "m", d0, desc[1].lower, desc[1].upper, 1e-6, false});
+    out.base_specs.push_back({"soft_start_force_N", "N", 0.05 * data->max_force_N, 1e-4,
+                              std::max(data->max_force_N, 1e-3), 1.0, false});
+    out.base_includes = {"asperity_layer"};
+  }
+  // First weights: Hertz slope at E0.
+  const double E_star0 = effective_modulus(out.base_specs[0].initial, geometry.nu);
+  for (std::size_t k = 0; k < data->rows.size(); ++k) {
+    const Row& r = data->rows[k];
+    fit::Sample s;
+    s.x = r.x;
+    s.y = r.y;
+    s.t = r.t;
+    s.group = int(k);
+    if (r.kind == RowKind::free) {
+      s.sigma = noise.force_sigma_N;
+    } else {
+      const double f = std::max(r.x - Fb, F_lo);
+      const double c = 2.0 / 3.0 * laws::hertz_overlap_at_force(f, E_star0, geometry.R_star()) / f;
+      s.sigma = std::sqrt(noise.disp_sigma_m * noise.disp_sigma_m + c * c * noise.force_sigma_N * noise.force_sigma_N);
+    }
+    out.samples.push_back(s);
+  }
+  out.data = data;
+  return out;
+}
+
+PreparedLog prepare_tangential(const ApparatusLog& log, const std::string& base_law) {
+  PreparedLog out;
+  out.base_law = base_law;
+  out.tangential = true;
+  fit::TangentialFitSettings settings;
+  if (auto v = fit::metadata_number(log, "force_resolution_N")) settings.force_resolution_N = *v;
+  if (auto v = fit::metadata_number(log, "disp_resolution_um")) settings.disp_resolution_m = *v * 1e-6;
+  double sT = 0, sd = 0;
+  const auto legs = fit::extract_shear_legs(log, settings, &sT, &sd);
+  if (legs.empty()) {
+    out.message = "no shear legs in this log: nothing to diagnose";
+    return out;
+  }
+  auto data = std::make_shared<effects::Data>();
+  data->force_sigma_N = sT;
+  data->disp_sigma_m = sd;
+  double mu0 = 0, N0 = 0;
+  for (const auto& leg : legs) {
+    effects::LegInfo info;
+    info.origin_disp_m = leg.origin_disp_m;
+    info.origin_force_N = leg.origin_force_N;
+    info.normal_force_N = leg.normal_force_N;
+    info.direction = leg.direction;
+    info.virgin = leg.virgin;
+    info.origin_moving = !leg.virgin || leg.begin < 10;  // rest rows before the first leg: sled idle
+    info.travel_m = leg.samples.empty() ? 0 : std::abs(leg.samples.back().x - leg.origin_disp_m);
+    const int li = int(data->legs.size());
+    data->legs.push_back(info);
+    for (const auto& s : leg.samples) {
+      Row r;
+      r.kind = RowKind::shear;
+      r.t = s.t;
+      r.x = s.x;
+      r.y = s.y;
+      r.leg = li;
+      r.log_row = leg.begin + std::size_t(&s - leg.samples.data());
+      data->rows.push_back(r);
+      data->max_force_N = std::max(data->max_force_N, std::abs(s.y));
+    }
+    const auto& last = leg.samples.back();
+    mu0 += (leg.virgin ? std::abs(last.y) : 0.5 * std::abs(last.y - leg.origin_force_N)) / leg.normal_force_N;
+    N0 += leg.normal_force_N;
+  }
+  mu0 /= double(legs.size());
+  N0 /= double(legs.size());
+  data->duration_s = log.time_s.back() - log.time_s.front();
+  // δ_slip start: force reaching 60 % of μN on the first leg ≈ 0.45 δ_slip... use the
+  // initial slope over the first rows instead: k_t0 = 3μN/(2δ_slip).
+  double ds0 = 2e-6;
+  {
+    const auto& s = legs.front().samples;
+    std::vector<double> x, y;
+    for (const auto& p : s)
+      if (std::abs(p.y - legs.front().origin_force_N) < 0.4 * mu0 * N0) x.push_back(p.x), y.push_back(p.y);
+    if (x.size() >= 3) {
+      double c0, c1, c00, c01, c11, ss;
+      gsl_fit_linear(x.data(), 1, y.data(), 1, x.size(), &c0, &c1, &c00, &c01, &c11, &ss);
+      if (std::abs(c1) > 0) ds0 = std::clamp(3 * mu0 * N0 / (2 * std::abs(c1)), 2e-9, 5e-4);
+    }
+  }
+  const auto& desc = laws::mindlin_deresiewicz_parameters();
+  out.base_specs = {{"mu", "1", std::clamp(mu0, 2e-3, 2.9), desc[0].lower, desc[0].upper, 0.1, false},
+                    {"delta_slip_m", "m", ds0, desc[1].lower, desc[1].upper, 1e-6, false}};
+  out.base_layer = effects::erase(effects::MindlinBase{});
+  for (std::size_t k = 0; k < data->rows.size(); ++k) {
+    fit::Sample s;
+    s.x = data->rows[k].x;
+    s.y = data->rows[k].y;
+    s.t = data->rows[k].t;
+    s.sigma = sT;
+    s.group = int(k);
+    out.samples.push_back(s);
+  }
+  out.data = data;
+  return out;
+}
+
+}  // namespace
+
+PreparedLog prepare_log(const ApparatusLog& log, const std::string& base_law_in) {
+  std::string base = base_law_in;
+  if (base.empty()) base = log.test == TestKind::tangential ? "mindlin_deresiewicz" : "hertz_plastic_offset";
+  if (base == "hertz" || base == "hertz_plastic_offset") return prepare_normal(log, base);
+  if (base == "mindlin_deresiewicz") return prepare_tangential(log, base);
+  throw std::invalid_argument("diagnosis: unknown base law '" + base +
+                              "'; known: hertz, hertz_plastic_offset, mindlin_deresiewicz");
+}
+
+}  // namespace graincal::diagnosis

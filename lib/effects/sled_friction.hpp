@@ -1,0 +1,41 @@
+#pragma once
+// sled_friction — the tangential sled's bearings resist its motion with a constant force
+// that flips with the shearing direction; the load cell reads it with the contact force:
+//   shear rows:  T_measured = T_contact + s·direction
+// A leg's origin reading carries it too when the sled was moving there (every reversal
+// point; the first leg's origin when it has no rest rows before it).
+// Plausible: 2 mN ≤ |s| ≤ 0.5 N (linear bearings of a micro-mechanical bench: friction
+// coefficients 1e-3..1e-2 under the arm's weight, tens of mN).
+#include "lib/effects/effect_model.hpp"
+#include "lib/effects/registry.hpp"
+
+namespace graincal::effects {
+
+template <class Inner>
+struct SledFriction {
+  Inner inner;
+  static constexpr int kOwn = 1;
+  int parameter_count() const { return inner.parameter_count() + kOwn; }
+  template <class T>
+  T eval(const T* p, const Point<T>& q) const {
+    if (q.row->kind != RowKind::shear) return inner.eval(p, q);
+    const T s = p[inner.parameter_count()];
+    const auto& legs = q.data->legs;
+    const std::size_t k = static_cast<std::size_t>(q.row->leg);
+    const LegInfo& leg = legs[k];
+    Point<T> shifted = q;
+    if (!leg.virgin && k > 0) shifted.origin_force_shift = q.origin_force_shift + s * double(legs[k - 1].direction);
+    else if (leg.origin_moving) shifted.origin_force_shift = q.origin_force_shift + s * double(leg.direction);
+    return inner.eval(p, shifted) + s * double(leg.direction);
+  }
+};
+
+inline std::vector<EffectParameter> sled_friction_parameters(const Data&) {
+  return {{"sled_friction_N", "N", 0.0, -2.0, 2.0, 0.01, 2e-3, 0.5, "bearing friction of the tangential sled"}};
+}
+
+inline EffectInstance make_sled_friction(std::shared_ptr<const Layer> inner, const Data& data) {
+  return {erase(SledFriction<ErasedLayer>{ErasedLayer{std::move(inner)}}), sled_friction_parameters(data), {}};
+}
+
+}  // namespace graincal::effects

@@ -1,0 +1,55 @@
+#include "lib/fit/fit_problem.hpp"
+
+namespace graincal::fit {
+
+void fill_uncertainty(FitSummary& summary, const std::vector<int>& free_index, const Eigen::MatrixXd& covariance,
+                      const std::vector<FitParameterSpec>& specs, double dof) {
+  const double t = t_quantile_975(dof);
+  const std::size_t p = free_index.size();
+  summary.correlation_names.clear();
+  summary.correlation = Eigen::MatrixXd::Identity(p, p);
+  for (std::size_t a = 0; a < p; ++a) {
+    auto& fp = summary.parameters[free_index[a]];
+    const auto& spec = specs[free_index[a]];
+    fp.std_error = std::sqrt(std::max(0.0, covariance(a, a)));
+    fp.ci95_low = fp.value - t * fp.std_error;
+    fp.ci95_high = fp.value + t * fp.std_error;
+    const double span = spec.upper - spec.lower;
+    fp.at_bound = std::abs(fp.value - spec.lower) <= 1e-7 * span || std::abs(fp.value - spec.upper) <= 1e-7 * span;
+    summary.correlation_names.push_back(fp.name);
+    for (std::size_t b = 0; b < p; ++b) {
+      const double d = std::sqrt(covariance(a, a) * covariance(b, b));
+      summary.correlation(a, b) = d > 0 ? covariance(a, b) / d : (a == b ? 1.0 : 0.0);
+    }
+  }
+}
+
+void add_derived_parameter(FitSummary& summary, const std::string& name, const std::string& unit, double value,
+                           const Eigen::VectorXd& gradient_free, const Eigen::MatrixXd& covariance, double dof) {
+  FittedParameter fp;
+  fp.name = name;
+  fp.unit = unit;
+  fp.value = value;
+  fp.derived = true;
+  const double var = gradient_free.dot(covariance * gradient_free);
+  fp.std_error = std::isfinite(var) ? std::sqrt(std::max(0.0, var)) : std::nan("");
+  const double t = t_quantile_975(dof);
+  fp.ci95_low = value - t * fp.std_error;
+  fp.ci95_high = value + t * fp.std_error;
+  // correlation of the derived parameter with the free ones
+  const std::size_t p = summary.correlation.rows();
+  if (p == static_cast<std::size_t>(gradient_free.size()) && std::isfinite(var) && var > 0) {
+    Eigen::MatrixXd c = Eigen::MatrixXd::Identity(p + 1, p + 1);
+    c.topLeftCorner(p, p) = summary.correlation;
+    const Eigen::VectorXd cross = covariance * gradient_free;
+    for (std::size_t a = 0; a < p; ++a) {
+      const double r = cross(a) / std::sqrt(covariance(a, a) * var);
+      c(a, p) = c(p, a) = r;
+    }
+    summary.correlation = c;
+    summary.correlation_names.push_back(name);
+  }
+  summary.parameters.push_back(fp);
+}
+
+}  // namespace graincal::fit

@@ -1,0 +1,236 @@
+#pragma once
+// A bounded, weighted least-squares fit of a model to samples with Ceres (autodiff), and
+// its uncertainty from ceres::Covariance rescaled by s² = 2·cost/(N − p).
+//
+// A Model is a small functor, templated on the scalar so Ceres' Jets flow through the
+// same lib/laws kernels the DEM core uses:
+//   struct MyModel {
+//     static constexpr int kParameters = 3;
+//     template <class T> T operator()(const T* p, const Sample& s) const;  // predicted y
+//   };
+// p holds the parameters in PHYSICAL units (E_Pa, m, ...), in the order of the specs;
+// internally the solver works on p/scale so the problem is well conditioned.
+// Residual of a sample: (y − model(p, s)) / σ_s. A diagnosis "effect" wraps a base model
+// in another Model with more parameters and reuses FitProblem unchanged.
+#include <ceres/ceres.h>
+#include <gsl/gsl_cdf.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "lib/fit/fit_summary.hpp"
+
+namespace graincal::fit {
+
+struct Sample {
+  double x = 0;      // independent variable (force for normal fits, displacement for shear)
+  double y = 0;      // observed value
+  double sigma = 1;  // its standard deviation (weight 1/σ)
+  double t = 0;      // time, for effects such as drift
+  int group = 0;     // e.g. shear leg index, for models with per-group constants
+};
+
+struct FitParameterSpec {
+  std::string name, unit;
+  double initial = 0, lower = 0, upper = 0;
+  double scale = 1;  // typical magnitude
+  bool fixed = false;
+};
+
+enum class RobustLoss { none, huber, cauchy };
+
+struct FitOptions {
+  RobustLoss loss = RobustLoss::none;
+  double loss_scale = 3.0;  // in units of σ (residuals are already divided by σ)
+  int max_iterations = 200;
+  // Neighbouring residuals of a quantised sensor are not independent (a slowly varying
+  // signal reads the same step for many rows). When on, the covariance is inflated by
+  // (1 + ρ)/(1 − ρ), ρ > 0 the lag-1 autocorrelation of the weighted residuals in sample
+  // order (the AR(1) effective-sample-size correction, N_eff = N (1 − ρ)/(1 + ρ)).
+  bool autocorrelation_correction = true;
+};
+
+// Two-sided 95 % Student-t quantile for `dof` degrees of freedom.
+inline double t_quantile_975(double dof) { return dof > 0 ? gsl_cdf_tdist_Pinv(0.975, dof) : std::nan(""); }
+
+// Fills std_error/ci95/at_bound/correlation from a covariance of the free parameters
+// (physical units) already rescaled by s². Defined in fit_problem.cpp.
+void fill_uncertainty(FitSummary& summary, const std::vector<int>& free_index, const Eigen::MatrixXd& covariance,
+                      const std::vector<FitParameterSpec>& specs, double dof);
+
+// Appends a derived parameter g(p) with its delta-method standard error
+// var g = ∇gᵀ C ∇g, C the covariance of the free parameters (same order as free_index).
+void add_derived_parameter(FitSummary& summary, const std::string& name, const std::string& unit, double value,
+                           const Eigen::VectorXd& gradient_free, const Eigen::MatrixXd& covariance, double dof);
+
+template <class Model>
+class FitProblem {
+ public:
+  static constexpr int kP = Model::kParameters;
+
+  FitProblem(Model model, std::vector<FitParameterSpec> specs, std::vector<Sample> samples)
+      : model_(std::move(model)), specs_(std::move(specs)), samples_(std::move(samples)) {}
+
+  const std::vector<Sample>& samples() const { return samples_; }
+  std::vector<Sample>& samples() { return samples_; }
+  const std::vector<FitParameterSpec>& specs() const { return specs_; }
+  const Model& model() const { return model_; }
+
+  // Solves, then computes the covariance. The summary's parameters are in spec order;
+  // `covariance_out` (if given) receives the s²-rescaled covariance of the free ones.
+  FitSummary solve(const FitOptions& options, Eigen::MatrixXd* covariance_out = nullptr,
+                   std::vector<int>* free_index_out = nullptr) const {
+    FitSummary summary;
+    std::array<double, kP> z{};
+    for (int i = 0; i < kP; ++i) z[i] = clamp_initial(i) / specs_[i].scale;
+
+    ceres::Problem::Options problem_options;
+    problem_options.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+    ceres::Problem problem(problem_options);
+    for (const Sample& s : samples_) {
+      ceres::LossFunction* loss = nullptr;
+      if (options.loss == RobustLoss::huber) loss = new ceres::HuberLoss(options.loss_scale);
+      if (options.loss == RobustLoss::cauchy) loss = new ceres::CauchyLoss(options.loss_scale);
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Residual, 1, kP>(new Residual(this, s)), loss,
+                               z.data());
+    }
+    std::vector<int> fixed, free_index;
+    for (int i = 0; i < kP; ++i) (specs_[i].fixed ? fixed : free_index).push_back(i);
+    if (!fixed.empty()) problem.SetManifold(z.data(), new ceres::SubsetManifold(kP, fixed));
+    for (int i = 0; i < kP; ++i) {
+      if (specs_[i].fixed) continue;
+      problem.SetParameterLowerBound(z.data(), i, specs_[i].lower / specs_[i].scale);
+      problem.SetParameterUpperBound(z.data(), i, specs_[i].upper / specs_[i].scale);
+    }
+
+    ceres::Solver::Options solver_options;
+    solver_options.linear_solver_type = ceres::DENSE_QR;
+    solver_options.max_num_iterations = options.max_iterations;
+    solver_options.function_tolerance = 1e-12;
+    solver_options.gradient_tolerance = 1e-14;
+    solver_options.parameter_tolerance = 1e-12;
+    solver_options.num_threads = 1;
+    ceres::Solver::Summary solver_summary;
+    ceres::Solve(solver_options, &problem, &solver_summary);
+
+    summary.iterations = static_cast<int>(solver_summary.iterations.size());
+    summary.converged = solver_summary.termination_type == ceres::CONVERGENCE;
+    if (!summary.converged) summary.message = "solver did not converge: " + solver_summary.message;
+
+    const std::size_t n = samples_.size();
+    const std::size_t p = free_index.size();
+    double chi2 = 0, ss = 0;
+    summary.residuals.reserve(n);
+    std::array<double, kP> phys{};
+    for (int i = 0; i < kP; ++i) phys[i] = z[i] * specs_[i].scale;
+    for (const Sample& s : samples_) {
+      const double r = s.y - model_(phys.data(), s);
+      summary.residuals.push_back(r);
+      ss += r * r;
+      chi2 += (r / s.sigma) * (r / s.sigma);
+    }
+    auto& g = summary.goodness;
+    g.n_points = n;
+    g.n_parameters = p;
+    g.rss_weighted = chi2;
+    g.rmse = n ? std::sqrt(ss / double(n)) : 0;
+    const double dof = double(n) - double(p);
+    g.reduced_chi2 = dof > 0 ? chi2 / dof : std::nan("");
+    // s² from the solver's cost (robust losses included), as the brief for this fit states.
+    g.residual_scale = dof > 0 ? 2.0 * solver_summary.final_cost / dof : std::nan("");
+    {
+      double num = 0, den = 0;
+      for (std::size_t i = 0; i < n; ++i) {
+        const double wi = summary.residuals[i] / samples_[i].sigma;
+        den += wi * wi;
+        if (i + 1 < n && samples_[i + 1].group == samples_[i].group)
+          num += wi * summary.residuals[i + 1] / samples_[i + 1].sigma;
+      }
+      g.residual_lag1_autocorrelation = den > 0 ? num / den : 0.0;
+      const double rho = std::clamp(g.residual_lag1_autocorrelation, 0.0, 0.95);
+      g.variance_inflation = options.autocorrelation_correction ? (1 + rho) / (1 - rho) : 1.0;
+    }
+    g.aic = double(n) * std::log(chi2 / double(n)) + 2.0 * double(p);
+    g.bic = double(n) * std::log(chi2 / double(n)) + double(p) * std::log(double(n));
+
+    for (int i = 0; i < kP; ++i) {
+      FittedParameter fp;
+      fp.name = specs_[i].name;
+      fp.unit = specs_[i].unit;
+      fp.value = phys[i];
+      fp.fixed = specs_[i].fixed;
+      fp.std_error = fp.ci95_low = fp.ci95_high = std::nan("");
+      if (fp.fixed) fp.std_error = 0, fp.ci95_low = fp.ci95_high = fp.value;
+      summary.parameters.push_back(fp);
+    }
+
+    Eigen::MatrixXd cov = Eigen::MatrixXd::Constant(p, p, std::nan(""));
+    bool have_cov = false;
+    if (dof > 0 && p > 0) {
+      ceres::Covariance::Options cov_options;
+      cov_options.algorithm_type = ceres::DENSE_SVD;
+      cov_options.null_space_rank = 0;
+      cov_options.min_reciprocal_condition_number = 1e-14;
+      ceres::Covariance covariance(cov_options);
+      std::vector<std::pair<const double*, const double*>> blocks = {{z.data(), z.data()}};
+      if (covariance.Compute(blocks, &problem)) {
+        std::array<double, kP * kP> c{};
+        covariance.GetCovarianceBlock(z.data(), z.data(), c.data());
+        for (std::size_t a = 0; a < p; ++a)
+          for (std::size_t b = 0; b < p; ++b) {
+            const int ia = free_index[a], ib = free_index[b];
+            cov(a, b) = c[ia * kP + ib] * specs_[ia].scale * specs_[ib].scale * g.residual_scale * g.variance_inflation;
+          }
+        have_cov = cov.allFinite();
+      }
+    }
+    if (have_cov) {
+      fill_uncertainty(summary, free_index, cov, specs_, dof);
+    } else {
+      summary.message += std::string(summary.message.empty() ? "" : "; ") +
+                         "covariance could not be computed (parameters not identifiable from this window)";
+    }
+    bool any_at_bound = false;
+    for (const auto& fp : summary.parameters) any_at_bound = any_at_bound || fp.at_bound;
+    if (any_at_bound) {
+      std::string names;
+      for (const auto& fp : summary.parameters)
+        if (fp.at_bound) names += (names.empty() ? "" : ", ") + fp.name;
+      summary.message += std::string(summary.message.empty() ? "" : "; ") + "parameter(s) at a bound: " + names;
+    }
+    summary.usable = summary.converged && have_cov && !any_at_bound;
+    if (covariance_out) *covariance_out = cov;
+    if (free_index_out) *free_index_out = free_index;
+    return summary;
+  }
+
+ private:
+  struct Residual {
+    Residual(const FitProblem* owner, const Sample& s) : owner(owner), sample(s) {}
+    template <class T>
+    bool operator()(const T* z, T* r) const {
+      T p[kP];
+      for (int i = 0; i < kP; ++i) p[i] = z[i] * owner->specs_[i].scale;
+      r[0] = (T(sample.y) - owner->model_(p, sample)) / sample.sigma;
+      return true;
+    }
+    const FitProblem* owner;
+    Sample sample;
+  };
+
+  double clamp_initial(int i) const {
+    const auto& s = specs_[i];
+    if (s.fixed) return s.initial;
+    return std::min(std::max(s.initial, s.lower), s.upper);
+  }
+
+  Model model_;
+  std::vector<FitParameterSpec> specs_;
+  std::vector<Sample> samples_;
+};
+
+}  // namespace graincal::fit

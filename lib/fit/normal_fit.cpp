@@ -1,0 +1,211 @@
+#include "lib/fit/normal_fit.hpp"
+
+#include <gsl/gsl_fit.h>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "lib/fit/log_access.hpp"
+
+namespace graincal::fit {
+
+namespace {
+
+std::string fmt(double v) {
+  std::ostringstream s;
+  s.precision(4);
+  s << v;
+  return s.str();
+}
+
+NormalFitResult failed(NormalFitResult r, const std::string& why) {
+  r.summary.law = "hertz_plastic_offset";
+  r.summary.usable = false;
+  r.summary.converged = false;
+  r.summary.message = why;
+  return r;
+}
+
+// Per-sample σ of the displacement residual: both sensors' noise (effective variance).
+void set_weights(std::vector<Sample>& samples, const HertzPlasticOffsetModel& model, const double* p,
+                 const NoiseFloor& noise) {
+  const double E_star = effective_modulus(p[0], model.poisson);
+  for (Sample& s : samples) {
+    const double c = laws::hertz_plastic_offset_compliance(s.x, E_star, model.R_star_m, p[1], p[3]);
+    s.sigma = std::sqrt(noise.disp_sigma_m * noise.disp_sigma_m + c * c * noise.force_sigma_N * noise.force_sigma_N);
+  }
+}
+
+}  // namespace
+
+NormalFitResult fit_normal_test(const ApparatusLog& log, const NormalFitSettings& settings_in) {
+  NormalFitResult result;
+  NormalFitSettings settings = settings_in;
+  if (auto v = metadata_number(log, "force_resolution_N")) settings.force_resolution_N = *v;
+  if (auto v = metadata_number(log, "disp_resolution_um")) settings.disp_resolution_m = *v * 1e-6;
+  const ContactGeometry geometry = geometry_of(log);
+  result.R_star_m = geometry.R_star();
+  result.poisson = geometry.nu;
+  result.summary.law = "hertz_plastic_offset";
+
+  const auto phases = phases_of(log, settings.force_resolution_N, settings.disp_resolution_m);
+  const auto load = std::find_if(phases.begin(), phases.end(), [](const Phase& p) { return p.kind == PhaseKind::load; });
+  if (load == phases.end() || load->end <= load->begin)
+    return failed(result, "no loading branch (no 'load' phase) in this log: nothing to fit");
+
+  // Noise floor and baseline from the approach rows before the loading branch.
+  std::size_t approach_begin = load->begin, approach_end = load->begin;
+  for (auto it = phases.begin(); it != load; ++it)
+    if (it->kind == PhaseKind::approach) {
+      approach_begin = std::min(approach_begin, it->begin);
+      approach_end = std::max(approach_end, it->end);
+    }
+  approach_end = std::min(approach_end, load->begin);
+  const std::vector<double>& F = log.normal_force_N;
+  const std::vector<double>& D = log.normal_disp_m;
+  result.noise = estimate_noise_floor(log.time_s, D, F, approach_begin, approach_end, settings.force_resolution_N,
+                                      settings.disp_resolution_m);
+  const NoiseFloor& noise = result.noise;
+  if (noise.rows < 10)
+    return failed(result, "only " + std::to_string(noise.rows) +
+                              " approach rows before contact: the force baseline and noise cannot be estimated");
+
+  // Loading branch up to its peak force.
+  std::size_t peak = load->begin;
+  for (std::size_t i = load->begin; i < load->end; ++i)
+    if (F[i] > F[peak]) peak = i;
+  const double Fmax = F[peak] - noise.baseline_force_N;
+  const double contact_threshold = 3.0 * noise.force_sigma_N;
+  const double F_lo = settings.force_lower_N >= 0 ? settings.force_lower_N
+                                                  : std::max(2.0 * settings.force_resolution_N, contact_threshold);
+  if (!(Fmax > F_lo))
+    return failed(result, "force never rises above the noise floor: peak " + fmt(Fmax) + " N above baseline, window needs > " +
+                              fmt(F_lo) + " N (no contact)");
+
+  // Contact point: first row from which force stays above 3σ_F for 5 rows.
+  const std::size_t persist = 5;
+  std::size_t contact = peak;
+  for (std::size_t i = approach_begin; i + persist <= peak + 1; ++i) {
+    bool above = true;
+    for (std::size_t j = i; j < i + persist && above; ++j) above = F[j] - noise.baseline_force_N > contact_threshold;
+    if (above) { contact = i; break; }
+  }
+  result.contact_row = contact;
+  result.contact_disp_initial_m = D[contact];
+
+  // Window: loading rows from the contact on, force above F_lo, up to the peak.
+  std::size_t wbegin = std::max(contact, load->begin);
+  while (wbegin < peak && F[wbegin] - noise.baseline_force_N < F_lo) ++wbegin;
+  std::vector<Sample> samples;
+  for (std::size_t i = wbegin; i <= peak; ++i) {
+    const double Fp = F[i] - noise.baseline_force_N;
+    if (Fp < F_lo) continue;
+    Sample s;
+    s.x = Fp;
+    s.y = D[i];
+    s.t = log.time_s[i];
+    samples.push_back(s);
+  }
+  auto& window = result.summary.window;
+  window.rows = {{wbegin, peak + 1}};
+  window.n_points = samples.size();
+  window.force_lower_N = F_lo;
+  window.force_upper_N = Fmax;
+  window.rule = "first loading branch, rows " + std::to_string(wbegin) + ".." + std::to_string(peak) +
+                " (from where force leaves the noise floor up to the peak force), force above baseline >= " + fmt(F_lo) +
+                " N = max(2 x resolution, 3 sigma_F); approach, holds, unloading and later cycles excluded; baseline " +
+                fmt(noise.baseline_force_N) + " N from " + std::to_string(noise.rows) + " approach rows";
+  if (samples.size() < settings.min_points)
+    return failed(result, "too few points in contact: " + std::to_string(samples.size()) + " rows above " + fmt(F_lo) +
+                              " N on the loading branch, need at least " + std::to_string(settings.min_points));
+
+  // Initial values: F'^{2/3} is linear in δ on the Hertzian part (upper half of the window).
+  std::vector<double> xs, ys;
+  for (const Sample& s : samples)
+    if (s.x >= 0.5 * Fmax) xs.push_back(s.y), ys.push_back(std::cbrt(s.x * s.x));
+  double E0 = 5e10, origin = result.contact_disp_initial_m;
+  if (xs.size() >= 3) {
+    double c0, c1, cov00, cov01, cov11, sumsq;
+    gsl_fit_linear(xs.data(), 1, ys.data(), 1, xs.size(), &c0, &c1, &cov00, &cov01, &cov11, &sumsq);
+    if (c1 > 0) {
+      const double K = std::pow(c1, 1.5);
+      const double E_star = 3.0 * K / (4.0 * std::sqrt(result.R_star_m));
+      E0 = 2.0 * (1.0 - geometry.nu * geometry.nu) * E_star;
+      origin = -c0 / c1;
+    }
+  }
+  const double dc0 = result.contact_disp_initial_m;
+  const double travel = D[peak] - dc0;
+  double delta0 = std::clamp(origin - dc0, 1e-9, 0.9 * std::max(travel, 1e-9));
+  // F_y: the force at which the offset reaches 63 % of δ0.
+  double Fy0 = 0.05 * Fmax;
+  {
+    const double E_star = effective_modulus(E0, geometry.nu);
+    for (const Sample& s : samples) {
+      const double offset = s.y - dc0 - laws::hertz_overlap_at_force(s.x, E_star, result.R_star_m);
+      if (offset >= 0.63 * delta0) { Fy0 = std::max(s.x, 1e-3); break; }
+    }
+  }
+  const auto& desc = laws::hertz_plastic_offset_parameters();
+  std::vector<FitParameterSpec> specs = {
+      {"E_Pa", "Pa", std::clamp(E0, 2e8, 1e12), desc[0].lower, desc[0].upper, 1e9, false},
+      {"plastic_offset_m", "m", delta0, 0.0, std::max(travel, 1e-9), 1e-6, false},
+      {"contact_disp_m", "m", dc0, dc0 - std::max(2e-6, 0.5 * travel), samples.front().y + 5 * noise.disp_sigma_m, 1e-6,
+       false},
+      {"soft_start_force_N", "N", std::clamp(Fy0, 1e-3, Fmax), 1e-4, Fmax, 1.0, false},
+  };
+  HertzPlasticOffsetModel model;
+  model.poisson = geometry.nu;
+  model.R_star_m = result.R_star_m;
+
+  // Two passes: weights from the initial values, then from the first solution.
+  FitSummary summary;
+  for (int pass = 0; pass < 2; ++pass) {
+    double p[4];
+    for (int i = 0; i < 4; ++i) p[i] = specs[i].initial;
+    set_weights(samples, model, p, noise);
+    FitProblem<HertzPlasticOffsetModel> problem(model, specs, samples);
+    summary = problem.solve(settings.options);
+    for (int i = 0; i < 4; ++i) specs[i].initial = summary.parameters[i].value;
+  }
+  // No plastic offset in these data: δ0 sits at 0 and F_y means nothing; hold both.
+  if (summary.parameters[1].at_bound && summary.parameters[1].value <= 1e-12) {
+    specs[1].initial = 0, specs[1].fixed = true;
+    specs[3].fixed = true;
+    FitProblem<HertzPlasticOffsetModel> problem(model, specs, samples);
+    summary = problem.solve(settings.options);
+    summary.message += std::string(summary.message.empty() ? "" : "; ") +
+                       "no plastic offset detected: plastic_offset_m held at 0, pure Hertz from the contact point";
+  }
+  summary.law = "hertz_plastic_offset";
+  summary.window = window;
+  summary.goodness.residual_unit = "m";
+  summary.goodness.noise_sigma = noise.disp_sigma_m;
+  summary.goodness.noise_source =
+      "approach phase: sigma_disp = " + fmt(noise.disp_sigma_m) + " m (scatter about a line in time), sigma_F = " +
+      fmt(noise.force_sigma_N) + " N (both floored at resolution/sqrt(12)); residuals in displacement weighted by "
+      "sigma_i^2 = sigma_disp^2 + (d delta/dF)^2 sigma_F^2; reduced chi2 = sum(r_i/sigma_i)^2/(N-p)";
+  result.summary = summary;
+  result.samples = samples;
+  result.E_star_Pa = effective_modulus(summary.parameters[0].value, geometry.nu);
+
+  // Tangent stiffness: data (smoothed dF/dδ) against the law (1/(dδ/dF)) and 2E*a.
+  {
+    std::vector<double> d, f;
+    for (const Sample& s : samples) d.push_back(s.y), f.push_back(s.x);
+    const std::size_t hw = std::max<std::size_t>(5, samples.size() / 40);
+    auto& k = result.stiffness;
+    k.disp_m = d;
+    k.data_N_per_m = smoothed_derivative(d, f, hw);
+    const double d0 = summary.parameters[1].value, Fy = summary.parameters[3].value;
+    for (const Sample& s : samples) {
+      k.law_N_per_m.push_back(1.0 / laws::hertz_plastic_offset_compliance(s.x, result.E_star_Pa, result.R_star_m, d0, Fy));
+      const double dh = laws::hertz_overlap_at_force(s.x, result.E_star_Pa, result.R_star_m);
+      k.hertz_2Ea_N_per_m.push_back(laws::hertz_tangent_stiffness(dh, result.E_star_Pa, result.R_star_m));
+    }
+  }
+  return result;
+}
+
+}  // namespace graincal::fit

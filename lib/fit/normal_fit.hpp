@@ -1,0 +1,64 @@
+#pragma once
+// Fit of a normal test (loading branch) to Hertz with an initial plastic offset
+// (lib/laws/hertz_plastic_offset.hpp), in its explicit displacement-at-force form:
+//   δ_i ≈ δc + δ0 (1 − e^{−F_i'/F_y}) + (3F_i'/(4E*√R*))^{2/3},   F_i' = F_i − F_b
+// Free, bounded parameters: E_Pa, plastic_offset_m (δ0), contact_disp_m (δc, started
+// where force leaves the noise floor, bounded around it), soft_start_force_N (F_y).
+// The force baseline F_b comes from the approach phase and is held.
+// Window: rows of the first loading phase from where F' first exceeds the lower bound
+// (force_lower_N = max(2·resolution, 3σ_F) above baseline, to get past the resolution)
+// up to the peak force; approach, holds, unloading and later cycles excluded.
+// Residual weights: σ_i² = σ_δ² + (dδ/dF)² σ_F² (effective variance: both sensors are noisy),
+// σ's from the approach phase (lib/fit/noise_floor.hpp).
+#include <string>
+#include <vector>
+
+#include "data_formats/log/apparatus_log.hpp"
+#include "lib/fit/fit_problem.hpp"
+#include "lib/fit/fit_summary.hpp"
+#include "lib/fit/noise_floor.hpp"
+#include "lib/fit/tangent_stiffness.hpp"
+#include "lib/laws/contact_geometry.hpp"
+#include "lib/laws/hertz_plastic_offset.hpp"
+
+namespace graincal::fit {
+
+struct NormalFitSettings {
+  double force_resolution_N = 0.02;   // metadata force_resolution_N wins
+  double disp_resolution_m = 0.01e-6;  // metadata disp_resolution_um wins
+  double force_lower_N = -1;          // < 0: automatic, max(2·resolution, 3σ_F)
+  std::size_t min_points = 20;        // fewer points in the window: no fit
+  FitOptions options;
+};
+
+struct NormalFitResult {
+  FitSummary summary;  // parameters E_Pa, plastic_offset_m, contact_disp_m, soft_start_force_N
+  NoiseFloor noise;
+  double contact_disp_initial_m = 0;  // where force left the noise floor
+  std::size_t contact_row = 0;
+  double E_star_Pa = 0, R_star_m = 0, poisson = 0;
+  std::vector<Sample> samples;  // the window: x = F − F_b (N), y = δ (m)
+  TangentStiffnessCurve stiffness;  // data dF/dδ vs law 2E*a
+};
+
+// Never throws for bad data: a log that cannot be fitted gives summary.usable = false and
+// summary.message saying why (no contact, too few points, force never above the floor...).
+// Throws std::invalid_argument only for missing geometry (radii, Poisson's ratio).
+NormalFitResult fit_normal_test(const ApparatusLog& log, const NormalFitSettings& settings = {});
+
+// The model, public so effects can wrap it. p = {E_Pa, plastic_offset_m, contact_disp_m,
+// soft_start_force_N}; Sample.x = force above baseline (N); returns δ (m).
+struct HertzPlasticOffsetModel {
+  static constexpr int kParameters = 4;
+  double poisson = 0.12, R_star_m = 1e-3;
+  template <class T>
+  T operator()(const T* p, const Sample& s) const;
+};
+
+}  // namespace graincal::fit
+
+template <class T>
+T graincal::fit::HertzPlasticOffsetModel::operator()(const T* p, const Sample& s) const {
+  const T E_star = effective_modulus(p[0], T(poisson));
+  return laws::hertz_plastic_offset_displacement(T(s.x), E_star, T(R_star_m), p[2], p[1], p[3]);
+}

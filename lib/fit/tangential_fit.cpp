@@ -1,0 +1,285 @@
+#include "lib/fit/tangential_fit.hpp"
+
+#include <gsl/gsl_fit.h>
+#include <gsl/gsl_statistics_double.h>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "lib/fit/log_access.hpp"
+#include "lib/fit/noise_floor.hpp"
+
+namespace graincal::fit {
+
+namespace {
+
+std::string fmt(double v) {
+  std::ostringstream s;
+  s.precision(4);
+  s << v;
+  return s.str();
+}
+
+void append(std::string& message, const std::string& more) {
+  message += (message.empty() ? "" : "; ") + more;
+}
+
+// μ from the force over the last fifth of the leg, δ_slip from the initial slope.
+std::pair<double, double> initial_guess(const ShearLeg& leg) {
+  const auto& s = leg.samples;
+  const std::size_t n = s.size();
+  double plateau = 0;
+  std::size_t m = 0;
+  for (std::size_t i = n - std::max<std::size_t>(1, n / 5); i < n; ++i) plateau += std::abs(s[i].y), ++m;
+  plateau /= double(m);
+  // Masing legs swing from −μN to +μN: half their force span is μN.
+  double mu = leg.virgin ? plateau / leg.normal_force_N
+                         : 0.5 * std::abs(s.back().y - leg.origin_force_N) / leg.normal_force_N;
+  mu = std::clamp(mu, 2e-3, 2.9);
+  // initial slope: rows whose force change is below 40 % of the swing
+  std::vector<double> x, y;
+  const double swing = leg.virgin ? mu * leg.normal_force_N : 2 * mu * leg.normal_force_N;
+  for (const Sample& p : s)
+    if (std::abs(p.y - leg.origin_force_N) < 0.4 * swing) x.push_back(p.x), y.push_back(p.y);
+  double delta_slip = 1e-6;
+  if (x.size() >= 3) {
+    double c0, c1, cov00, cov01, cov11, sumsq;
+    gsl_fit_linear(x.data(), 1, y.data(), 1, x.size(), &c0, &c1, &cov00, &cov01, &cov11, &sumsq);
+    const double k = std::abs(c1) * (leg.virgin ? 1.0 : 0.5);  // Masing branch is twice as long
+    if (k > 0) delta_slip = 3 * mu * leg.normal_force_N / (2 * k);
+  }
+  return {mu, std::clamp(delta_slip, 2e-9, 5e-4)};
+}
+
+void set_weights(std::vector<Sample>& samples, const MindlinLegModel& model, double mu, double delta_slip,
+                 double force_sigma, double disp_sigma) {
+  const double p[3] = {mu, delta_slip, 0.0};
+  for (Sample& s : samples) {
+    Sample a = s, b = s;
+    const double h = std::max(1e-3 * delta_slip, 1e-12);
+    a.x -= h, b.x += h;
+    const double slope = (model(p, b) - model(p, a)) / (2 * h);
+    s.sigma = std::sqrt(force_sigma * force_sigma + slope * slope * disp_sigma * disp_sigma);
+  }
+}
+
+// Fits μ, δ_slip over the given legs (shared), adds kt0 at normal force N.
+FitSummary fit_legs(const std::vector<ShearLeg>& legs, double N, double N_stderr, const TangentialFitSettings& settings,
+                    double force_sigma, double disp_sigma) {
+  MindlinLegModel model;
+  model.legs = legs;
+  std::vector<Sample> samples;
+  double mu0 = 0, ds0 = 0;
+  for (std::size_t k = 0; k < legs.size(); ++k) {
+    for (Sample s : legs[k].samples) s.group = int(k), samples.push_back(s);
+    const auto [m, d] = initial_guess(legs[k]);
+    mu0 += m / double(legs.size());
+    ds0 += d * std::pow(N / legs[k].normal_force_N, 2.0 / 3.0) / double(legs.size());
+  }
+  const auto& desc = laws::mindlin_deresiewicz_parameters();
+  std::vector<FitParameterSpec> specs = {
+      {"mu", "1", mu0, desc[0].lower, desc[0].upper, 0.1, false},
+      {"delta_slip_m", "m", ds0, desc[1].lower, desc[1].upper, 1e-6, false},
+      {"origin_shift_m", "m", 0.0, -0.3e-6, 0.3e-6, 1e-8, false},
+  };
+  bool any_virgin = false;
+  for (const auto& leg : legs) any_virgin = any_virgin || leg.virgin;
+  specs[2].fixed = !any_virgin;
+  FitSummary summary;
+  Eigen::MatrixXd cov;
+  std::vector<int> free_index;
+  for (int pass = 0; pass < 2; ++pass) {
+    set_weights(samples, model, specs[0].initial, specs[1].initial, force_sigma, disp_sigma);
+    FitProblem<MindlinLegModel> problem(model, specs, samples);
+    summary = problem.solve(settings.options, &cov, &free_index);
+    specs[0].initial = summary.parameters[0].value;
+    specs[1].initial = summary.parameters[1].value;
+    specs[2].initial = summary.parameters[2].value;
+  }
+  summary.law = "mindlin_deresiewicz";
+  const double mu = summary.parameters[0].value, ds = summary.parameters[1].value;
+  const double kt0 = laws::mindlin_initial_stiffness(mu, N, ds);
+  Eigen::VectorXd grad = Eigen::VectorXd::Zero(cov.rows());
+  grad(0) = kt0 / mu;  // free parameters start with mu, delta_slip_m
+  grad(1) = -kt0 / ds;
+  const double dof = double(summary.goodness.n_points) - double(summary.goodness.n_parameters);
+  add_derived_parameter(summary, "kt0_N_per_m", "N/m", kt0, grad, cov, dof);
+  auto& k = summary.parameters.back();
+  const double rel_N = N_stderr / N;
+  k.std_error = std::sqrt(k.std_error * k.std_error + kt0 * kt0 * rel_N * rel_N);
+  const double t = t_quantile_975(dof);
+  k.ci95_low = kt0 - t * k.std_error;
+  k.ci95_high = kt0 + t * k.std_error;
+  summary.goodness.residual_unit = "N";
+  summary.goodness.noise_sigma = force_sigma;
+  summary.goodness.noise_source =
+      "sigma_T = " + fmt(force_sigma) + " N, scatter of the servo-held normal force over the shear legs (same load "
+      "cell type), sigma_disp = " + fmt(disp_sigma) + " m, scatter of tangential displacement about a line in time; "
+      "both floored at resolution/sqrt(12); weights sigma_i^2 = sigma_T^2 + (dT/d delta)^2 sigma_disp^2; reduced chi2 "
+      "= sum(r_i/sigma_i)^2/(N-p)";
+  return summary;
+}
+
+// Rows beyond the slip displacement: the plateau that fixes μ.
+std::size_t plateau_points(const ShearLeg& leg, double delta_slip) {
+  std::size_t n = 0;
+  const double reach = leg.virgin ? delta_slip : 2 * delta_slip;
+  for (const Sample& s : leg.samples) n += std::abs(s.x - leg.origin_disp_m) > reach ? 1 : 0;
+  return n;
+}
+
+}  // namespace
+
+std::vector<ShearLeg> extract_shear_legs(const ApparatusLog& log, const TangentialFitSettings& settings,
+                                         double* force_sigma_N, double* disp_sigma_m) {
+  const auto phases = phases_of(log, settings.force_resolution_N, settings.disp_resolution_m);
+  const auto& D = log.tangential_disp_m;
+  const auto& F = log.tangential_force_N;
+  const auto& N = log.normal_force_N;
+  std::vector<ShearLeg> legs;
+  double pooled = 0, disp_var = 0;
+  std::size_t pooled_n = 0, disp_legs = 0;
+  for (const Phase& ph : phases) {
+    if (ph.kind != PhaseKind::shear || ph.end <= ph.begin + 2) continue;
+    ShearLeg leg;
+    leg.index = legs.size();
+    leg.begin = ph.begin;
+    leg.end = ph.end;
+    leg.direction = ph.direction != 0 ? ph.direction : 1;
+    leg.virgin = legs.empty();
+    if (leg.virgin) {
+      // From rest. With idle rows before the leg (a hold), the origin is their mean.
+      // Otherwise the force origin is the load cell's zero and the displacement origin is
+      // where a straight line through the first rise (|T| < 15 % of the leg's peak)
+      // meets it: the first sample is already past the origin and using it would shift
+      // the whole curve by one resolution step.
+      const std::size_t b = ph.begin;
+      const std::size_t from = b >= 10 ? b - 10 : 0;
+      if (b >= from + 3) {
+        leg.origin_disp_m = gsl_stats_mean(D.data() + from, 1, b - from);
+        leg.origin_force_N = gsl_stats_mean(F.data() + from, 1, b - from);
+      } else {
+        double peak = 0;
+        for (std::size_t i = ph.begin; i < ph.end; ++i) peak = std::max(peak, std::abs(F[i]));
+        std::vector<double> x, y;
+        for (std::size_t i = ph.begin; i < ph.end && std::abs(F[i]) < 0.15 * peak; ++i)
+          x.push_back(D[i]), y.push_back(F[i]);
+        leg.origin_force_N = 0.0;
+        leg.origin_disp_m = D[b];
+        if (x.size() >= 3) {
+          double c0, c1, cov00, cov01, cov11, sumsq;
+          gsl_fit_linear(x.data(), 1, y.data(), 1, x.size(), &c0, &c1, &cov00, &cov01, &cov11, &sumsq);
+          if (c1 != 0 && std::isfinite(c1)) leg.origin_disp_m = -c0 / c1;
+        }
+      }
+    } else {
+      // reversal point: the end of the previous leg
+      const ShearLeg& prev = legs.back();
+      const std::size_t e = prev.end;
+      const std::size_t from = e >= prev.begin + 5 ? e - 5 : prev.begin;
+      leg.origin_disp_m = D[e - 1];
+      leg.origin_force_N = gsl_stats_mean(F.data() + from, 1, e - from);
+    }
+    const std::size_t n = ph.end - ph.begin;
+    leg.normal_force_N = gsl_stats_mean(N.data() + ph.begin, 1, n);
+    const double sdN = gsl_stats_sd_m(N.data() + ph.begin, 1, n, leg.normal_force_N);
+    pooled += sdN * sdN * double(n - 1);
+    pooled_n += n - 1;
+    leg.normal_force_stderr_N = std::max(sdN, settings.force_resolution_N / std::sqrt(12.0)) / std::sqrt(double(n));
+    const NoiseFloor nf = estimate_noise_floor(log.time_s, D, F, ph.begin, ph.end, settings.force_resolution_N,
+                                               settings.disp_resolution_m);
+    disp_var += nf.disp_sigma_m * nf.disp_sigma_m, ++disp_legs;
+    for (std::size_t i = ph.begin; i < ph.end; ++i) {
+      Sample s;
+      s.x = D[i];
+      s.y = F[i];
+      s.t = log.time_s[i];
+      s.group = int(leg.index);
+      leg.samples.push_back(s);
+    }
+    legs.push_back(std::move(leg));
+  }
+  const double q = 1.0 / std::sqrt(12.0);
+  if (force_sigma_N)
+    *force_sigma_N = std::max(pooled_n ? std::sqrt(pooled / double(pooled_n)) : 0.0, settings.force_resolution_N * q);
+  if (disp_sigma_m)
+    *disp_sigma_m = std::max(disp_legs ? std::sqrt(disp_var / double(disp_legs)) : 0.0, settings.disp_resolution_m * q);
+  return legs;
+}
+
+TangentialFitResult fit_tangential_test(const ApparatusLog& log, const TangentialFitSettings& settings_in) {
+  TangentialFitSettings settings = settings_in;
+  if (auto v = metadata_number(log, "force_resolution_N")) settings.force_resolution_N = *v;
+  if (auto v = metadata_number(log, "disp_resolution_um")) settings.disp_resolution_m = *v * 1e-6;
+  TangentialFitResult result;
+  result.combined.law = "mindlin_deresiewicz";
+  std::vector<ShearLeg> legs = extract_shear_legs(log, settings, &result.force_sigma_N, &result.disp_sigma_m);
+  if (legs.empty()) {
+    result.message = "no shear legs in this log: nothing to fit";
+    result.combined.message = result.message;
+    return result;
+  }
+  std::vector<ShearLeg> fitted;
+  double N_sum = 0, N_var = 0;
+  for (const ShearLeg& leg : legs) {
+    ShearLegFit lf;
+    lf.leg = leg;
+    lf.summary.law = "mindlin_deresiewicz";
+    lf.summary.window.rows = {{leg.begin, leg.end}};
+    lf.summary.window.n_points = leg.samples.size();
+    lf.summary.window.rule = "shear leg " + std::to_string(leg.index) + " (direction " + std::to_string(leg.direction) +
+                             "), rows " + std::to_string(leg.begin) + ".." + std::to_string(leg.end - 1) +
+                             ", every row of the leg; origin " + (leg.virgin ? "at rest before the leg" : "at the reversal point");
+    if (!(leg.normal_force_N > 0)) {
+      lf.summary.message = "shear leg " + std::to_string(leg.index) + ": normal force " + fmt(leg.normal_force_N) +
+                           " N is not compressive; no fit";
+    } else if (leg.samples.size() < settings.min_points) {
+      lf.summary.message = "shear leg " + std::to_string(leg.index) + ": too few points (" +
+                           std::to_string(leg.samples.size()) + ", need " + std::to_string(settings.min_points) + ")";
+    } else {
+      const auto window = lf.summary.window;
+      lf.summary = fit_legs({leg}, leg.normal_force_N, leg.normal_force_stderr_N, settings, result.force_sigma_N,
+                            result.disp_sigma_m);
+      lf.summary.window = window;
+      const std::size_t plateau = plateau_points(leg, lf.summary.parameters[1].value);
+      lf.reached_plateau = plateau >= settings.min_plateau_points;
+      if (!lf.reached_plateau) {
+        lf.summary.usable = false;
+        append(lf.summary.message, "shear leg " + std::to_string(leg.index) +
+                                       " never reached a plateau (" + std::to_string(plateau) +
+                                       " rows beyond the slip displacement, need " +
+                                       std::to_string(settings.min_plateau_points) + "): mu and delta_slip not identifiable");
+      }
+      if (lf.reached_plateau && lf.summary.converged) {
+        fitted.push_back(leg);
+        N_sum += leg.normal_force_N;
+        N_var += leg.normal_force_stderr_N * leg.normal_force_stderr_N;
+      }
+    }
+    result.legs.push_back(std::move(lf));
+  }
+  if (fitted.empty()) {
+    result.message = "no shear leg could be fitted (see the legs' messages)";
+    result.combined.message = result.message;
+    for (const auto& lf : result.legs) append(result.combined.message, lf.summary.message);
+    return result;
+  }
+  // Re-index the legs kept so Sample.group matches the model's leg vector.
+  for (std::size_t k = 0; k < fitted.size(); ++k)
+    for (Sample& s : fitted[k].samples) s.group = int(k);
+  const double N = N_sum / double(fitted.size());
+  result.normal_force_N = N;
+  result.combined = fit_legs(fitted, N, std::sqrt(N_var) / double(fitted.size()), settings, result.force_sigma_N,
+                             result.disp_sigma_m);
+  auto& w = result.combined.window;
+  w.rule = "every row of the " + std::to_string(fitted.size()) +
+           " shear leg(s) that reached a plateau, one mu and delta_slip shared; legs start at rest (first) or at the "
+           "reversal point (Masing); holds and rows outside shear legs excluded";
+  w.rows.clear();
+  w.n_points = 0;
+  for (const auto& leg : fitted) w.rows.push_back({leg.begin, leg.end}), w.n_points += leg.samples.size();
+  return result;
+}
+
+}  // namespace graincal::fit

@@ -1,0 +1,147 @@
+// The canonical form, metadata precedence (command line > sidecar > file), the typed
+// fields, the sidecar names and the file's SHA-256.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "data_formats/hash/sha256.hpp"
+#include "data_formats/log/log_reader.hpp"
+#include "tests/formats/log_test_files.hpp"
+
+using namespace graincal;
+using graincal::test::bench_dir;
+using graincal::test::temp_dir;
+using graincal::test::write_file;
+
+namespace {
+
+const char* kCanonical =
+    "# graincal-log: 1\n"
+    "# test: normal\n"
+    "# specimen: LBS-A03\n"
+    "# material: quartz\n"
+    "# radius1_mm: 0.612\n"
+    "# radius2_mm: 0.587\n"
+    "# poisson: 0.12\n"
+    "# operator: J. Doe\n"
+    "time_s,normal_disp_um,normal_force_N,tangential_disp_um,tangential_force_N\n"
+    "0.0,0.000,0.01,0.000,0.00\n"
+    "0.5,0.052,0.01,0.000,0.00\n"
+    "1.0,0.104,0.03,0.010,-0.02\n";
+
+}  // namespace
+
+TEST(LogReaderSha256, MatchesFipsVectors) {
+  // FIPS 180-2 appendix B test vectors.
+  EXPECT_EQ(sha256_hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  EXPECT_EQ(sha256_hex(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+}
+
+TEST(LogReaderCanonical, ReadsValuesInSiAndTypedMetadata) {
+  const ApparatusLog log = parse_apparatus_log(kCanonical, "mem.csv");
+  ASSERT_EQ(log.rows(), 3u);
+  EXPECT_EQ(log.test, TestKind::normal);
+  EXPECT_EQ(log.specimen, "LBS-A03");
+  EXPECT_EQ(log.material, "quartz");
+  ASSERT_TRUE(log.radius1_m && log.radius2_m && log.poisson);
+  EXPECT_DOUBLE_EQ(*log.radius1_m, 0.612e-3);
+  EXPECT_DOUBLE_EQ(*log.radius2_m, 0.587e-3);
+  EXPECT_DOUBLE_EQ(*log.poisson, 0.12);
+  EXPECT_EQ(log.metadata.at("operator"), "J. Doe");
+  EXPECT_EQ(log.metadata.at("graincal-log"), "1");
+  EXPECT_DOUBLE_EQ(log.time_s[1], 0.5);
+  EXPECT_DOUBLE_EQ(log.normal_disp_m[1], 0.052e-6);
+  EXPECT_DOUBLE_EQ(log.normal_force_N[2], 0.03);
+  EXPECT_DOUBLE_EQ(log.tangential_disp_m[2], 0.010e-6);
+  EXPECT_DOUBLE_EQ(log.tangential_force_N[2], -0.02);
+  EXPECT_EQ(log.header_line, 9u);
+  EXPECT_EQ(log.metadata_origin.at("radius1_mm").line, 5u);
+  EXPECT_EQ(log.source_sha256, sha256_hex(kCanonical));
+}
+
+TEST(LogReaderCanonical, BenchLogMatchesTruthAndHashesExactBytes) {
+  const auto path = bench_dir() / "LBS-N01.csv";
+  const ApparatusLog log = read_apparatus_log(path);
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream bytes;
+  bytes << in.rdbuf();
+  EXPECT_EQ(log.source_sha256, sha256_hex(bytes.str()));
+  EXPECT_EQ(log.rows(), 2761u);  // 2769 lines less 7 metadata and 1 header
+  ASSERT_TRUE(log.radius1_m && log.radius2_m);
+  EXPECT_DOUBLE_EQ(*log.radius1_m, 0.00072);  // truth.json
+  EXPECT_DOUBLE_EQ(*log.radius2_m, 0.00081);
+  EXPECT_FALSE(log.phases_from_column);
+}
+
+TEST(LogReaderSidecar, FindsBothSidecarNamesAndBenchN03) {
+  const auto dir = temp_dir("sidecar-names");
+  write_file(dir / "a.csv", "time_s,normal_disp_um,normal_force_N\n0,0,0\n1,1,1\n");
+  write_file(dir / "a.meta.toml", "radius1_mm = 0.5\nradius2_mm = 0.25\n");
+  EXPECT_EQ(find_sidecar(dir / "a.csv"), dir / "a.meta.toml");
+  write_file(dir / "a.csv.meta.toml", "radius1_mm = 0.7\nradius2_mm = 0.8\n");
+  EXPECT_EQ(find_sidecar(dir / "a.csv"), dir / "a.csv.meta.toml");  // the exact name wins
+  EXPECT_DOUBLE_EQ(*read_apparatus_log(dir / "a.csv").radius1_m, 0.7e-3);
+
+  const ApparatusLog n03 = read_apparatus_log(bench_dir() / "LBS-N03.csv");
+  ASSERT_TRUE(n03.radius1_m && n03.radius2_m);
+  EXPECT_DOUBLE_EQ(*n03.radius1_m, 0.00066);  // truth.json
+  EXPECT_DOUBLE_EQ(*n03.radius2_m, 0.0007);
+  EXPECT_EQ(n03.specimen, "LBS-N03");
+  EXPECT_EQ(n03.metadata_origin.at("radius2_mm").line, 5u);  // the sidecar's line
+  std::filesystem::remove_all(dir);
+}
+
+TEST(LogReaderMetadata, CommandLineBeatsSidecarBeatsFile) {
+  const auto dir = temp_dir("precedence");
+  write_file(dir / "p.csv",
+             "# radius1_mm: 0.5\n# radius2_mm: 0.5\n# specimen: from-file\n# material: glass\n"
+             "time_s,normal_disp_um,normal_force_N\n0,0,0\n1,1,1\n");
+  EXPECT_DOUBLE_EQ(*read_apparatus_log(dir / "p.csv").radius1_m, 0.5e-3);
+  write_file(dir / "p.meta.toml", "radius1_mm = 0.6\nspecimen = \"from-sidecar\"\n");
+  ReadOptions options;
+  ApparatusLog log = read_apparatus_log(dir / "p.csv", options);
+  EXPECT_DOUBLE_EQ(*log.radius1_m, 0.6e-3);
+  EXPECT_DOUBLE_EQ(*log.radius2_m, 0.5e-3);  // only in the file
+  EXPECT_EQ(log.specimen, "from-sidecar");
+  EXPECT_EQ(log.material, "glass");
+  options.metadata["radius1_mm"] = "0.7";
+  options.metadata["specimen"] = "from-cli";
+  log = read_apparatus_log(dir / "p.csv", options);
+  EXPECT_DOUBLE_EQ(*log.radius1_m, 0.7e-3);
+  EXPECT_EQ(log.specimen, "from-cli");
+  EXPECT_EQ(log.metadata_origin.at("specimen").file, "command line");
+  options.read_sidecar = false;
+  options.metadata.clear();
+  EXPECT_EQ(read_apparatus_log(dir / "p.csv", options).specimen, "from-file");
+  std::filesystem::remove_all(dir);
+}
+
+TEST(LogReaderMetadata, MissingRadiusReadsButRequireRadiiNamesWhere) {
+  const std::string text = "# test: normal\ntime_s,normal_disp_um,normal_force_N\n0,0,0\n1,1,1\n";
+  const ApparatusLog log = parse_apparatus_log(text, "nor.csv");
+  EXPECT_FALSE(log.radius1_m);
+  try {
+    require_radii(log);
+    FAIL() << "require_radii accepted a log without radii";
+  } catch (const LogReadError& e) {
+    EXPECT_EQ(e.file, "nor.csv");
+    EXPECT_EQ(e.line, 2u);  // the header: the metadata would go before it
+    EXPECT_NE(std::string(e.what()).find("radius1_mm is missing"), std::string::npos) << e.what();
+  }
+  ReadOptions with;
+  with.metadata = {{"radius1_mm", "1"}, {"radius2_mm", "2"}};
+  EXPECT_NO_THROW(require_radii(parse_apparatus_log(text, "nor.csv", with)));
+}
+
+TEST(LogReaderMetadata, TangentialSetpointAndJudgedTestKind) {
+  const ApparatusLog t = read_apparatus_log(bench_dir() / "LBS-T10.csv");
+  EXPECT_EQ(t.test, TestKind::tangential);
+  ASSERT_TRUE(t.normal_force_setpoint_N);
+  EXPECT_DOUBLE_EQ(*t.normal_force_setpoint_N, 10.0);
+  // Without a `test` key the kind is judged from what the arms did.
+  std::string shear = "time_s,normal_disp_um,normal_force_N,tangential_disp_um,tangential_force_N\n";
+  for (int i = 0; i < 200; ++i)
+    shear += std::to_string(i) + ",5,2," + std::to_string(0.1 * i) + "," + std::to_string(0.001 * i) + "\n";
+  EXPECT_EQ(parse_apparatus_log(shear, "s.csv").test, TestKind::tangential);
+}

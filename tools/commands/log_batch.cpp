@@ -1,0 +1,26 @@
+#include "tools/commands/log_batch.hpp"
+
+#include <ostream>
+
+namespace graincal::cli {
+
+int run_log_batch(const std::vector<std::string>& paths, const ReadOptions& options, const LogAction& action,
+                  std::ostream& errors) {
+  std::size_t rejected = 0;
+  for (const std::string& path : paths) {
+    try {
+      const ApparatusLog log = read_apparatus_log(path, options);
+      action(log);
+    } catch (const LogReadError& e) {
+      errors << e.what() << "\n";
+      ++rejected;
+    } catch (const std::exception& e) {
+      errors << path << ":0:0: " << e.what() << "\n";
+      ++rejected;
+    }
+  }
+  if (rejected > 0) errors << rejected << " of " << paths.size() << " files rejected\n";
+  return rejected > 0 ? 1 : 0;
+}
+
+}  // namespace graincal::cli
