@@ -46,6 +46,11 @@ void validate_material(const Material& m, std::size_t k) {
     throw std::invalid_argument(w + "density_kg_m3 must be positive, got " + std::to_string(m.density_kg_m3));
 }
 
+double damping_alpha(const EngineSettings& s) {
+  if (!s.contact_damping) return 0.0;
+  return s.lammps_tsuji_polynomial ? tsuji_alpha(s.restitution) : restitution_alpha(s.restitution);
+}
+
 }  // namespace
 
 void System::Impl::setup() {
@@ -60,7 +65,7 @@ void System::Impl::setup() {
     throw std::invalid_argument("EngineSettings: tangential_damping_ratio must be >= 0");
   if (!(settings.dt_safety > 0 && settings.dt_safety <= 1))
     throw std::invalid_argument("EngineSettings: dt_safety must lie in (0, 1]");
-  alpha_n = settings.contact_damping ? tsuji_alpha(settings.restitution) : 0.0;
+  alpha_n = damping_alpha(settings);
 
   const std::size_t n = p.radius.size();
   if (n < 2) throw std::invalid_argument("System: at least two particles are needed");
@@ -288,34 +293,32 @@ void System::Impl::half_kick(bool measure_energy) {
     double* __restrict wy = p.wy.data(); double* __restrict wz = p.wz.data();
     const double* __restrict im = inv_mass.data();
     const double* __restrict ii = inv_inertia.data();
-    if (alpha > 0) {  // PFC local damping: F −= α |F| sign(v), per component
-      auto damp = [alpha](double f, double v) {
-        return f - alpha * std::abs(f) * (v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0));
-      };
-      for (std::size_t i = lo; i < hi; ++i) {
-        const double fx = damp(p.fx[i], vx[i]), fy = damp(p.fy[i], vy[i]), fz = damp(p.fz[i], vz[i]);
-        const double tx = damp(p.tx[i], wx[i]), ty = damp(p.ty[i], wy[i]), tz = damp(p.tz[i], wz[i]);
-        vx[i] += h * fx * im[i]; vy[i] += h * fy * im[i]; vz[i] += h * fz * im[i];
-        wx[i] += h * tx * ii[i]; wy[i] += h * ty * ii[i]; wz[i] += h * tz * ii[i];
-      }
-    } else {
-      for (std::size_t i = lo; i < hi; ++i) {
-        vx[i] += h * p.fx[i] * im[i]; vy[i] += h * p.fy[i] * im[i]; vz[i] += h * p.fz[i] * im[i];
-        wx[i] += h * p.tx[i] * ii[i]; wy[i] += h * p.ty[i] * ii[i]; wz[i] += h * p.tz[i] * ii[i];
-      }
-    }
-    if (sllod)  // du/dt = F/m − L u (SLLOD): the streaming part is carried by the cell
-      for (std::size_t i = lo; i < hi; ++i) {
-        const double u0 = vx[i], u1 = vy[i], u2 = vz[i];
-        vx[i] -= h * (L(0, 0) * u0 + L(0, 1) * u1 + L(0, 2) * u2);
-        vy[i] -= h * (L(1, 0) * u0 + L(1, 1) * u1 + L(1, 2) * u2);
-        vz[i] -= h * (L(2, 0) * u0 + L(2, 1) * u1 + L(2, 2) * u2);
-      }
-    if (!measure_energy) return 0.0;
+    const double* __restrict fxa = p.fx.data(); const double* __restrict fya = p.fy.data();
+    const double* __restrict fza = p.fz.data(); const double* __restrict txa = p.tx.data();
+    const double* __restrict tya = p.ty.data(); const double* __restrict tza = p.tz.data();
+    const double* __restrict ma = p.mass.data(); const double* __restrict ia = p.inertia.data();
+    auto sgn = [](double v) { return v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0); };
     double e = 0;
-    for (std::size_t i = lo; i < hi; ++i)
-      e += p.mass[i] * (vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i]) +
-           p.inertia[i] * (wx[i] * wx[i] + wy[i] * wy[i] + wz[i] * wz[i]);
+    for (std::size_t i = lo; i < hi; ++i) {
+      double f0 = fxa[i], f1 = fya[i], f2 = fza[i], t0 = txa[i], t1 = tya[i], t2 = tza[i];
+      if (alpha > 0) {  // PFC local damping: F −= α |F| sign(v), per component
+        f0 -= alpha * std::abs(f0) * sgn(vx[i]); f1 -= alpha * std::abs(f1) * sgn(vy[i]);
+        f2 -= alpha * std::abs(f2) * sgn(vz[i]); t0 -= alpha * std::abs(t0) * sgn(wx[i]);
+        t1 -= alpha * std::abs(t1) * sgn(wy[i]); t2 -= alpha * std::abs(t2) * sgn(wz[i]);
+      }
+      double u0 = vx[i] + h * f0 * im[i], u1 = vy[i] + h * f1 * im[i], u2 = vz[i] + h * f2 * im[i];
+      if (sllod) {  // du/dt = F/m − L u (SLLOD): the streaming part is carried by the cell
+        const double a0 = vx[i], a1 = vy[i], a2 = vz[i];
+        u0 -= h * (L(0, 0) * a0 + L(0, 1) * a1 + L(0, 2) * a2);
+        u1 -= h * (L(1, 0) * a0 + L(1, 1) * a1 + L(1, 2) * a2);
+        u2 -= h * (L(2, 0) * a0 + L(2, 1) * a1 + L(2, 2) * a2);
+      }
+      vx[i] = u0; vy[i] = u1; vz[i] = u2;
+      const double w0 = wx[i] + h * t0 * ii[i], w1 = wy[i] + h * t1 * ii[i], w2 = wz[i] + h * t2 * ii[i];
+      wx[i] = w0; wy[i] = w1; wz[i] = w2;
+      if (measure_energy)
+        e += ma[i] * (u0 * u0 + u1 * u1 + u2 * u2) + ia[i] * (w0 * w0 + w1 * w1 + w2 * w2);
+    }
     return 0.5 * e;
   };
   if (T == 1) {
@@ -431,7 +434,7 @@ void System::set_local_damping(double alpha) {
 }
 void System::set_contact_damping(bool on) {
   impl_->settings.contact_damping = on;
-  impl_->alpha_n = on ? tsuji_alpha(impl_->settings.restitution) : 0.0;
+  impl_->alpha_n = damping_alpha(impl_->settings);
   impl_->list_valid = false;  // the pair damping factors are refreshed at the rebuild
 }
 double System::time_step() const { return impl_->dt; }

@@ -40,7 +40,9 @@ struct EngineSettings {
   double time_step_s = 0.0;        // 0: dt = dt_safety × Rayleigh dt of the smallest sphere
   double dt_safety = 0.17;
   double skin_m = 0.0;             // Verlet skin; 0: 0.1 × smallest diameter
-  double restitution = 0.5;        // Tsuji viscous damping from e (normal and tangential)
+  double restitution = 0.5;        // viscous damping η ∝ δ^¼ (Tsuji form) that returns e
+  bool lammps_tsuji_polynomial = false;  // true: α(e) by the Tsuji polynomial as LAMMPS
+                                   // 'damping tsuji' (gives e 0.616 for 0.5: see tsuji_damping.hpp)
   bool contact_damping = true;     // false: purely elastic contacts (energy conserved)
   double tangential_damping_ratio = 1.0;  // η_t = ratio × η_n (LAMMPS 'damping tsuji' with
                                           // 'tangential mindlin NULL 1.0 μ')

@@ -15,32 +15,23 @@ namespace graincal::dem {
 
 namespace {
 
-// Commit = false evaluates the forces of the present state without advancing or writing
-// the tangential history (construction, restart): re-evaluating gives the same forces.
-template <bool Affine, bool Commit>
-void pair_loop(System::Impl& s, ThreadBuffer& b, double* __restrict fx, double* __restrict fy,
-               double* __restrict fz, double* __restrict tx, double* __restrict ty,
-               double* __restrict tz, const Eigen::Vector3d* shift, const ContactModel& model) {
+// Pass 1 of the force loop: every listed pair, branch-free compaction of the touching
+// ones into the thread's candidate buffer (touching or not is a coin toss in a dense
+// packing, so a branch there is mispredicted about half the time). Releases the spring
+// of pairs that stopped touching (rare, so that branch predicts well).
+template <bool Commit>
+std::size_t find_touching(System::Impl& s, ThreadBuffer& b, const Eigen::Vector3d* shift) {
   const Particles& p = s.p;
   NeighbourList& list = s.list;
   const double *__restrict x = p.x.data(), *__restrict y = p.y.data(),
                *__restrict z = p.z.data(), *__restrict r = p.radius.data();
-  const double *__restrict vx = p.vx.data(), *__restrict vy = p.vy.data(),
-               *__restrict vz = p.vz.data();
-  const double *__restrict wx = p.wx.data(), *__restrict wy = p.wy.data(),
-               *__restrict wz = p.wz.data();
   const std::uint32_t* __restrict lj = list.j.data();
   std::uint32_t* __restrict img = list.image.data();
   PairState* __restrict st = list.state.data();
-  const Eigen::Matrix3d& L = s.cell.velocity_gradient;
-  double sig[9] = {};
-  std::size_t contacts = 0, sliding = 0;
-
+  Candidate* __restrict out = b.candidates.data();
+  std::size_t k = 0;
   for (std::size_t i = b.lo; i < b.hi; ++i) {
     const double xi = x[i], yi = y[i], zi = z[i], ri = r[i];
-    const double uxi = vx[i], uyi = vy[i], uzi = vz[i];
-    const double wxi = wx[i], wyi = wy[i], wzi = wz[i];
-    double fxi = 0, fyi = 0, fzi = 0, txi = 0, tyi = 0, tzi = 0;
     const std::uint32_t end = list.begin[i + 1];
     for (std::uint32_t q = list.begin[i]; q < end; ++q) {
       const std::uint32_t j = lj[q];
@@ -49,70 +40,86 @@ void pair_loop(System::Impl& s, ThreadBuffer& b, double* __restrict fx, double* 
       const double dx = x[j] + sh[0] - xi, dy = y[j] + sh[1] - yi, dz = z[j] + sh[2] - zi;
       const double d2 = dx * dx + dy * dy + dz * dz;
       const double rs = ri + r[j];
-      if (d2 >= rs * rs) {
-        if (Commit && (img[q] & NeighbourList::kLive)) {  // contact lost: spring released
-          st[q].xi[0] = st[q].xi[1] = st[q].xi[2] = 0.0;
-          img[q] = code;
-        }
-        continue;
+      const bool touching = d2 < rs * rs;
+      out[k] = Candidate{std::uint32_t(i), q};
+      k += touching;
+      if (Commit && !touching && (img[q] & NeighbourList::kLive)) {  // contact lost
+        st[q].xi[0] = st[q].xi[1] = st[q].xi[2] = 0.0;
+        img[q] = code;
       }
-      const double d = std::sqrt(d2);
-      const double inv_d = 1.0 / d;
-      const double n[3] = {dx * inv_d, dy * inv_d, dz * inv_d};
-      const double delta = rs - d;
-      const double arm_i = ri - 0.5 * delta, arm_j = r[j] - 0.5 * delta;
-      // velocity of j's contact point relative to i's: u_j − u_i + L dr − (a_i ω_i + a_j ω_j) × n
-      double vr[3] = {vx[j] - uxi, vy[j] - uyi, vz[j] - uzi};
-      if constexpr (Affine) {
-        vr[0] += L(0, 0) * dx + L(0, 1) * dy + L(0, 2) * dz;
-        vr[1] += L(1, 0) * dx + L(1, 1) * dy + L(1, 2) * dz;
-        vr[2] += L(2, 0) * dx + L(2, 1) * dy + L(2, 2) * dz;
-      }
-      const double ox = arm_i * wxi + arm_j * wx[j], oy = arm_i * wyi + arm_j * wy[j],
-                   oz = arm_i * wzi + arm_j * wz[j];
-      vr[0] -= oy * n[2] - oz * n[1];
-      vr[1] -= oz * n[0] - ox * n[2];
-      vr[2] -= ox * n[1] - oy * n[0];
-
-      ContactResult c;
-      if constexpr (Commit) {
-        c = hertz_mindlin_contact(n, delta, vr, st[q], model);
-        img[q] = code | NeighbourList::kLive;
-      } else {
-        PairState copy = st[q];
-        c = hertz_mindlin_contact(n, delta, vr, copy, model);
-      }
-      ++contacts;
-      sliding += c.sliding;
-      fxi += c.f[0];
-      fyi += c.f[1];
-      fzi += c.f[2];
-      fx[j] -= c.f[0];
-      fy[j] -= c.f[1];
-      fz[j] -= c.f[2];
-      // torques of the tangential part about each centre: a_i n × F_t and a_j n × F_t
-      const double cx = n[1] * c.ft[2] - n[2] * c.ft[1], cy = n[2] * c.ft[0] - n[0] * c.ft[2],
-                   cz = n[0] * c.ft[1] - n[1] * c.ft[0];
-      txi += arm_i * cx;
-      tyi += arm_i * cy;
-      tzi += arm_i * cz;
-      tx[j] += arm_j * cx;
-      ty[j] += arm_j * cy;
-      tz[j] += arm_j * cz;
-      // Love–Weber: force of i on j (= −f_i) ⊗ branch vector x_j − x_i
-      const double l[3] = {dx, dy, dz};
-      for (int a = 0; a < 3; ++a)
-        for (int bb = 0; bb < 3; ++bb) sig[3 * a + bb] -= c.f[a] * l[bb];
     }
-    fx[i] += fxi;
-    fy[i] += fyi;
-    fz[i] += fzi;
-    tx[i] += txi;
-    ty[i] += tyi;
-    tz[i] += tzi;
+  }
+  return k;
+}
+
+// Pass 2: the touching pairs. Commit = false evaluates the forces of the present state
+// without advancing or writing the tangential history (construction, restart).
+template <bool Affine, bool Commit>
+void contact_loop(System::Impl& s, ThreadBuffer& b, std::size_t count, double* __restrict fx,
+                  double* __restrict fy, double* __restrict fz, double* __restrict tx,
+                  double* __restrict ty, double* __restrict tz, const Eigen::Vector3d* shift,
+                  const ContactModel& model) {
+  const Particles& p = s.p;
+  NeighbourList& list = s.list;
+  const double *__restrict x = p.x.data(), *__restrict y = p.y.data(),
+               *__restrict z = p.z.data(), *__restrict r = p.radius.data();
+  const std::uint32_t* __restrict lj = list.j.data();
+  const double *__restrict vx = p.vx.data(), *__restrict vy = p.vy.data(),
+               *__restrict vz = p.vz.data();
+  const double *__restrict wx = p.wx.data(), *__restrict wy = p.wy.data(),
+               *__restrict wz = p.wz.data();
+  std::uint32_t* __restrict img = list.image.data();
+  PairState* __restrict st = list.state.data();
+  const Candidate* __restrict cand = b.candidates.data();
+  const Eigen::Matrix3d& L = s.cell.velocity_gradient;
+  double sig[9] = {};
+  std::size_t sliding = 0;
+
+  for (std::size_t k = 0; k < count; ++k) {
+    const std::uint32_t i = cand[k].i, q = cand[k].q, j = lj[q];
+    const Eigen::Vector3d& sh = shift[img[q] & 31u];
+    const double dx = x[j] + sh[0] - x[i], dy = y[j] + sh[1] - y[i], dz = z[j] + sh[2] - z[i];
+    const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
+    const double inv_d = 1.0 / d;
+    const double n[3] = {dx * inv_d, dy * inv_d, dz * inv_d};
+    const double delta = r[i] + r[j] - d;
+    const double arm_i = r[i] - 0.5 * delta, arm_j = r[j] - 0.5 * delta;
+    // velocity of j's contact point relative to i's: u_j − u_i + L dr − (a_i ω_i + a_j ω_j) × n
+    double vr[3] = {vx[j] - vx[i], vy[j] - vy[i], vz[j] - vz[i]};
+    if constexpr (Affine) {
+      vr[0] += L(0, 0) * dx + L(0, 1) * dy + L(0, 2) * dz;
+      vr[1] += L(1, 0) * dx + L(1, 1) * dy + L(1, 2) * dz;
+      vr[2] += L(2, 0) * dx + L(2, 1) * dy + L(2, 2) * dz;
+    }
+    const double ox = arm_i * wx[i] + arm_j * wx[j], oy = arm_i * wy[i] + arm_j * wy[j],
+                 oz = arm_i * wz[i] + arm_j * wz[j];
+    vr[0] -= oy * n[2] - oz * n[1];
+    vr[1] -= oz * n[0] - ox * n[2];
+    vr[2] -= ox * n[1] - oy * n[0];
+
+    ContactResult c;
+    if constexpr (Commit) {
+      c = hertz_mindlin_contact(n, delta, vr, st[q], model);
+      img[q] |= NeighbourList::kLive;
+    } else {
+      PairState copy = st[q];
+      c = hertz_mindlin_contact(n, delta, vr, copy, model);
+    }
+    sliding += c.sliding;
+    fx[i] += c.f[0]; fy[i] += c.f[1]; fz[i] += c.f[2];
+    fx[j] -= c.f[0]; fy[j] -= c.f[1]; fz[j] -= c.f[2];
+    // torques of the tangential part about each centre: a_i n × F_t and a_j n × F_t
+    const double cx = n[1] * c.ft[2] - n[2] * c.ft[1], cy = n[2] * c.ft[0] - n[0] * c.ft[2],
+                 cz = n[0] * c.ft[1] - n[1] * c.ft[0];
+    tx[i] += arm_i * cx; ty[i] += arm_i * cy; tz[i] += arm_i * cz;
+    tx[j] += arm_j * cx; ty[j] += arm_j * cy; tz[j] += arm_j * cz;
+    // Love–Weber: force of i on j (= −f_i) ⊗ branch vector x_j − x_i
+    const double l[3] = {dx, dy, dz};
+    for (int a = 0; a < 3; ++a)
+      for (int bb = 0; bb < 3; ++bb) sig[3 * a + bb] -= c.f[a] * l[bb];
   }
   std::copy(sig, sig + 9, b.stress);
-  b.contacts = contacts;
+  b.contacts = count;
   b.sliding = sliding;
 }
 
@@ -140,12 +147,16 @@ void System::Impl::compute_forces(bool commit) {
       tx = b.tx.data(); ty = b.ty.data(); tz = b.tz.data();
     }
     for (double* a : {fx, fy, fz, tx, ty, tz}) std::fill(a + zlo, a + zhi, 0.0);
+    if (b.candidates.size() < list.begin[b.hi] - list.begin[b.lo] + 1)
+      b.candidates.resize(list.begin[b.hi] - list.begin[b.lo] + 1);
+    const std::size_t k = commit ? find_touching<true>(*this, b, shift)
+                                 : find_touching<false>(*this, b, shift);
     if (commit) {
-      if (aff) pair_loop<true, true>(*this, b, fx, fy, fz, tx, ty, tz, shift, model);
-      else pair_loop<false, true>(*this, b, fx, fy, fz, tx, ty, tz, shift, model);
+      if (aff) contact_loop<true, true>(*this, b, k, fx, fy, fz, tx, ty, tz, shift, model);
+      else contact_loop<false, true>(*this, b, k, fx, fy, fz, tx, ty, tz, shift, model);
     } else {
-      if (aff) pair_loop<true, false>(*this, b, fx, fy, fz, tx, ty, tz, shift, model);
-      else pair_loop<false, false>(*this, b, fx, fy, fz, tx, ty, tz, shift, model);
+      if (aff) contact_loop<true, false>(*this, b, k, fx, fy, fz, tx, ty, tz, shift, model);
+      else contact_loop<false, false>(*this, b, k, fx, fy, fz, tx, ty, tz, shift, model);
     }
   };
   // ordered reduction of the private buffers into the particles' arrays

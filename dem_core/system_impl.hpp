@@ -8,6 +8,11 @@
 
 namespace graincal::dem {
 
+// A touching pair found by the first pass of the force loop.
+struct Candidate {
+  std::uint32_t i, q;
+};
+
 // Per-thread accumulators; thread 0 writes forces straight into the particles' arrays.
 struct ThreadBuffer {
   std::vector<double> fx, fy, fz, tx, ty, tz;
@@ -16,6 +21,7 @@ struct ThreadBuffer {
   double stress[9] = {};
   std::size_t contacts = 0, sliding = 0;
   double partial = 0;               // scratch for ordered reductions
+  std::vector<Candidate> candidates;
 };
 
 struct System::Impl {

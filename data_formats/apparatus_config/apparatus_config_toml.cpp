@@ -36,7 +36,9 @@ struct Reader {
   std::string prefix;  // "" or "run[i]." for messages
 
   [[noreturn]] void fail(const toml::node& node, const std::string& key, const std::string& message) const {
-    const auto& src = node.source();
+    fail_at(node.source(), key, message);
+  }
+  [[noreturn]] void fail_at(const toml::source_region& src, const std::string& key, const std::string& message) const {
     throw ConfigReadError(file, src.begin.line, src.begin.column, prefix + key, message);
   }
   double number(const toml::node& n, const std::string& key) const {
@@ -195,10 +197,10 @@ void check_keys(const toml::table& table, const Reader& r, bool top_level) {
       for (const auto& [k2, node2] : *section) {
         const std::string dotted = key + "." + std::string(k2.str());
         if (!fields().count(dotted))
-          r.fail(node2, dotted, "unknown key; the keys of [" + key + "] are listed in virtual_apparatus_config.hpp");
+          r.fail_at(k2.source(), dotted, "unknown key; the keys of [" + key + "] are listed in virtual_apparatus_config.hpp");
       }
     } else if (!fields().count(key)) {
-      r.fail(node, key, "unknown key (expected test, seed, sample_rate_Hz, max_duration_s, name, variant, [[run]] or "
+      r.fail_at(k.source(), key, "unknown key (expected test, seed, sample_rate_Hz, max_duration_s, name, variant, [[run]] or "
                         "one of the tables pair, normal, tangential, grain, effects, disturbances, noise)");
     }
   }

@@ -26,7 +26,7 @@ struct Phase {
 };
 
 // Where a metadata value came from, so later checks (require_radii) can name it:
-// the log's `# key:` line, the sidecar file (line 0) or the command line (file "command line").
+// the log's `# key:` line, the sidecar file and line, or the command line (line 0).
 struct MetadataOrigin {
   std::string file;
   std::size_t line = 0;

@@ -18,7 +18,8 @@ namespace {
   throw LogReadError(origin.file, origin.line, origin.column, message);
 }
 
-double number_value(const std::string& key, const MetadataValue& entry) {
+double number_value(const std::string& key_name, const MetadataValue& entry) {
+  const std::string key = entry.from_command_line ? key_name + " (from the command line)" : key_name;
   const std::string_view text = trim(entry.value);
   double value = 0.0;
   const char* first = text.data();
@@ -32,8 +33,9 @@ double number_value(const std::string& key, const MetadataValue& entry) {
   return value;
 }
 
-double positive_radius_m(const std::string& key, const MetadataValue& entry) {
-  const double mm = number_value(key, entry);
+double positive_radius_m(const std::string& key_name, const MetadataValue& entry) {
+  const double mm = number_value(key_name, entry);
+  const std::string key = entry.from_command_line ? key_name + " (from the command line)" : key_name;
   if (mm <= 0.0)
     fail_at(entry.origin, key + " is " + std::string(trim(entry.value)) +
                               "; expected a positive grain radius in mm");

@@ -12,6 +12,7 @@ namespace graincal::log_detail {
 struct MetadataValue {
   std::string value;
   MetadataOrigin origin;
+  bool from_command_line = false;  // messages then say so (origin.line is 0)
 };
 using MetadataSource = std::map<std::string, MetadataValue>;
 

@@ -362,9 +362,9 @@ std::vector<Phase> phases_from_rows(const ApparatusLog& log, const std::vector<P
   return phases;
 }
 
-MetadataSource command_line_source(const std::map<std::string, std::string>& metadata) {
+MetadataSource command_line_source(const std::map<std::string, std::string>& metadata, const std::string& file) {
   MetadataSource out;
-  for (const auto& [key, value] : metadata) out[key] = MetadataValue{value, MetadataOrigin{"command line", 0, 0}};
+  for (const auto& [key, value] : metadata) out[key] = MetadataValue{value, MetadataOrigin{file, 0, 0}, true};
   return out;
 }
 
@@ -424,7 +424,7 @@ ApparatusLog parse_log(std::string_view raw, const std::string& file, const Read
   const auto columns = map_header(header_fields, options, file, header_line, line);
 
   bool test_given = false;
-  apply_metadata(merge_metadata(file_metadata, sidecar, command_line_source(options.metadata)), log, test_given);
+  apply_metadata(merge_metadata(file_metadata, sidecar, command_line_source(options.metadata, file)), log, test_given);
 
   // Field index -> destination slot; the row loop reads only the fields it needs.
   std::size_t needed_fields = 0;

@@ -8,7 +8,6 @@
 #include <set>
 #include <sstream>
 #include <stdexcept>
-#include <toml++/toml.h>
 
 namespace graincal {
 
@@ -129,6 +128,24 @@ std::vector<Entry> metadata_entries(const ApparatusLog& log) {
   return out;
 }
 
+// A TOML basic string: quoted, with \\, \" and control characters escaped.
+std::string toml_string(const std::string& v) {
+  std::string out = "\"";
+  for (unsigned char ch : v) {
+    if (ch == '"' || ch == '\\') {
+      out += '\\';
+      out += static_cast<char>(ch);
+    } else if (ch < 0x20 || ch == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04X", ch);
+      out += buf;
+    } else {
+      out += static_cast<char>(ch);
+    }
+  }
+  return out + "\"";
+}
+
 std::string sidecar_text(const std::vector<Entry>& entries) {
   std::ostringstream out;
   for (const Entry& e : entries) {
@@ -137,12 +154,12 @@ std::string sidecar_text(const std::vector<Entry>& entries) {
     if (bare)
       out << e.key;
     else
-      out << toml::value<std::string>(e.key);
+      out << toml_string(e.key);
     out << " = ";
     if (e.number)
       out << e.value;
     else
-      out << toml::value<std::string>(e.value);
+      out << toml_string(e.value);
     out << "\n";
   }
   return out.str();

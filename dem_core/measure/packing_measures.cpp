@@ -4,9 +4,9 @@
 //     Géotechnique 50, 43; Kruyt & Rothenburg 2014);
 //   unbalanced force ratio: mean_i |Σ_c f| / mean_c |f_c| (elastic contact forces);
 //   elastic energy: Hertz (2/5) F δ per contact plus ½ k_t |ξ|² of the tangential springs.
+#include <algorithm>
 #include <cmath>
 #include <numbers>
-#include <algorithm>
 
 #include "dem_core/system_impl.hpp"
 #include "lib/laws/hertz.hpp"
@@ -28,7 +28,6 @@ std::vector<Touch> live_contacts(const System::Impl& s) {
   for (std::uint32_t c = 0; c < 27; ++c) shift[c] = s.cell.h * image_shift_multiplier(c);
   for (std::size_t i = 0; i + 1 < s.list.begin.size(); ++i)
     for (std::uint32_t q = s.list.begin[i]; q < s.list.begin[i + 1]; ++q) {
-      if (!(s.list.image[q] & NeighbourList::kLive)) continue;
       const std::uint32_t j = s.list.j[q];
       const Eigen::Vector3d& sh = shift[s.list.image[q] & 31u];
       const Eigen::Vector3d dr(p.x[j] + sh[0] - p.x[i], p.y[j] + sh[1] - p.y[i],
@@ -115,9 +114,11 @@ PackingMeasures System::packing_measures() const {
 std::vector<ContactRecord> System::contacts() const {
   const Impl& s = *impl_;
   std::vector<ContactRecord> out;
+  std::vector<char> touching(s.list.size(), 0);
+  for (const Touch& t : live_contacts(s)) touching[t.q] = 1;
   for (std::size_t i = 0; i + 1 < s.list.begin.size(); ++i)
     for (std::uint32_t q = s.list.begin[i]; q < s.list.begin[i + 1]; ++q) {
-      if (!(s.list.image[q] & NeighbourList::kLive)) continue;
+      if (!touching[q] && !(s.list.image[q] & NeighbourList::kLive)) continue;
       const std::uint32_t j = s.list.j[q];
       const double* xi = s.list.state[q].xi;
       const std::uint32_t a = s.p.id[i], b = s.p.id[j];

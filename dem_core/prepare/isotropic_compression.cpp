@@ -49,11 +49,11 @@ struct Loop {
   // Servo to `target`; returns when every σ_kk is within tolerance and the packing is
   // balanced, false when stopped or out of steps.
   bool servo_to(double target, bool from_gas, const char* stage) {
-    bool gas = from_gas;
     for (;;) {
       if (out_of_budget()) return false;
       const double p = sys.measures().mean_stress_Pa;
-      if (gas && p > 0.05 * target) gas = false;
+      // Not latched: a collision spike in the gas must not hand over to the slow servo.
+      const bool gas = from_gas && p < 0.05 * target;
       Eigen::Matrix3d L = Eigen::Matrix3d::Zero();
       if (gas) {
         L.diagonal().setConstant(-s.gas_strain_per_step / sys.time_step());

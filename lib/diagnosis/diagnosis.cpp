@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -189,6 +190,9 @@ DiagnosisResult diagnose(const ApparatusLog& log, const DiagnosisSettings& setti
   base.verdict = verdict_of(prep, current, rF, settings.tests);
   base.rmse_N = rms(rF);
   result.steps.push_back(base);
+  std::vector<std::vector<double>> kept_residuals = {rF};
+  std::optional<fit::FitSummary> current_summary_override;
+  std::optional<std::vector<double>> residual_override;
   result.before = current.summary;
   result.residual_before_N = rF;
   for (const Row& r : prep.data->rows) result.time_s.push_back(r.t), result.force_N.push_back(r.kind == RowKind::shear ? r.y : r.x);
@@ -259,8 +263,11 @@ DiagnosisResult diagnose(const ApparatusLog& log, const DiagnosisSettings& setti
         bool own = false;
         for (std::size_t i = own0; i < cand.specs.size(); ++i) own = own || names[a] == cand.specs[i].name;
         if (!own) continue;
-        for (std::size_t b = 0; b < names.size(); ++b)
-          if (b != a && std::isfinite(C(a, b))) rho = std::max(rho, std::abs(C(a, b)));
+        for (std::size_t b = 0; b < names.size(); ++b) {
+          bool other_own = false;
+          for (std::size_t i = own0; i < cand.specs.size(); ++i) other_own = other_own || names[b] == cand.specs[i].name;
+          if (!other_own && std::isfinite(C(a, b))) rho = std::max(rho, std::abs(C(a, b)));
+        }
       }
       trial.max_correlation = rho;
       if (!e.summary.converged && why.empty()) why = "fit did not converge: " + e.summary.message;
@@ -293,16 +300,41 @@ DiagnosisResult diagnose(const ApparatusLog& log, const DiagnosisSettings& setti
     step.delta_bic = best.delta_bic;
     step.rmse_N = rms(rF);
     result.steps.push_back(step);
+    kept_residuals.push_back(rF);
     result.effects_found.push_back(step.effect_added);
     pool.erase(pool.begin() + std::ptrdiff_t(best.index));
   }
 
-  result.after = current.summary;
-  result.residual_after_N = rF;
+  // A structured residual at the end: keep only the effects that explained a real share
+  // of the base's excess chi2 (chi2 - dof); smaller gains may be an effect bending itself
+  // around a disturbance no effect models (a step, a ripple) and are not findings.
+  if (!result.steps.back().verdict.white && result.steps.size() > 1) {
+    const auto& g0 = result.steps.front().fit.goodness;
+    const double excess = g0.rss_weighted - (double(g0.n_points) - double(g0.n_parameters));
+    std::size_t keep = 1;
+    while (keep < result.steps.size()) {
+      const double gain = result.steps[keep - 1].fit.goodness.rss_weighted - result.steps[keep].fit.goodness.rss_weighted;
+      if (!(excess > 0) || gain < settings.min_share_of_excess * excess) break;
+      ++keep;
+    }
+    for (std::size_t s = keep; s < result.steps.size(); ++s) {
+      result.steps[s].kept = false;
+      result.steps[s].note = "structure remains and this effect removed less than " +
+                             fmt(100 * settings.min_share_of_excess) + " % of the base's excess chi2: not a finding";
+    }
+    if (keep < result.steps.size()) {
+      result.effects_found.resize(keep - 1);
+      current_summary_override = result.steps[keep - 1].fit;
+      residual_override = kept_residuals[keep - 1];
+    }
+  }
+  result.after = current_summary_override ? *current_summary_override : current.summary;
+  result.residual_after_N = residual_override ? *residual_override : rF;
   const double Fmax = std::max(prep.data->max_force_N, 1e-12);
+  const DiagnosisStep& last = result.steps[result.effects_found.size()];
   result.error_before = {result.steps.front().rmse_N, 100.0 * result.steps.front().rmse_N / Fmax};
-  result.error_after = {result.steps.back().rmse_N, 100.0 * result.steps.back().rmse_N / Fmax};
-  const ResidualVerdict& final_v = result.steps.back().verdict;
+  result.error_after = {last.rmse_N, 100.0 * last.rmse_N / Fmax};
+  const ResidualVerdict& final_v = last.verdict;
   result.unexplained_structure = !final_v.white;
   if (result.unexplained_structure)
     result.unexplained_where = "no registered effect explains it: " + where_of(final_v, prep.tangential);

@@ -7,7 +7,7 @@
 //      the stack, fit stack+effect and judge it:
 //        - applicable (the data can identify it: holds for creep, approach for force_offset…)
 //        - converged; its own parameters not on a fit bound (a bound is not a finding)
-//        - identifiable: |correlation| of its parameters with every other < 0.99
+//        - identifiable: |correlation| of its parameters with every existing one < 0.999
 //        - plausible: |value| within the magnitude a real bench could have (effect header)
 //        - ΔBIC = BIC(stack) − BIC(stack+effect) > 10 (Kass & Raftery 1995: "very strong")
 //   3. accept the admissible one with the largest ΔBIC; repeat from 2 until none is.
@@ -16,6 +16,9 @@
 //      still asks for the effect to pay for itself.
 //   4. verdict on the final residual: white, or "unexplained structure", located in force
 //      and time (the bin with the largest mean residual) and sized, plus a spectral peak.
+//      When structure remains, effects whose step removed less than 50 % of the base's
+//      excess χ² (χ² − dof) are rolled back (kept = false): an effect bending itself round
+//      a disturbance no effect models is not a finding.
 // Residuals are tested after collapsing runs of consecutive rows that read the same
 // quantised force (0.02 N steps): their quantisation error is a sawtooth in force, not
 // noise; the run mean (scaled by √n) is.
@@ -24,6 +27,7 @@
 
 #include "data_formats/log/apparatus_log.hpp"
 #include "lib/diagnosis/residual_tests.hpp"
+#include "lib/fit/fit_problem.hpp"
 #include "lib/fit/fit_summary.hpp"
 
 namespace graincal::diagnosis {
@@ -31,7 +35,8 @@ namespace graincal::diagnosis {
 struct DiagnosisSettings {
   std::string base_law;  // "" = by test kind (hertz_plastic_offset / mindlin_deresiewicz)
   double delta_bic_threshold = 10.0;
-  double max_correlation = 0.99;
+  double max_correlation = 0.999;  // |rho| of an effect's parameter with an existing one
+  double min_share_of_excess = 0.5;  // see diagnosis.cpp: structure left at the end
   int max_effects = 4;
   std::vector<std::string> candidates;  // empty: every registered effect of the log's kind
   ResidualTestSettings tests;
@@ -54,6 +59,8 @@ struct DiagnosisStep {
   double delta_bic = 0;      // against the previous step
   double rmse_N = 0;
   std::vector<CandidateTrial> trials;  // the candidates tried after this step
+  bool kept = true;   // false: rolled back (see note)
+  std::string note;
 };
 
 struct ErrorMeasure {

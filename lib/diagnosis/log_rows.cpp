@@ -159,7 +159,24 @@ PreparedLog prepare_tangential(const ApparatusLog& log, const std::string& base_
   double mu0 = 0, N0 = 0;
   for (const auto& leg : legs) {
     effects::LegInfo info;
+    // The origin displacement from a line through 10 rows of the ramp (start of a virgin
+    // leg, end of the leg before a reversal) rather than one noisy reading: at k_t0 ~ 5e5
+    // N/m a single 0.01 um reading error is 5 mN on the whole rising branch.
     info.origin_disp_m = leg.origin_disp_m;
+    {
+      const auto& D = log.tangential_disp_m;
+      const auto& T = log.time_s;
+      std::size_t b = leg.begin, e = std::min(leg.begin + 10, leg.end), at = leg.begin;
+      if (!leg.virgin && !data->legs.empty()) {
+        const std::size_t pe = legs[data->legs.size() - 1].end;
+        b = pe >= 10 ? pe - 10 : 0, e = pe, at = pe - 1;
+      }
+      if (e > b + 3) {
+        double c0, c1, c00, c01, c11, ss;
+        gsl_fit_linear(T.data() + b, 1, D.data() + b, 1, e - b, &c0, &c1, &c00, &c01, &c11, &ss);
+        info.origin_disp_m = c0 + c1 * T[at];
+      }
+    }
     info.origin_force_N = leg.origin_force_N;
     info.normal_force_N = leg.normal_force_N;
     info.direction = leg.direction;

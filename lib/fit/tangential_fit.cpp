@@ -89,13 +89,33 @@ FitSummary fit_legs(const std::vector<ShearLeg>& legs, double N, double N_stderr
   FitSummary summary;
   Eigen::MatrixXd cov;
   std::vector<int> free_index;
-  for (int pass = 0; pass < 2; ++pass) {
-    set_weights(samples, model, specs[0].initial, specs[1].initial, force_sigma, disp_sigma);
+  // Pass 1 weights from the noise estimate. Pass 2 and 3: the rise (before full slip) and
+  // the plateau get their own σ, the RMS of their pass-1 residuals: a quantised load cell
+  // reading a constant plateau force returns the same step row after row, so the plateau
+  // scatter says nothing about the noise on the rise, where δ_slip is decided.
+  for (int pass = 0; pass < 3; ++pass) {
+    if (pass == 0) {
+      set_weights(samples, model, specs[0].initial, specs[1].initial, force_sigma, disp_sigma);
+    } else {
+      const double ds = specs[1].initial;
+      double ss[2] = {0, 0};
+      std::size_t n[2] = {0, 0};
+      std::vector<int> region(samples.size());
+      for (std::size_t i = 0; i < samples.size(); ++i) {
+        const ShearLeg& leg = legs[static_cast<std::size_t>(samples[i].group)];
+        const double reach = leg.virgin ? ds : 2 * ds;
+        region[i] = std::abs(samples[i].x - leg.origin_disp_m) > reach ? 1 : 0;
+        ss[region[i]] += summary.residuals[i] * summary.residuals[i];
+        ++n[region[i]];
+      }
+      const double floor = 0.1 * settings.force_resolution_N / std::sqrt(12.0);
+      double sigma[2];
+      for (int r = 0; r < 2; ++r) sigma[r] = n[r] > 5 ? std::max(std::sqrt(ss[r] / double(n[r])), floor) : force_sigma;
+      for (std::size_t i = 0; i < samples.size(); ++i) samples[i].sigma = sigma[region[i]];
+    }
     FitProblem<MindlinLegModel> problem(model, specs, samples);
     summary = problem.solve(settings.options, &cov, &free_index);
-    specs[0].initial = summary.parameters[0].value;
-    specs[1].initial = summary.parameters[1].value;
-    specs[2].initial = summary.parameters[2].value;
+    for (int k = 0; k < 3; ++k) specs[k].initial = summary.parameters[k].value;
   }
   summary.law = "mindlin_deresiewicz";
   const double mu = summary.parameters[0].value, ds = summary.parameters[1].value;

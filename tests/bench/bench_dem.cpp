@@ -194,6 +194,7 @@ int main(int argc, char** argv) {
       es.time_step_s = dt;
       es.threads = threads;
       es.restitution = 0.5;
+      es.lammps_tsuji_polynomial = true;  // the peer's damping, same α
       System sys(s.cell, s.p, {quartz()}, es);
       p0 = sys.measures().mean_stress_Pa;
       Eigen::Matrix3d L = Eigen::Matrix3d::Zero();

@@ -24,7 +24,7 @@ struct Impact {
 };
 
 // Two equal spheres approaching head-on at relative speed v in a large periodic cell.
-Impact head_on(double v, bool damping, double e, double dt) {
+Impact head_on(double v, bool damping, double e, double dt, bool polynomial = false) {
   Particles p;
   p.resize(2);
   const double L = 20e-3;
@@ -37,6 +37,7 @@ Impact head_on(double v, bool damping, double e, double dt) {
   s.time_step_s = dt;
   s.contact_damping = damping;
   s.restitution = e;
+  s.lammps_tsuji_polynomial = polynomial;
   s.threads = 1;
   System sys(PeriodicCell::cuboid(L, L, L), p, {Material{kE, kNu, 0.23, kRho}}, s);
   long in_contact = 0;
@@ -70,7 +71,7 @@ TEST(HertzMindlinContact, ImpactDurationMatchesHertz) {
   }
 }
 
-TEST(HertzMindlinContact, TsujiDampingGivesTheSetRestitution) {
+TEST(HertzMindlinContact, DampingGivesTheSetRestitution) {
   const double Es = effective_modulus(kE, kNu), Rs = effective_radius(kR, kR);
   const double m = kRho * 4.0 / 3.0 * std::numbers::pi * kR * kR * kR, ms = m / 2;
   for (double e : {0.5, 0.8}) {
@@ -78,9 +79,10 @@ TEST(HertzMindlinContact, TsujiDampingGivesTheSetRestitution) {
     for (double v : {0.1, 1.0}) {
       const double tc = 2.87 * std::pow(ms * ms / (Rs * Es * Es * v), 0.2);
       const Impact r = head_on(v, true, e, tc / 3000);
-      // the polynomial α(e) of Tsuji et al. is a fit: a few per cent
-      EXPECT_NEAR(r.restitution, e, 0.03 * e) << "e = " << e << ", v = " << v;
-      if (prev > 0) EXPECT_NEAR(r.restitution, prev, 2e-3) << "η ∝ δ^¼ makes e speed-independent";
+      EXPECT_NEAR(r.restitution, e, 0.005 * e) << "e = " << e << ", v = " << v;
+      if (prev > 0) {
+        EXPECT_NEAR(r.restitution, prev, 2e-3) << "η ∝ δ^¼ makes e speed-independent";
+      }
       prev = r.restitution;
     }
   }
@@ -146,6 +148,34 @@ TEST(HertzMindlinContact, MindlinTangentialLoopAgainstClosedForm) {
   r = hertz_mindlin_contact(n, delta, back, s, model);
   EXPECT_NEAR(f0 - r.ft[0], kt * vt * dt, 1e-9 * kt * vt * dt);
   EXPECT_FALSE(r.sliding);
+}
+
+// LAMMPS' 'damping tsuji' polynomial, evaluated in the full engine, against a plain RK4
+// solution of the same oscillator written out here (an independent second integration).
+TEST(HertzMindlinContact, LammpsTsujiPolynomialDoesNotReturnTheSetRestitution) {
+  auto oscillator = [](double alpha) {
+    double x = 0, v = 1;
+    const double h = 1e-4;
+    for (;;) {
+      auto acc = [&](double xx, double vv) {
+        const double p = std::max(xx, 0.0);
+        return -std::pow(p, 1.5) - alpha * std::pow(p, 0.25) * vv;
+      };
+      const double a1 = acc(x, v), x2 = x + h / 2 * v, v2 = v + h / 2 * a1, a2 = acc(x2, v2);
+      const double x3 = x + h / 2 * v2, v3 = v + h / 2 * a2, a3 = acc(x3, v3);
+      const double x4 = x + h * v3, v4 = v + h * a3, a4 = acc(x4, v4);
+      x += h / 6 * (v + 2 * v2 + 2 * v3 + v4);
+      v += h / 6 * (a1 + 2 * a2 + 2 * a3 + a4);
+      if (x < 0) return -v;
+    }
+  };
+  const double Es = effective_modulus(kE, kNu), Rs = effective_radius(kR, kR);
+  const double m = kRho * 4.0 / 3.0 * std::numbers::pi * kR * kR * kR, ms = m / 2;
+  const double tc = 2.87 * std::pow(ms * ms / (Rs * Es * Es * 1.0), 0.2);
+  const Impact r = head_on(1.0, true, 0.5, tc / 3000, true);
+  EXPECT_NEAR(r.restitution, oscillator(tsuji_alpha(0.5)), 2e-3);
+  EXPECT_GT(r.restitution, 0.6) << "the polynomial under-damps (LAMMPS gives ~0.62 for 0.5)";
+  EXPECT_NEAR(restitution_of_alpha(restitution_alpha(0.5)), 0.5, 1e-9);
 }
 
 TEST(HertzMindlinContact, TsujiAlphaValidatesRestitution) {

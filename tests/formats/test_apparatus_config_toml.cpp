@@ -65,7 +65,7 @@ grain.mu = 0.3
   EXPECT_DOUBLE_EQ(runs[1].config.grain.mu, 0.3);
   EXPECT_DOUBLE_EQ(runs[0].config.grain.mu, 0.21);  // the default where nobody sets it
   EXPECT_EQ(runs[1].variant, LogVariant::semicolon);
-  EXPECT_EQ(runs[1].line, 20u);
+  EXPECT_EQ(runs[1].line, 19u);
 
   const auto overridden = parse_apparatus_config(text, "cfg.toml", 1000);
   EXPECT_EQ(overridden[0].config.seed, 1000u);

@@ -110,7 +110,7 @@ TEST(LogReaderMetadata, CommandLineBeatsSidecarBeatsFile) {
   log = read_apparatus_log(dir / "p.csv", options);
   EXPECT_DOUBLE_EQ(*log.radius1_m, 0.7e-3);
   EXPECT_EQ(log.specimen, "from-cli");
-  EXPECT_EQ(log.metadata_origin.at("specimen").file, "command line");
+  EXPECT_EQ(log.metadata_origin.at("specimen").line, 0u);  // the command line has no line
   options.read_sidecar = false;
   options.metadata.clear();
   EXPECT_EQ(read_apparatus_log(dir / "p.csv", options).specimen, "from-file");

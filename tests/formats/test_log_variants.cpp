@@ -23,7 +23,7 @@ const Row kRows[] = {{0.0, 0.000, 0.00, 0.00, 0.00},
 
 std::string fixed(double value, double scale, bool decimal_comma = false) {
   char buffer[64];
-  std::snprintf(buffer, sizeof buffer, "%.9g", value * scale);
+  std::snprintf(buffer, sizeof buffer, "%.15g", value * scale);
   std::string s = buffer;
   if (decimal_comma)
     for (char& c : s)

@@ -84,7 +84,9 @@ TEST(LogWriter, SemicolonVariantUsesMillimetresMillinewtonsDecimalCommaAndCrlf) 
   EXPECT_NE(text.find("\r\n1,5;0,00776;9860;0;0\r\n"), std::string::npos);
   EXPECT_NE(text.find("\r\n0,5;0,00001;-20;0;0\r\n"), std::string::npos);
   for (std::size_t i = 0; i < text.size(); ++i)
-    if (text[i] == '\n') ASSERT_TRUE(i > 0 && text[i - 1] == '\r') << "bare LF at byte " << i;
+    if (text[i] == '\n') {
+      ASSERT_TRUE(i > 0 && text[i - 1] == '\r') << "bare LF at byte " << i;
+    }
 }
 
 TEST(LogWriter, TabSidecarVariantPutsMetadataInTomlBeside) {

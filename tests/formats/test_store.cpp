@@ -448,3 +448,27 @@ TEST_F(StoreKillTest, StoreKilledAtRandomInstantsIsOldOrNew) {
   }
   EXPECT_GE(killed_mid_write, 6);  // most instants fall inside the write
 }
+
+TEST_F(StoreTest, StoreConcurrentWritersBothLand) {
+  // Two writers at once: the directory lock serialises them, so neither's copy of the
+  // store overwrites the other's log.
+  std::vector<pid_t> writers;
+  for (unsigned n = 20; n < 24; ++n) {
+    pid_t pid = ::fork();
+    if (pid == 0) {
+      try {
+        StoreTransaction tx(store_);
+        tx.put_log(make_log(n, 100000), "v");
+        tx.commit();
+      } catch (...) {
+        ::_exit(3);
+      }
+      ::_exit(0);
+    }
+    writers.push_back(pid);
+  }
+  for (pid_t pid : writers) EXPECT_EQ(WEXITSTATUS(wait_for(pid)), 0);
+  Store store = Store::open(store_);
+  EXPECT_EQ(store.list_logs().size(), 4u);
+  for (unsigned n = 20; n < 24; ++n) EXPECT_TRUE(store.has_log(fake_sha(n))) << n;
+}

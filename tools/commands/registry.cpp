@@ -6,12 +6,21 @@ namespace graincal::cli {
 Action configure_inspect(CLI::App&);
 Action configure_import(CLI::App&);
 Action configure_simulate_apparatus(CLI::App&);
+Action configure_params(CLI::App&);
+Action configure_export(CLI::App&);
+Action configure_dem(CLI::App&);
+Action configure_fit(CLI::App&);
+Action configure_ranges(CLI::App&);
 
 const std::vector<Command>& commands() {
   static const std::vector<Command> table = {
       {"inspect", "Read apparatus logs and show their kind, grains, phases and warnings", configure_inspect},
       {"import", "Add apparatus logs to the HDF5 store in one atomic transaction (dedupes by SHA-256)", configure_import},
       {"simulate-apparatus", "Simulate apparatus logs (and their truth.json) from a virtual-apparatus CONFIG.toml", configure_simulate_apparatus},
+      {"params", "DEM parameter file (TOML) from fit / diagnosis results: E, nu, rho, mu, k_t ratio, roughness, provenance", configure_params},
+      {"export", "LAMMPS / LIGGGHTS / YADE deck with the parameter file's contact law and a G_max or two-sphere probe", configure_export},
+      {"fit", "Fit contact laws (Hertz + plastic offset, Mindlin-Deresiewicz) to apparatus logs with Ceres: values, intervals, goodness", configure_fit},
+      {"ranges", "Per-parameter ranges (mean, std, min, quartiles, max) across folders of fit results", configure_ranges},
   };
   return table;
 }

@@ -1,0 +1,341 @@
+#include "data_formats/params/engine_decks.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+namespace graincal::formats {
+namespace {
+
+std::string g(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+std::ofstream open_out(const std::string& path) {
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error(path + ": cannot open for writing");
+  return out;
+}
+
+void check(const EngineContactLaw& law) {
+  const std::size_t k = law.type_E_Pa.size();
+  if (k == 0) throw std::invalid_argument("engine deck: no particle type");
+  if (law.pair_E_Pa.size() != k || law.pair_kt_Pa.size() != k)
+    throw std::invalid_argument("engine deck: pair tables must be K x K");
+  for (std::size_t i = 0; i < k; ++i)
+    if (law.pair_E_Pa[i].size() != k || law.pair_kt_Pa[i].size() != k)
+      throw std::invalid_argument("engine deck: pair tables must be K x K");
+}
+
+void comment_block(std::ostream& o, const EngineContactLaw& law, const char* c, const std::string& run_line) {
+  o << c << " Written by GrainCal (graincal export). SI units.\n";
+  for (const auto& h : law.header) o << c << " " << h << "\n";
+  o << c << " Run: " << run_line << "\n";
+  if (law.deviations.empty()) {
+    o << c << " Every parameter of the file is expressed exactly by this engine's law.\n";
+  } else {
+    o << c << " NOT EXPRESSIBLE in this engine (the nearest that is written is named):\n";
+    for (const auto& d : law.deviations) o << c << "   - " << d << "\n";
+  }
+  o << c << "\n";
+}
+
+std::string base_name(const std::string& path) { return path.substr(path.find_last_of('/') + 1); }
+
+// One pair_coeff line per type pair: hertz/material with the pair's equivalent E,
+// tangential mindlin with k_t (NULL: 8 G_eff a), Tsuji damping from e.
+void lammps_pair_coeffs(std::ostream& o, const EngineContactLaw& law, const std::string& mu) {
+  const std::size_t k = law.type_E_Pa.size();
+  for (std::size_t i = 0; i < k; ++i)
+    for (std::size_t j = i; j < k; ++j) {
+      const double kt = law.pair_kt_Pa[i][j];
+      o << "pair_coeff      " << (k == 1 ? std::string("* *") : std::to_string(i + 1) + " " + std::to_string(j + 1))
+        << " hertz/material " << g(law.pair_E_Pa[i][j]) << " " << g(law.restitution) << " " << g(law.poisson)
+        << " tangential mindlin " << (kt > 0 ? g(kt) : std::string("NULL")) << " "
+        << g(law.tangential_damping_ratio) << " " << mu << " damping tsuji\n";
+    }
+}
+
+// Normal and tangential components of the force on atom 2 from the line of centres.
+void lammps_contact_print(std::ostream& o, double R1, double R2, double shear_m) {
+  o << "variable        dx equal x[2]-x[1]\n"
+    << "variable        dy equal y[2]-y[1]\n"
+    << "variable        dz equal z[2]-z[1]\n"
+    << "variable        r equal sqrt(v_dx^2+v_dy^2+v_dz^2)\n"
+    << "variable        fn equal (fx[2]*v_dx+fy[2]*v_dy+fz[2]*v_dz)/v_r\n"
+    << "variable        ftx equal fx[2]-v_fn*v_dx/v_r\n"
+    << "variable        fty equal fy[2]-v_fn*v_dy/v_r\n"
+    << "variable        ftz equal fz[2]-v_fn*v_dz/v_r\n"
+    << "variable        ft equal sqrt(v_ftx^2+v_fty^2+v_ftz^2)\n"
+    << "variable        ov equal " << g(R1 + R2) << "-v_r\n"
+    << "variable        sh equal " << g(shear_m) << "\n"
+    << "print           \"GRAINCAL_CONTACT Fn_N=${fn} Ft_N=${ft} overlap_m=${ov} shear_m=${sh}\"\n";
+}
+
+void check_probe(const TwoSphereProbe& p) {
+  if (!(p.R1_m > 0 && p.R2_m > 0)) throw std::invalid_argument("two-sphere probe: radii must be > 0");
+  if (!(p.overlap_m > 0 && p.overlap_m < std::min(p.R1_m, p.R2_m)))
+    throw std::invalid_argument("two-sphere probe: overlap must be > 0 and below the smaller radius");
+  if (!(p.shear_m >= 0)) throw std::invalid_argument("two-sphere probe: shear displacement must be >= 0");
+  if (!(p.dt_s > 0) || p.steps == 0) throw std::invalid_argument("two-sphere probe: dt and steps must be > 0");
+}
+
+}  // namespace
+
+void write_lammps_two_sphere(const std::string& path, const EngineContactLaw& law, const TwoSphereProbe& p) {
+  check(law);
+  check_probe(p);
+  const double z2 = p.R1_m + p.R2_m - p.overlap_m, L = 10 * (p.R1_m + p.R2_m);
+  const double v = p.shear_m / (static_cast<double>(p.steps) * p.dt_s);
+  auto o = open_out(path);
+  comment_block(o, law, "#", "lmp -in " + base_name(path));
+  o << "# Two-sphere check: sphere 2 pressed onto sphere 1 to the overlap, then moved\n"
+    << "# tangentially (fix move) by the shear displacement; the force is read with both at rest.\n"
+    << "units           si\natom_style      sphere\natom_modify     map array\nboundary        f f f\n"
+    << "comm_modify     vel yes\nnewton          off\n"
+    << "region          box block " << g(-L) << " " << g(L) << " " << g(-L) << " " << g(L) << " " << g(-L) << " "
+    << g(L) << " units box\n"
+    << "create_box      1 box\n"
+    << "create_atoms    1 single 0 0 0 units box\n"
+    << "create_atoms    1 single 0 0 " << g(z2) << " units box\n"
+    << "set             atom 1 diameter " << g(2 * p.R1_m) << "\n"
+    << "set             atom 2 diameter " << g(2 * p.R2_m) << "\n"
+    << "set             group all density " << g(law.density_kg_m3) << "\n"
+    << "pair_style      granular\n";
+  lammps_pair_coeffs(o, law, g(law.mu));
+  o << "neighbor        " << g(0.1 * std::min(p.R1_m, p.R2_m)) << " bin\n"
+    << "timestep        " << g(p.dt_s) << "\n"
+    << "group           g1 id 1\ngroup           g2 id 2\n"
+    << "velocity        all set 0 0 0\n"
+    << "fix             m1 g1 move linear 0 0 0 units box\n"
+    << "fix             m2 g2 move linear " << g(v) << " 0 0 units box\n"
+    << "thermo          " << p.steps << "\n"
+    << "run             " << p.steps << "\n"
+    << "unfix           m1\nunfix           m2\n"
+    << "velocity        all set 0 0 0\n"
+    << "run             0\n";
+  lammps_contact_print(o, p.R1_m, p.R2_m, p.shear_m);
+  if (!o) throw std::runtime_error(path + ": write failed");
+}
+
+void write_liggghts_two_sphere(const std::string& path, const EngineContactLaw& law, const TwoSphereProbe& p) {
+  check(law);
+  check_probe(p);
+  if (law.type_E_Pa.size() != 1) throw std::invalid_argument("LIGGGHTS two-sphere deck: one particle type only");
+  const double z2 = p.R1_m + p.R2_m - p.overlap_m, L = 10 * (p.R1_m + p.R2_m);
+  const double v = p.shear_m / (static_cast<double>(p.steps) * p.dt_s);
+  auto o = open_out(path);
+  comment_block(o, law, "#", "liggghts -in " + base_name(path));
+  o << "# Two-sphere check (see the LAMMPS deck): LIGGGHTS pair gran hertz + tangential history,\n"
+    << "# k_n = 4/3 Y* sqrt(R* d), k_t = 8 G* sqrt(R* d) with LIGGGHTS' Y*, G* = GrainCal's E*, G*.\n"
+    << "units           si\n"
+    << "hard_particles  yes\n"  // LIGGGHTS refuses Y > 1e9 Pa in SI without it
+    << "atom_style      granular\natom_modify     map array\nboundary        f f f\nnewton          off\n"
+    << "communicate     single vel yes\n"
+    << "region          box block " << g(-L) << " " << g(L) << " " << g(-L) << " " << g(L) << " " << g(-L) << " "
+    << g(L) << " units box\n"
+    << "create_box      1 box\n"
+    << "neighbor        " << g(0.1 * std::min(p.R1_m, p.R2_m)) << " bin\n"
+    << "neigh_modify    delay 0\n"
+    << "fix             m1 all property/global youngsModulus peratomtype " << g(law.type_E_Pa[0]) << "\n"
+    << "fix             m2 all property/global poissonsRatio peratomtype " << g(law.poisson) << "\n"
+    << "fix             m3 all property/global coefficientRestitution peratomtypepair 1 " << g(law.restitution) << "\n"
+    << "fix             m4 all property/global coefficientFriction peratomtypepair 1 " << g(law.mu) << "\n"
+    << "pair_style      gran model hertz tangential history\n"
+    << "pair_coeff      * *\n"
+    << "timestep        " << g(p.dt_s) << "\n"
+    << "create_atoms    1 single 0 0 0 units box\n"
+    << "create_atoms    1 single 0 0 " << g(z2) << " units box\n"
+    << "set             atom 1 diameter " << g(2 * p.R1_m) << "\n"
+    << "set             atom 2 diameter " << g(2 * p.R2_m) << "\n"
+    << "set             group all density " << g(law.density_kg_m3) << "\n"
+    << "group           g1 id 1\ngroup           g2 id 2\n"
+    << "velocity        all set 0 0 0\n"
+    << "fix             mv1 g1 move linear 0 0 0 units box\n"
+    << "fix             mv2 g2 move linear " << g(v) << " 0 0 units box\n"
+    << "thermo          " << p.steps << "\n"
+    << "run             " << p.steps << "\n"
+    << "unfix           mv1\nunfix           mv2\n"
+    << "velocity        all set 0 0 0\n"
+    << "run             0\n";
+  lammps_contact_print(o, p.R1_m, p.R2_m, p.shear_m);
+  if (!o) throw std::runtime_error(path + ": write failed");
+}
+
+void write_yade_two_sphere(const std::string& path, const EngineContactLaw& law, const TwoSphereProbe& p) {
+  check(law);
+  check_probe(p);
+  if (law.type_E_Pa.size() != 1) throw std::invalid_argument("YADE two-sphere script: one material only");
+  const double z2 = p.R1_m + p.R2_m - p.overlap_m;
+  const double v = p.shear_m / (static_cast<double>(p.steps) * p.dt_s);
+  auto o = open_out(path);
+  comment_block(o, law, "#", "yade -n -x " + base_name(path) + "   (-n: no GUI, -x: exit when the script ends)");
+  o << "# Two-sphere check: Hertz-Mindlin of YADE (Ip2_FrictMat_FrictMat_MindlinPhys,\n"
+    << "# Law2_ScGeom_MindlinPhys_Mindlin): k_n from E* and R*, k_s = 4 a G/(2-nu) = 8 G* a.\n"
+    << "# Both spheres are kinematic (fixed=True); sphere 2 moves along +x for `steps` steps.\n"
+    << "import math\n"
+    << "mat = O.materials.append(FrictMat(young=" << g(law.type_E_Pa[0]) << ", poisson=" << g(law.poisson)
+    << ", density=" << g(law.density_kg_m3) << ", frictionAngle=math.atan(" << g(law.mu) << ")))\n"
+    << "b1 = O.bodies.append(sphere((0, 0, 0), " << g(p.R1_m) << ", material=mat, fixed=True))\n"
+    << "b2 = O.bodies.append(sphere((0, 0, " << g(z2) << "), " << g(p.R2_m) << ", material=mat, fixed=True))\n"
+    << "O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb()]),\n"
+    << "             InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [Ip2_FrictMat_FrictMat_MindlinPhys()],\n"
+    << "                             [Law2_ScGeom_MindlinPhys_Mindlin()]),\n"
+    << "             NewtonIntegrator(damping=" << g(law.local_damping) << ")]\n"
+    << "O.dt = " << g(p.dt_s) << "\n"
+    << "O.run(2, True)  # the contact is made at rest\n"
+    << "O.bodies[b2].state.vel = Vector3(" << g(v) << ", 0, 0)\n"
+    << "O.run(" << p.steps << ", True)\n"
+    << "O.bodies[b2].state.vel = Vector3(0, 0, 0)\n"
+    << "O.run(1, True)  # read at rest\n"
+    << "i = O.interactions[b1, b2]\n"
+    << "print(\"GRAINCAL_CONTACT Fn_N=%.17g Ft_N=%.17g overlap_m=%.17g shear_m=%.17g\" % (i.phys.normalForce.norm(), "
+       "i.phys.shearForce.norm(), i.geom.penetrationDepth, O.bodies[b2].state.pos[0] - O.bodies[b1].state.pos[0]))\n";
+  if (!o) throw std::runtime_error(path + ": write failed");
+}
+
+void write_lammps_gmax(const std::string& path, const EngineContactLaw& law, const GmaxProbe& p) {
+  check(law);
+  if (!(p.dt_s > 0) || !(p.skin_m > 0)) throw std::invalid_argument("G_max deck: dt and skin must be > 0");
+  if (!(p.gamma > 0)) throw std::invalid_argument("G_max deck: the probe strain must be > 0");
+  const bool generate = p.data_file.empty();
+  const std::size_t K = law.type_E_Pa.size();
+  if (generate && K != 1) throw std::invalid_argument("G_max deck: a generated packing has one particle type");
+  auto o = open_out(path);
+  comment_block(o, law, "#",
+                "lmp -in " + base_name(path) + "   or   mpirun -np 64 lmp -in " + base_name(path) +
+                    "   (steps: -var nA/nE/nF/nL N; probe strain: -var gam G; probe friction: -var mu_probe M)");
+  o << "# G_max probe: " << (generate ? "an fcc lattice of random diameters compressed to the target pressure,"
+                                      : "the packing of a GrainCal DEM state, relaxed at fixed volume,")
+    << "\n# then a strain-controlled simple-shear ramp to +gam and back (fix deform xy erate, remap v,\n"
+    << "# with a matching streaming velocity so the tangential springs load). G is the slope\n"
+    << "# -d(pxy)/d(gamma) over the second half of each leg (the first half lets the ramp settle);\n"
+    << "# the mean of the load and unload slopes cancels a steady drift.\n"
+    << "units           si\natom_style      sphere\natom_modify     map array\nboundary        p p p\n"
+    << "comm_modify     vel yes\nnewton          off\n"
+    << "variable        nA     index " << p.compress_steps << "\n"
+    << "variable        nE     index " << p.damped_steps << "\n"
+    << "variable        nF     index " << p.relax_steps << "\n"
+    << "variable        nL     index " << p.ramp_steps << "\n"
+    << "variable        gam    index " << g(p.gamma) << "\n"
+    << "variable        mu_probe index " << g(law.mu) << "\n"
+    << "variable        dt     equal " << g(p.dt_s) << "\n";
+  if (generate) {
+    const double a = p.d_max_m * std::sqrt(2.0);  // fcc nearest-neighbour distance = d_max
+    o << "variable        ptgt   index " << g(p.pressure_Pa) << "\n"
+      << "variable        a      equal " << g(a) << "\n"
+      << "variable        nc     equal " << p.cells << "\n"
+      << "variable        L      equal ${a}*${nc}\n"
+      << "lattice         fcc ${a}\n"
+      << "region          box block 0 ${L} 0 ${L} 0 ${L} units box\n"
+      << "create_box      1 box\n"
+      << "create_atoms    1 box\n"
+      << "variable        dd atom " << g(p.d_min_m) << "+" << g(p.d_max_m - p.d_min_m) << "*random(0,1," << p.seed
+      << ")\n"
+      << "set             group all diameter v_dd\n"
+      << "set             group all density " << g(law.density_kg_m3) << "\n"
+      << "velocity        all create 1.0 " << (p.seed % 900000000 + 1) << " loop geom\n";
+  } else {
+    if (p.data_is_triclinic) o << "box             tilt large\n";
+    o << "read_data       " << p.data_file;
+    if (K > 1) o << " extra/atom/types " << K - 1;
+    o << "\n";
+    if (K > 1 && !p.particle_type.empty()) {
+      o << "# per-particle E as " << K << " types (see above)\n";
+      for (std::size_t t = 1; t <= K; ++t) {
+        std::size_t on_line = 0;
+        bool any = false;
+        for (std::size_t i = 0; i < p.particle_type.size(); ++i) {
+          if (static_cast<std::size_t>(p.particle_type[i]) != t) continue;
+          if (on_line == 0) o << "group           t" << t << " id";
+          o << " " << i + 1;
+          any = true;
+          if (++on_line == 400) {
+            o << "\n";
+            on_line = 0;
+          }
+        }
+        if (on_line) o << "\n";
+        if (any) o << "set             group t" << t << " type " << t << "\n";
+      }
+    }
+  }
+  o << "pair_style      granular\n";
+  lammps_pair_coeffs(o, law, law.mu_prep ? g(*law.mu_prep) : g(law.mu));
+  o << "neighbor        " << g(p.skin_m) << " bin\n"
+    << "neigh_modify    delay 0 every 1 check yes\n"
+    << "timestep        ${dt}\n"
+    << "compute         cn all contact/atom\n"
+    << "compute         zsum all reduce sum c_cn\n"
+    << "variable        Z equal c_zsum/atoms\n"
+    << "compute         rad all property/atom radius\n"
+    << "variable        vs atom 4.0/3.0*PI*c_rad^3\n"
+    << "compute         vsum all reduce sum v_vs\n"
+    << "variable        phi equal c_vsum/vol\n"
+    << "thermo_style    custom step atoms press pxx pyy pzz pxy v_phi v_Z ke cpu\n"
+    << "thermo_modify   norm no lost error\n"
+    << "thermo          1000\n"
+    << "fix             1 all nve/sphere\n";
+  const double visc = p.viscous_rate_1_s * p.mean_mass_kg;
+  if (generate) {
+    o << "fix             2 all press/berendsen iso ${ptgt} ${ptgt} " << g(1000 * p.dt_s) << " modulus $(20.0*v_ptgt) dilate all\n"
+      << "run             ${nA}\n"
+      << "fix             3 all viscous " << g(visc) << "\n"
+      << "run             ${nE}\n"
+      << "unfix           2\n"
+      << "change_box      all triclinic\n";
+  } else {
+    o << "fix             3 all viscous " << g(visc) << "\n";
+    if (!p.data_is_triclinic) o << "change_box      all triclinic\n";
+  }
+  if (law.mu_prep) {
+    o << "# preparation friction done: the file's friction from here on\n";
+    lammps_pair_coeffs(o, law, g(law.mu));
+  }
+  o << "run             ${nF}\n"
+    << "# ---- probe (viscous damping kept on: a constant-rate offset does not change the slopes) ----\n";
+  lammps_pair_coeffs(o, law, "${mu_probe}");
+  o << "variable        nH     equal floor(${nL}/2)\n"
+    << "variable        rate   equal ${gam}/(${nL}*${dt})\n"
+    << "variable        ly     equal ly\n"
+    << "variable        ylo    equal ylo\n"
+    << "variable        yhi    equal yhi\n"
+    << "variable        vtop   equal ${rate}*${ly}\n"
+    << "variable        m2vtop equal -2.0*${vtop}\n"
+    << "variable        mrate  equal -1.0*${rate}\n"
+    << "variable        gnow   equal xy/ly\n"
+    << "variable        pnow   equal pxy\n"
+    << "variable        prnow  equal press\n"
+    << "thermo_style    custom step time v_gnow pxy press v_Z ke\n"
+    << "thermo          $(max(1,floor(v_nL/10)))\n"
+    << "run             0\n"
+    << "variable        p0     equal ${prnow}\n"
+    << "variable        Z0     equal ${Z}\n"
+    << "variable        phi0   equal ${phi}\n"
+    << "velocity        all ramp vx 0.0 ${vtop} y ${ylo} ${yhi} sum yes units box\n"
+    << "fix             4 all deform 1 xy erate ${rate} remap v\n"
+    << "run             ${nH}\n"
+    << "variable        g1 equal ${gnow}\nvariable        s1 equal ${pnow}\n"
+    << "run             ${nH}\n"
+    << "variable        g2 equal ${gnow}\nvariable        s2 equal ${pnow}\n"
+    << "unfix           4\n"
+    << "velocity        all ramp vx 0.0 ${m2vtop} y ${ylo} ${yhi} sum yes units box\n"
+    << "fix             4 all deform 1 xy erate ${mrate} remap v\n"
+    << "run             ${nH}\n"
+    << "variable        g3 equal ${gnow}\nvariable        s3 equal ${pnow}\n"
+    << "run             ${nH}\n"
+    << "variable        g4 equal ${gnow}\nvariable        s4 equal ${pnow}\n"
+    << "unfix           4\n"
+    << "variable        Gload   equal -(${s2}-${s1})/(${g2}-${g1})\n"
+    << "variable        Gunload equal -(${s4}-${s3})/(${g4}-${g3})\n"
+    << "variable        Gmean   equal 0.5*(${Gload}+${Gunload})\n"
+    << "print           \"GRAINCAL_GMAX G_Pa=${Gmean} G_load_Pa=${Gload} G_unload_Pa=${Gunload} p_Pa=${p0} phi=${phi0} "
+       "Z=${Z0} gamma=${gam} atoms=$(atoms)\"\n";
+  if (!o) throw std::runtime_error(path + ": write failed");
+}
+
+}  // namespace graincal::formats

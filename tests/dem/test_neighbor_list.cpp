@@ -1,0 +1,56 @@
+// Half list over fractional bins against a brute-force search over all 27 images, in a
+// triclinic cell.
+#include <gtest/gtest.h>
+
+#include <random>
+#include <set>
+
+#include "dem_core/neighbor/neighbor_list.hpp"
+
+using namespace graincal::dem;
+
+TEST(NeighborList, MatchesBruteForceInATriclinicCell) {
+  PeriodicCell cell;
+  cell.h << 12e-3, 3e-3, -2e-3, 0.0, 11e-3, 2.5e-3, 0.0, 0.0, 10e-3;
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  const std::size_t n = 300;
+  std::vector<double> x(n), y(n), z(n), r(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d p = cell.h * Eigen::Vector3d(U(rng), U(rng), U(rng));
+    x[i] = p[0]; y[i] = p[1]; z[i] = p[2];
+    r[i] = 0.5e-3 + 0.5e-3 * U(rng);
+  }
+  const double skin = 0.2e-3, rcut = 2 * 1e-3 + skin;
+  BinGrid g = bin_particles(cell, x.data(), y.data(), z.data(), n, rcut);
+  const auto order = spatial_order(g);
+  std::vector<double> xs(n), ys(n), zs(n), rs(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    xs[k] = x[order[k]]; ys[k] = y[order[k]]; zs[k] = z[order[k]]; rs[k] = r[order[k]];
+  }
+  g = bin_particles(cell, xs.data(), ys.data(), zs.data(), n, rcut);
+  NeighbourList list;
+  build_half_list(cell, g, xs.data(), ys.data(), zs.data(), rs.data(), n, skin, list);
+
+  std::set<std::tuple<std::size_t, std::size_t, std::uint32_t>> got, want;
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t q = list.begin[i]; q < list.begin[i + 1]; ++q) {
+      EXPECT_GT(list.j[q], i) << "half list keeps j > i";
+      got.insert({i, list.j[q], list.image[q]});
+    }
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = i + 1; j < n; ++j)
+      for (std::uint32_t c = 0; c < 27; ++c) {
+        const Eigen::Vector3d d = Eigen::Vector3d(xs[j], ys[j], zs[j]) + cell.h * image_shift_multiplier(c) -
+                                  Eigen::Vector3d(xs[i], ys[i], zs[i]);
+        if (d.norm() < rs[i] + rs[j] + skin) want.insert({i, j, c});
+      }
+  EXPECT_GT(want.size(), 100u);
+  EXPECT_EQ(got, want);
+}
+
+TEST(NeighborList, RefusesACellThinnerThanThreeCutoffs) {
+  PeriodicCell cell = PeriodicCell::cuboid(5e-3, 20e-3, 20e-3);
+  std::vector<double> x{1e-3}, y{1e-3}, z{1e-3};
+  EXPECT_THROW(bin_particles(cell, x.data(), y.data(), z.data(), 1, 2.2e-3), std::invalid_argument);
+}

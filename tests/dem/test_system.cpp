@@ -1,0 +1,258 @@
+// The engine as a whole: energy and momentum with elastic contacts, determinism, the
+// affine load of tangential springs through the velocity gradient, history across rebuilds.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <numbers>
+#include <random>
+
+#include "dem_core/system.hpp"
+#include "lib/laws/contact_geometry.hpp"
+#include "lib/laws/hertz.hpp"
+#include "lib/laws/mindlin.hpp"
+
+using namespace graincal;
+using namespace graincal::dem;
+
+namespace {
+
+// n³ spheres on a jittered cubic grid (no overlaps), random velocities of zero mean.
+Particles gas(int n, double spacing, double speed, unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  Particles p;
+  p.resize(std::size_t(n) * n * n);
+  std::size_t k = 0;
+  for (int a = 0; a < n; ++a)
+    for (int b = 0; b < n; ++b)
+      for (int c = 0; c < n; ++c, ++k) {
+        p.radius[k] = 0.95e-3 + 0.05e-3 * U(rng);  // 0.9–1.0 mm
+        p.x[k] = (a + 0.5) * spacing + 0.02 * spacing * U(rng);
+        p.y[k] = (b + 0.5) * spacing + 0.02 * spacing * U(rng);
+        p.z[k] = (c + 0.5) * spacing + 0.02 * spacing * U(rng);
+        p.vx[k] = speed * U(rng); p.vy[k] = speed * U(rng); p.vz[k] = speed * U(rng);
+      }
+  for (auto* v : {&p.vx, &p.vy, &p.vz}) {
+    double m = 0;
+    for (double e : *v) m += e;
+    for (double& e : *v) e -= m / double(v->size());  // equal masses not assumed below
+  }
+  return p;
+}
+
+double total_energy(const System& s) {
+  return s.measures().kinetic_energy_J + s.packing_measures().elastic_energy_J;
+}
+
+Eigen::Vector3d momentum(const System& s) {
+  const Particles& p = s.particles();
+  Eigen::Vector3d P = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < p.size(); ++i) P += p.mass[i] * Eigen::Vector3d(p.vx[i], p.vy[i], p.vz[i]);
+  return P;
+}
+
+}  // namespace
+
+TEST(System, ElasticGasConservesEnergyAndMomentum) {
+  const int n = 6;
+  const double spacing = 2.2e-3, L = n * spacing;
+  EngineSettings es;
+  es.contact_damping = false;
+  es.threads = 1;
+  es.dt_safety = 0.1;
+  for (double mu : {0.0, 0.1}) {
+    System sys(PeriodicCell::cuboid(L, L, L), gas(n, spacing, 5.0, 7), {Material{50e9, 0.12, mu, 2650}}, es);
+    // remove the drift of the unequal masses, then measure
+    const double E0 = total_energy(sys);
+    const Eigen::Vector3d P0 = momentum(sys);
+    double pscale = 0;
+    for (std::size_t i = 0; i < sys.particles().size(); ++i)
+      pscale += sys.particles().mass[i] * 2.0;
+    std::size_t touching_steps = 0;
+    double max_err = 0;
+    for (int k = 0; k < 40; ++k) {
+      sys.run(100);
+      touching_steps += sys.measures().contacts > 0;
+      max_err = std::max(max_err, std::abs(total_energy(sys) - E0) / E0);
+      if (mu > 0) {
+        EXPECT_LT(total_energy(sys), E0 * (1 + 1e-4)) << "slip only dissipates";
+      }
+    }
+    EXPECT_GT(touching_steps, 20u) << "the test must see collisions";
+    EXPECT_GT(sys.neighbour_rebuilds(), 1);
+    if (mu == 0) {
+      EXPECT_LT(max_err, 1e-4) << "frictionless elastic contacts conserve energy";
+    }
+    EXPECT_LT((momentum(sys) - P0).norm(), 1e-12 * pscale) << "Newton's third law, mu = " << mu;
+  }
+}
+
+TEST(System, SameSeedAndThreadsGiveIdenticalBits) {
+  const int n = 6;
+  const double spacing = 2.05e-3, L = n * spacing;
+  for (int threads : {1, 2}) {
+    std::vector<double> first;
+    for (int rep = 0; rep < 2; ++rep) {
+      EngineSettings es;
+      es.threads = threads;
+      System sys(PeriodicCell::cuboid(L, L, L), gas(n, spacing, 1.0, 11), {Material{}}, es);
+      Eigen::Matrix3d Lg = Eigen::Matrix3d::Zero();
+      Lg(0, 1) = 50.0;
+      Lg(2, 2) = -20.0;
+      sys.set_velocity_gradient(Lg);
+      sys.run(400);
+      const Particles& p = sys.particles();
+      std::vector<double> state(p.size() * 4);
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        state[4 * p.id[i]] = p.x[i];
+        state[4 * p.id[i] + 1] = p.y[i];
+        state[4 * p.id[i] + 2] = p.vz[i];
+        state[4 * p.id[i] + 3] = p.wx[i];
+      }
+      state.push_back(sys.measures().stress_Pa(0, 1));
+      if (rep == 0) {
+        first = state;
+        EXPECT_GT(sys.measures().contacts, 0u);
+      } else {
+        EXPECT_EQ(0, std::memcmp(first.data(), state.data(), state.size() * sizeof(double)))
+            << threads << " threads";
+      }
+    }
+  }
+}
+
+// A periodic column of equal spheres along y, pre-compressed: every contact is alike, so
+// the particles feel no net force. A simple shear L_xy = γ̇ then moves each contact
+// point of j relative to i by γ̇ d dt per step along x; with the rotations frozen (huge
+// inertia) the tangential spring must read ξ = γ̇ d t and F_t = 8 G* a ξ (lib/laws), and
+// Love–Weber σ_xy follows. A positions-only remap would leave ξ = 0.
+TEST(System, VelocityGradientLoadsTangentialSprings) {
+  const int N = 4;
+  const double r = 1e-3, delta = 2e-6, d = 2 * r - delta;
+  Particles p;
+  p.resize(N);
+  for (int k = 0; k < N; ++k) {
+    p.x[k] = 4e-3; p.z[k] = 4e-3; p.y[k] = (k + 0.5) * d; p.radius[k] = r;
+    p.mass[k] = 2650 * 4.0 / 3.0 * std::numbers::pi * r * r * r;
+    p.inertia[k] = 1e12 * p.mass[k] * r * r;
+  }
+  const Material m{50e9, 0.12, 0.5, 2650};
+  EngineSettings es;
+  es.contact_damping = false;
+  es.threads = 1;
+  System sys(PeriodicCell::cuboid(8e-3, N * d, 8e-3), p, {m}, es);
+  ASSERT_EQ(sys.measures().contacts, std::size_t(N));
+  Eigen::Matrix3d L = Eigen::Matrix3d::Zero();
+  const double rate = 1.0;
+  L(0, 1) = rate;
+  sys.set_velocity_gradient(L);
+  const long steps = 200;
+  sys.run(steps);
+  const double t = steps * sys.time_step();
+  const double xi_expected = rate * d * t;
+  const auto c = sys.contacts();
+  ASSERT_EQ(c.size(), std::size_t(N));
+  for (const auto& rec : c) {
+    EXPECT_NEAR(std::abs(rec.xi_x), xi_expected, 1e-6 * xi_expected);
+    EXPECT_NEAR(rec.xi_y, 0.0, 1e-4 * xi_expected) << "only the tilt of the contact (γ ~ 4e-5)";
+    EXPECT_NEAR(rec.xi_z, 0.0, 1e-9 * xi_expected);
+  }
+  const double Gs = effective_shear_modulus(m.E_Pa, m.poisson);
+  const double Rs = effective_radius(r, r);
+  const double a = laws::hertz_contact_radius(delta, Rs);
+  const double ft = laws::mindlin_no_slip_stiffness(Gs, a) * xi_expected;
+  // σ_xy = (1/V) Σ f_x l_y, f of i on j = −F_t along x (the spring resists): compression
+  // positive means a positive shear stress resisting positive γ̇ reads negative here, as LAMMPS pxy
+  const double V = sys.cell().volume();
+  EXPECT_NEAR(sys.measures().stress_Pa(0, 1), -N * ft * d / V, 2e-3 * N * ft * d / V);
+}
+
+// The same trajectory with frequent and with rare neighbour rebuilds: the tangential
+// history must follow its pair through the spatial re-sorts (keyed by stable ids).
+TEST(System, TangentialHistorySurvivesRebuilds) {
+  const int n = 6;
+  const double spacing = 2.02e-3, L = n * spacing;
+  std::vector<std::vector<double>> results;
+  std::vector<long> rebuilds;
+  for (double skin : {2e-4, 1e-6}) {
+    EngineSettings es;
+    es.threads = 1;
+    es.skin_m = skin;
+    System sys(PeriodicCell::cuboid(L, L, L), gas(n, spacing, 0.3, 5), {Material{}}, es);
+    Eigen::Matrix3d Lg = Eigen::Matrix3d::Zero();
+    Lg(0, 2) = 100.0;
+    Lg(1, 1) = -200.0;
+    sys.set_velocity_gradient(Lg);
+    sys.run(3000);
+    std::vector<double> s(sys.particles().size() * 2 + 1);
+    for (std::size_t i = 0; i < sys.particles().size(); ++i) {
+      s[2 * sys.particles().id[i]] = sys.particles().wx[i];
+      s[2 * sys.particles().id[i] + 1] = sys.particles().vz[i];
+    }
+    s.back() = sys.measures().stress_Pa(0, 2);
+    EXPECT_GT(sys.measures().contacts, 10u);
+    results.push_back(s);
+    rebuilds.push_back(sys.neighbour_rebuilds());
+  }
+  EXPECT_GT(rebuilds[1], 20 * rebuilds[0]);
+  double scale = 0, diff = 0;
+  for (std::size_t k = 0; k < results[0].size(); ++k) {
+    scale = std::max(scale, std::abs(results[0][k]));
+    diff = std::max(diff, std::abs(results[0][k] - results[1][k]));
+  }
+  EXPECT_LT(diff, 1e-6 * scale);
+}
+
+TEST(System, CheckpointOfContactsRoundTrips) {
+  const int n = 6;
+  const double spacing = 2.02e-3, L = n * spacing;
+  EngineSettings es;
+  es.threads = 1;
+  es.contact_damping = false;  // forces then depend on positions and springs only
+  System sys(PeriodicCell::cuboid(L, L, L), gas(n, spacing, 0.3, 5), {Material{}}, es);
+  Eigen::Matrix3d Lg = Eigen::Matrix3d::Zero();
+  Lg(0, 1) = 100.0;
+  Lg(2, 2) = -200.0;
+  sys.set_velocity_gradient(Lg);
+  sys.run(1500);
+  const auto rec = sys.contacts();
+  ASSERT_FALSE(rec.empty());
+  const Eigen::Matrix3d sigma = sys.measures().stress_Pa;
+  System copy(sys.cell(), sys.particles(), sys.materials(), sys.settings());
+  copy.set_contacts(rec);
+  const auto back = copy.contacts();
+  ASSERT_EQ(back.size(), rec.size());
+  for (std::size_t k = 0; k < rec.size(); ++k) {
+    EXPECT_EQ(back[k].id_a, rec[k].id_a);
+    EXPECT_EQ(back[k].xi_x, rec[k].xi_x);
+    EXPECT_EQ(back[k].xi_z, rec[k].xi_z);
+  }
+  // forces re-evaluated without advancing the springs: same stress as the running system
+  EXPECT_GT(copy.measures().sliding_contacts + rec.size(), 5u);
+  EXPECT_LT((copy.measures().stress_Pa - sigma).norm(), 1e-9 * sigma.norm());
+}
+
+TEST(System, RejectsBadInputWithAMessage) {
+  Particles p;
+  p.resize(2);
+  p.radius = {1e-3, -1e-3};
+  try {
+    System s(PeriodicCell::cuboid(1e-2, 1e-2, 1e-2), p, {Material{}});
+    FAIL() << "negative radius accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("particle 1"), std::string::npos) << e.what();
+  }
+  p.radius = {1e-3, 1e-3};
+  EXPECT_THROW(System(PeriodicCell::cuboid(1e-2, 1e-2, 1e-2), p, {Material{-1, 0.1, 0.2, 2650}}),
+               std::invalid_argument);
+  EXPECT_THROW(System(PeriodicCell::cuboid(4e-3, 1e-2, 1e-2), p, {Material{}}), std::invalid_argument)
+      << "cell thinner than 3 cutoffs";
+}
+
+TEST(System, InertialNumberOfSimpleShear) {
+  Eigen::Matrix3d L = Eigen::Matrix3d::Zero();
+  L(0, 1) = 1e-3;
+  EXPECT_NEAR(shear_rate(L), 1e-3, 1e-15);
+  EXPECT_NEAR(inertial_number(1e-3, 1.5e-3, 2650, 1e5), 1e-3 * 1.5e-3 * std::sqrt(2650 / 1e5), 1e-18);
+}

@@ -1,0 +1,95 @@
+// End to end: `graincal inspect` on the bench logs, a foreign export with and without
+// its mapping, and a batch with one bad file (non-zero exit, one message, a count).
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <sys/wait.h>
+#include <unistd.h>
+
+namespace {
+
+struct Result {
+  int exit_code;
+  std::string out;  // stdout and stderr together
+};
+
+Result run(const std::string& args) {
+  const std::string command = std::string("'") + GRAINCAL_EXE + "' " + args + " 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  if (!pipe) return {-1, ""};
+  std::string out;
+  std::array<char, 4096> buffer;
+  std::size_t n;
+  while ((n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0) out.append(buffer.data(), n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+const std::string kBench = std::string(GRAINCAL_SHARED_DIR) + "/data/bench/";
+const std::string kForeign = std::string(GRAINCAL_SHARED_DIR) + "/data/foreign/hysitron-steel/RobinSteel0000LC.txt";
+
+std::size_t count(const std::string& text, const std::string& part) {
+  std::size_t n = 0;
+  for (std::size_t at = text.find(part); at != std::string::npos; at = text.find(part, at + 1)) ++n;
+  return n;
+}
+
+std::string all_bench() {
+  std::string s;
+  for (const char* f : {"LBS-N01.csv", "LBS-N02.csv", "LBS-N03.csv", "LBS-T02.csv", "LBS-T05.csv", "LBS-T10.csv"})
+    s += " '" + kBench + f + "'";
+  return s;
+}
+
+}  // namespace
+
+TEST(InspectCli, ReadsAllSixBenchLogsWithTheirPhases) {
+  const Result r = run("inspect" + all_bench());
+  EXPECT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_EQ(count(r.out, "  phases (from arm motion)"), 6u) << r.out;
+  EXPECT_EQ(count(r.out, "    approach "), 3u) << r.out;
+  EXPECT_EQ(count(r.out, "    load "), 3u) << r.out;
+  EXPECT_EQ(count(r.out, "    unload "), 3u) << r.out;
+  EXPECT_EQ(count(r.out, "    shear +1 "), 3u) << r.out;
+  EXPECT_EQ(count(r.out, "    shear -1 "), 1u) << r.out;  // LBS-T10 reverses
+  EXPECT_NE(r.out.find("R1 0.66 mm, R2 0.7 mm"), std::string::npos) << r.out;  // N03, from its sidecar
+  EXPECT_NE(r.out.find("noise floor (approach)"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("missing radius"), std::string::npos) << r.out;
+}
+
+TEST(InspectCli, JsonHasOneObjectPerLog) {
+  const Result r = run("inspect --json '" + kBench + "LBS-T10.csv'");
+  EXPECT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("\"test\":\"tangential\""), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"direction\":-1"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"sample_rate_Hz\":2.0"), std::string::npos) << r.out;
+}
+
+TEST(InspectCli, BatchWithOneBadFileGoesOnAndFailsAtTheEnd) {
+  const auto dir = std::filesystem::temp_directory_path() / ("graincal-inspect-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto bad = dir / "bad.csv";
+  std::ofstream(bad) << "time_s,normal_disp_um,normal_force_N\n0,0,0\n1,zzz,0\n";
+  const Result r = run("inspect '" + kBench + "LBS-N01.csv' '" + bad.string() + "' '" + kBench + "LBS-T02.csv'");
+  EXPECT_NE(r.exit_code, 0) << r.out;
+  EXPECT_EQ(count(r.out, bad.string() + ":3:3: "), 1u) << r.out;
+  EXPECT_NE(r.out.find("1 of 3 files rejected"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("LBS-T02"), std::string::npos) << r.out;  // the batch went on
+  std::filesystem::remove_all(dir);
+}
+
+TEST(InspectCli, ForeignExportNeedsItsMappingAndMissingRadiiWarn) {
+  const Result refused = run("inspect '" + kForeign + "'");
+  EXPECT_NE(refused.exit_code, 0);
+  EXPECT_NE(refused.out.find("--column normal_force="), std::string::npos) << refused.out;
+  const Result read = run(
+      "inspect --column normal_disp=Depth:nm --column normal_force=Load:uN --column time=Time:s "
+      "--skip-lines 3 --encoding latin1 --test normal '" + kForeign + "'");
+  EXPECT_EQ(read.exit_code, 0) << read.out;
+  EXPECT_NE(read.out.find("rows: 5304"), std::string::npos) << read.out;
+  EXPECT_NE(read.out.find("warning: missing radius"), std::string::npos) << read.out;
+}

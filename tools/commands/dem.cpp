@@ -1,0 +1,290 @@
+// graincal dem — the embedded DEM core from the command line:
+//   dem prepare        a sample: grading → loose gas → stress-controlled compression to p′
+//   dem bench          N steps on a state, one JSON line of throughput
+//   dem export-lammps  the same state and contact law as a LAMMPS data file + input deck
+// Long runs draw a progress bar on a terminal and, on SIGINT/SIGTERM, write their state
+// (a checkpoint that restarts bit-identically) before exiting with 130/143.
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <numbers>
+
+#include "data_formats/lammps/lammps_writer.hpp"
+#include "data_formats/state/dem_material_toml.hpp"
+#include "data_formats/state/dem_state.hpp"
+#include "data_formats/state/grading_table.hpp"
+#include "dem_core/prepare/grading.hpp"
+#include "dem_core/prepare/isotropic_compression.hpp"
+#include "dem_core/prepare/loose_gas.hpp"
+#include "dem_core/prepare/system_state.hpp"
+#include "tools/commands/command.hpp"
+#include "tools/progress/progress.hpp"
+
+namespace graincal::cli {
+namespace {
+
+struct PrepareOptions {
+  std::size_t particles = 13000;
+  std::vector<double> pressures_Pa;
+  std::string params, psd, out;
+  double E_Pa = 50e9, poisson = 0.12, density = 2650.0, mu = 0.23, mu_prep = -1;
+  std::uint64_t seed = 1;
+  int threads = 0;
+  double inertial_number = 8e-4, initial_solid_fraction = 0.3;
+  long max_steps = 3'000'000;
+};
+
+struct BenchOptions {
+  std::string state, checkpoint;
+  long steps = 1000;
+  int threads = 0;
+};
+
+struct ExportOptions {
+  std::string state, out;
+  long steps = 100;
+  long dump_every = 0;
+  bool zero_velocities = false;
+};
+
+nlohmann::json report_json(const dem::CompressionReport& r, double target, double mu_prep, double mu) {
+  return {{"target_pressure_Pa", target}, {"converged", r.converged}, {"failure", r.failure},
+          {"p_Pa", r.p_Pa}, {"q_Pa", r.q_Pa},
+          {"sigma_Pa", {r.sigma_Pa[0], r.sigma_Pa[1], r.sigma_Pa[2]}},
+          {"max_stress_error", r.max_stress_error}, {"void_ratio", r.void_ratio},
+          {"solid_fraction", r.solid_fraction}, {"Z", r.Z}, {"Z_mechanical", r.Z_mechanical},
+          {"rattler_fraction", r.rattler_fraction}, {"Z_mechanical_change", r.Z_mechanical_change},
+          {"unbalanced_force_ratio", r.unbalanced_force_ratio},
+          {"sliding_fraction", r.sliding_fraction}, {"near_limit_fraction", r.near_limit_fraction},
+          {"max_inertial_number", r.max_inertial_number},
+          {"creep_relative_change", r.creep_relative_change},
+          {"creep_rate_Pa_per_ms", r.creep_rate_Pa_per_ms}, {"creep_interval_s", r.creep_interval_s},
+          {"creep_ok", r.creep_ok}, {"steps", r.steps}, {"seconds_wall", r.seconds_wall},
+          {"simulated_s", r.simulated_s}, {"mu_prep", mu_prep}, {"mu", mu}};
+}
+
+void print_report(const dem::CompressionReport& r, const dem::CompressionSettings& s) {
+  std::printf("p'_target %.6g Pa: %s%s\n", s.target_pressure_Pa, r.converged ? "READY" : "NOT READY: ",
+              r.converged ? "" : r.failure.c_str());
+  std::printf("  p' %.6g Pa  q %.4g Pa  sigma_kk %.6g %.6g %.6g Pa  (max error %.3g%%, criterion < %.3g%%)\n",
+              r.p_Pa, r.q_Pa, r.sigma_Pa[0], r.sigma_Pa[1], r.sigma_Pa[2], 100 * r.max_stress_error,
+              100 * s.stress_tolerance);
+  std::printf("  void ratio %.4f  solid fraction %.4f\n", r.void_ratio, r.solid_fraction);
+  std::printf("  Z %.3f  Z_mech (no rattlers) %.3f  rattlers %.1f%%  dZ_mech over hold %.3g (criterion < %.3g)\n",
+              r.Z, r.Z_mechanical, 100 * r.rattler_fraction, r.Z_mechanical_change, s.z_tolerance);
+  std::printf("  unbalanced force ratio %.3g (criterion < %.3g)\n", r.unbalanced_force_ratio,
+              s.unbalanced_tolerance);
+  std::printf("  contacts at the Coulomb limit: %.2f%% (engine, last step); within 1%% of it: %.2f%%\n",
+              100 * r.sliding_fraction, 100 * r.near_limit_fraction);
+  std::printf("  creep test (servo off, fixed cell, no local damping, %.3g ms): dp'/p' %.3g%% = %.4g Pa/ms (%s, criterion < %.3g%%)\n",
+              1e3 * r.creep_interval_s, 100 * r.creep_relative_change, r.creep_rate_Pa_per_ms,
+              r.creep_ok ? "pass" : "FAIL", 100 * s.creep_tolerance);
+  std::printf("  max inertial number (quasi-static stages) %.3g (criterion < 1e-3)\n", r.max_inertial_number);
+  std::printf("  %ld steps, %.4g s simulated, %.1f s wall\n", r.steps, r.simulated_s, r.seconds_wall);
+}
+
+int run_prepare(const PrepareOptions& o) {
+  PrepareOptions opt = o;
+  if (!opt.params.empty()) {
+    const auto m = formats::read_dem_material_toml(opt.params);
+    if (m.E_Pa) opt.E_Pa = *m.E_Pa;
+    if (m.poisson) opt.poisson = *m.poisson;
+    if (m.density_kg_m3) opt.density = *m.density_kg_m3;
+    if (m.mu) opt.mu = *m.mu;
+    if (m.mu_prep) opt.mu_prep = *m.mu_prep;
+  }
+  if (opt.mu_prep < 0) opt.mu_prep = opt.mu;
+  const formats::GradingTable grading =
+      opt.psd.empty() ? dem::default_grading() : formats::read_grading_table(opt.psd);
+  const auto diameters = dem::sample_diameters(grading, opt.particles, opt.seed);
+  dem::LooseGas gas = dem::make_loose_gas(diameters, opt.initial_solid_fraction, opt.seed);
+  dem::EngineSettings engine;
+  engine.threads = opt.threads;
+  dem::System sys(gas.cell, std::move(gas.particles),
+                  {dem::Material{opt.E_Pa, opt.poisson, opt.mu_prep, opt.density}}, engine);
+  std::printf("graincal dem prepare: %zu spheres, grading %s, E %.4g Pa, nu %.3g, rho %.5g kg/m3, "
+              "mu_prep %.3g, mu %.3g, dt %.4g s, seed %llu\n",
+              opt.particles, grading.source.c_str(), opt.E_Pa, opt.poisson, opt.density, opt.mu_prep,
+              opt.mu, sys.time_step(), static_cast<unsigned long long>(opt.seed));
+
+  tools::StopSignal stop;
+  nlohmann::json stages = nlohmann::json::array();
+  std::uint64_t base_step = 0;
+  double base_time = 0;
+  bool friction_switched = opt.mu == opt.mu_prep;
+  auto write_state = [&](dem::System& s, const std::string& path) {
+    formats::DemState st = dem::checkpoint_state(s, base_step, base_time);
+    st.seed = opt.seed;
+    st.run["mu_prep"] = opt.mu_prep;
+    st.text["statistics_json"] = stages.dump();
+    st.text["grading"] = grading.source;
+    formats::write_dem_state(path, st);
+  };
+  int exit_code = 0;
+  for (std::size_t k = 0; k < opt.pressures_Pa.size(); ++k) {
+    dem::CompressionSettings cs;
+    cs.target_pressure_Pa = opt.pressures_Pa[k];
+    cs.inertial_number = opt.inertial_number;
+    cs.max_steps = opt.max_steps;
+    tools::ProgressBar bar("prepare " + std::to_string(long(cs.target_pressure_Pa)) + " Pa", 1.0);
+    cs.stop_requested = [] { return tools::StopSignal::stop_requested(); };
+    cs.progress = [&](double f, const std::string& stage) { bar.update(f, stage); };
+    for (int pass = 0; pass < 2; ++pass) {
+      dem::CompressionReport r = dem::compress_isotropic(sys, cs);
+      if (r.stopped) {
+        write_state(sys, opt.out);
+        std::fprintf(stderr, "graincal dem prepare: stopped by signal, state written to %s\n", opt.out.c_str());
+        return tools::StopSignal::exit_code();
+      }
+      if (!friction_switched) {
+        // Preparation friction done: continue with the test friction μ at the same p′.
+        formats::DemState st = dem::checkpoint_state(sys, base_step, base_time);
+        st.run["mu"] = opt.mu;
+        base_step = st.step;
+        base_time = st.time_s;
+        sys = dem::system_from_state(st, opt.threads);
+        friction_switched = true;
+        stages.push_back(report_json(r, cs.target_pressure_Pa, opt.mu_prep, opt.mu_prep));
+        std::printf("[stage with mu_prep]\n");
+        print_report(r, cs);
+        continue;
+      }
+      stages.push_back(report_json(r, cs.target_pressure_Pa, opt.mu_prep, opt.mu));
+      print_report(r, cs);
+      if (!r.converged) exit_code = 3;
+      break;
+    }
+    if (opt.pressures_Pa.size() > 1 && k + 1 < opt.pressures_Pa.size()) {
+      std::filesystem::path p(opt.out);
+      const std::string stem = p.stem().string() + "_p" + std::to_string(long(opt.pressures_Pa[k]));
+      write_state(sys, (p.parent_path() / (stem + p.extension().string())).string());
+    }
+  }
+  write_state(sys, opt.out);
+  std::printf("state written to %s\n", opt.out.c_str());
+  return exit_code;
+}
+
+int run_bench(const BenchOptions& o) {
+  const formats::DemState st = formats::read_dem_state(o.state);
+  dem::System sys = dem::system_from_state(st, o.threads);
+  tools::StopSignal stop;
+  tools::ProgressBar bar("bench", double(o.steps));
+  const double p0 = sys.measures().mean_stress_Pa;
+  const auto t0 = std::chrono::steady_clock::now();
+  long done = 0;
+  while (done < o.steps) {
+    const long n = std::min<long>(100, o.steps - done);
+    sys.run(n);
+    done += n;
+    bar.update(double(done));
+    if (tools::StopSignal::stop_requested()) {
+      if (!o.checkpoint.empty()) {
+        formats::DemState out = dem::checkpoint_state(sys, st.step, st.time_s);
+        out.seed = st.seed;
+        out.text = st.text;
+        formats::write_dem_state(o.checkpoint, out);
+        std::fprintf(stderr, "graincal dem bench: stopped at step %ld, checkpoint %s\n", done, o.checkpoint.c_str());
+      }
+      return tools::StopSignal::exit_code();
+    }
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const nlohmann::json j = {{"command", "dem bench"}, {"state", o.state},
+                            {"particles", sys.particles().size()}, {"steps", o.steps},
+                            {"threads", sys.settings().threads}, {"seconds", seconds},
+                            {"particle_steps_per_s", double(sys.particles().size()) * double(o.steps) / seconds},
+                            {"dt_s", sys.time_step()}, {"contacts", sys.measures().contacts},
+                            {"p_start_Pa", p0}, {"p_end_Pa", sys.measures().mean_stress_Pa}};
+  std::cout << j.dump() << std::endl;
+  if (!o.checkpoint.empty()) {
+    formats::DemState out = dem::checkpoint_state(sys, st.step, st.time_s);
+    out.seed = st.seed;
+    out.text = st.text;
+    formats::write_dem_state(o.checkpoint, out);
+  }
+  return 0;
+}
+
+int run_export(const ExportOptions& o) {
+  const formats::DemState st = formats::read_dem_state(o.state);
+  std::filesystem::create_directories(o.out);
+  const std::filesystem::path dir(o.out);
+  formats::write_lammps_data((dir / "state.data").string(), st, o.zero_velocities);
+  formats::LammpsDeck deck;
+  deck.data_file = "state.data";
+  const auto get = [&](const char* k) {
+    auto it = st.run.find(k);
+    if (it == st.run.end()) throw std::runtime_error(o.state + ": run parameter '" + k + "' missing");
+    return it->second;
+  };
+  if (!st.E_Pa.empty()) throw std::runtime_error(o.state + ": several materials cannot be exported (one LAMMPS type)");
+  deck.E_Pa = get("E_Pa");
+  deck.poisson = get("poisson");
+  deck.mu = get("mu");
+  deck.restitution = get("restitution");
+  deck.dt_s = st.dt_s;
+  deck.steps = static_cast<std::uint64_t>(o.steps);
+  double skin = get("skin_m");
+  if (!(skin > 0)) {  // the engine's default, 0.1 × smallest diameter
+    double rmin = st.radius_m.at(0);
+    for (double r : st.radius_m) rmin = std::min(rmin, r);
+    skin = 0.2 * rmin;
+  }
+  deck.skin_m = skin;
+  deck.thermo_every = std::max<long>(1, o.steps / 10);
+  deck.dump_every = static_cast<std::uint64_t>(o.dump_every);
+  formats::write_lammps_input((dir / "in.graincal").string(), deck);
+  // Our step-0 pressure for the side-by-side check.
+  dem::System sys = dem::system_from_state(st, 1);
+  std::printf("wrote %s/state.data and %s/in.graincal (%zu spheres, %ld steps, dt %.6g s)\n",
+              o.out.c_str(), o.out.c_str(), st.particles(), o.steps, st.dt_s);
+  std::printf("graincal step-0 contact pressure %.10g Pa (compare LAMMPS v_ppair)\n",
+              sys.measures().mean_stress_Pa);
+  return 0;
+}
+
+}  // namespace
+
+Action configure_dem(CLI::App& app) {
+  app.require_subcommand(1);
+  static PrepareOptions prep;
+  static BenchOptions bench;
+  static ExportOptions exp;
+  CLI::App* p = app.add_subcommand("prepare", "Generate a sample and compress it to p' (stress-controlled)");
+  p->add_option("--particles", prep.particles, "number of spheres")->capture_default_str();
+  p->add_option("--pressure", prep.pressures_Pa, "target isotropic p' in Pa; several: successive stages")->required();
+  p->add_option("--params", prep.params, "TOML with E_Pa, poisson, density_kg_m3, mu, mu_prep")->check(CLI::ExistingFile);
+  p->add_option("--E", prep.E_Pa, "Young's modulus of the grains, Pa")->capture_default_str();
+  p->add_option("--poisson", prep.poisson, "Poisson's ratio")->capture_default_str();
+  p->add_option("--density", prep.density, "grain density, kg/m3")->capture_default_str();
+  p->add_option("--mu", prep.mu, "inter-particle friction of the test")->capture_default_str();
+  p->add_option("--mu-prep", prep.mu_prep, "friction during preparation (default: --mu)");
+  p->add_option("--seed", prep.seed, "seed of the grading shuffle and the gas")->capture_default_str();
+  p->add_option("--psd", prep.psd, "grading table: size_mm percent_passing per line")->check(CLI::ExistingFile);
+  p->add_option("--threads", prep.threads, "OpenMP threads (0: all)")->capture_default_str();
+  p->add_option("--inertial-number", prep.inertial_number, "servo rate cap as inertial number (< 1e-3)")->capture_default_str();
+  p->add_option("--max-steps", prep.max_steps, "step budget per stage")->capture_default_str();
+  p->add_option("--out", prep.out, "state file (HDF5)")->required();
+  CLI::App* b = app.add_subcommand("bench", "Run N steps on a state; print one JSON line");
+  b->add_option("state", bench.state, "state file")->required()->check(CLI::ExistingFile);
+  b->add_option("--steps", bench.steps, "steps to time")->capture_default_str();
+  b->add_option("--threads", bench.threads, "OpenMP threads (0: as stored / all)")->capture_default_str();
+  b->add_option("--checkpoint", bench.checkpoint, "write the state here at the end or on SIGINT/SIGTERM");
+  CLI::App* e = app.add_subcommand("export-lammps", "Write a LAMMPS data file + input deck for a state");
+  e->add_option("state", exp.state, "state file")->required()->check(CLI::ExistingFile);
+  e->add_option("--out", exp.out, "output folder")->required();
+  e->add_option("--steps", exp.steps, "steps the deck runs")->capture_default_str();
+  e->add_option("--dump-every", exp.dump_every, "dump custom every N steps (0: none)")->capture_default_str();
+  e->add_flag("--zero-velocities", exp.zero_velocities, "write zero v and omega (static comparison)");
+  return [p, b, e] {
+    if (p->parsed()) return run_prepare(prep);
+    if (b->parsed()) return run_bench(bench);
+    if (e->parsed()) return run_export(exp);
+    return 2;
+  };
+}
+
+}  // namespace graincal::cli
