@@ -20,10 +20,22 @@ struct Loop {
   System& sys;
   const CompressionSettings& s;
   CompressionReport& rep;
-  double d_mean = 0, rho = 0, rate_qs = 0;
+  double d_mean = 0, rho = 0;
   long budget_steps = 0;
 
+  double avg_sigma[3] = {0, 0, 0};  // σ_kk averaged over the last chunk (servo input)
   double sigma(int k) const { return sys.measures().stress_Pa(k, k); }
+  double avg_p() const { return (avg_sigma[0] + avg_sigma[1] + avg_sigma[2]) / 3; }
+  void averaged_chunk(const char* stage) {
+    const long sub = std::max<long>(1, s.check_every / 10);
+    double acc[3] = {0, 0, 0};
+    int samples = 0;
+    for (long done = 0; done < s.check_every; done += sub, ++samples) {
+      chunk(sub, stage);
+      for (int k = 0; k < 3; ++k) acc[k] += sigma(k);
+    }
+    for (int k = 0; k < 3; ++k) avg_sigma[k] = acc[k] / samples;
+  }
   double max_error(double target) const {
     double e = 0;
     for (int k = 0; k < 3; ++k) e = std::max(e, std::abs(sigma(k) - target) / s.target_pressure_Pa);
@@ -52,23 +64,28 @@ struct Loop {
     for (;;) {
       if (out_of_budget()) return false;
       const double p = sys.measures().mean_stress_Pa;
+      if (avg_p() == 0) for (int k = 0; k < 3; ++k) avg_sigma[k] = sigma(k);
       // Not latched: a collision spike in the gas must not hand over to the slow servo.
       const bool gas = from_gas && p < 0.05 * target;
+      if (gas) for (int k = 0; k < 3; ++k) avg_sigma[k] = sigma(k);
       Eigen::Matrix3d L = Eigen::Matrix3d::Zero();
       if (gas) {
         L.diagonal().setConstant(-s.gas_strain_per_step / sys.time_step());
       } else {
+        // Rate cap from the CURRENT p′ (floor 5% of the target), so I ≤ I_target throughout.
+        const double pc = std::max(avg_p(), 0.05 * s.target_pressure_Pa);
+        const double cap = s.inertial_number * std::sqrt(pc / rho) / d_mean;
         double rmax = 0;
         for (int k = 0; k < 3; ++k) {
-          const double err = (target - sigma(k)) / s.target_pressure_Pa;
-          L(k, k) = -rate_qs * std::clamp(s.servo_gain * err / s.stress_tolerance, -1.0, 1.0);
+          const double err = (target - avg_sigma[k]) / s.target_pressure_Pa;
+          L(k, k) = -cap * std::clamp(err / s.servo_band, -1.0, 1.0);
           rmax = std::max(rmax, std::abs(L(k, k)));
         }
-        if (p > 0) rep.max_inertial_number = std::max(rep.max_inertial_number,
-                                                      inertial_number(rmax, d_mean, rho, p));
+        rep.max_inertial_number = std::max(rep.max_inertial_number, inertial_number(rmax, d_mean, rho, pc));
       }
       sys.set_velocity_gradient(L);
-      chunk(gas ? std::min<long>(50, s.check_every) : s.check_every, stage);
+      if (gas) chunk(std::min<long>(50, s.check_every), stage);
+      else averaged_chunk(stage);
       if (!gas && max_error(target) < s.stress_tolerance &&
           sys.packing_measures().unbalanced_force_ratio < s.unbalanced_tolerance)
         return true;
@@ -139,7 +156,6 @@ CompressionReport compress_isotropic(System& sys, const CompressionSettings& s) 
   const Particles& p = sys.particles();
   loop.d_mean = 2.0 * std::accumulate(p.radius.begin(), p.radius.end(), 0.0) / double(p.size());
   loop.rho = sys.materials().at(0).density_kg_m3 * sys.settings().density_scale;
-  loop.rate_qs = s.inertial_number * std::sqrt(s.target_pressure_Pa / loop.rho) / loop.d_mean;
   const double sim0 = sys.time();
 
   sys.set_local_damping(s.local_damping);

@@ -7,8 +7,9 @@
 //                 over the last hold
 //   (4) no creep: with the servo off (fixed cell, local damping off, contact damping on)
 //                 |Δp′|/p′ < `creep_tolerance` (0.1%) over `creep_interval_s`.
-// Servo: per principal direction, ε̇_k = −ε̇_qs · clip(g (p′_t − σ_kk)/p′_t, −1, 1) with
-// ε̇_qs the rate at which the inertial number I = ε̇ d̄ √(ρ/p′_t) equals `inertial_number`
+// Servo: per principal direction, ε̇_k = −ε̇_qs · clip((p′_t − σ̄_kk)/(b p′_t), −1, 1) with σ̄
+// averaged over the last `check_every` steps, b = `servo_band`, and ε̇_qs the rate at which
+// the inertial number I = ε̇ d̄ √(ρ/p′) equals `inertial_number` at the current p′
 // (quasi-static, I < 1e-3; GDR MiDi 2004). A loose gas (p′ ≈ 0, no inertial number to
 // speak of) is compressed at `gas_strain_per_step` per step, checked every 50 steps, until
 // p′ reaches 5% of the target; from there on the servo rate is capped at ε̇_qs. Local (non-viscous)
@@ -35,7 +36,7 @@ struct CompressionSettings {
   double creep_interval_s = 1.0e-3;
   double inertial_number = 2.0e-4;  // servo rate cap, quasi-static stages
   double gas_strain_per_step = 1.0e-5;
-  double servo_gain = 0.5;
+  double servo_band = 0.1;         // full rate above this relative error, proportional below
   double local_damping = 0.7;
   double reload_from = 0.98;       // 0 or 1: no unload–reload
   long check_every = 200;          // steps between measures

@@ -106,7 +106,11 @@ ResidualVerdict verdict_of(const PreparedLog& prep, const Evaluated& e, const st
       st += rows[i].t;
     }
     const double n = double(j - k);
-    z.push_back(sz / std::sqrt(n));
+    // Tangential force is the quantised reading itself: a run of >= 3 identical readings
+    // only says the force is within half a step of it; a model inside that band is not
+    // a residual (the plateau at mu N reads one value for hundreds of rows).
+    const bool in_band = prep.tangential && j - k >= 3 && std::abs(sr / n) < 0.5 * prep.data->force_resolution_N;
+    z.push_back(in_band ? 0.0 : sz / std::sqrt(n));
     r.push_back(sr / n);
     force.push_back(sf / n);
     time.push_back(st / n);

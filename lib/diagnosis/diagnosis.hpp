@@ -21,7 +21,8 @@
 //      a disturbance no effect models is not a finding.
 // Residuals are tested after collapsing runs of consecutive rows that read the same
 // quantised force (0.02 N steps): their quantisation error is a sawtooth in force, not
-// noise; the run mean (scaled by √n) is.
+// noise; the run mean (scaled by √n) is. For tangential tests the force is the reading
+// itself: a run of ≥ 3 identical readings within half a step of the model counts as 0.
 #include <string>
 #include <vector>
 

@@ -88,6 +88,8 @@ PreparedLog prepare_normal(const ApparatusLog& log, const std::string& base_law)
   data->duration_s = t.back() - t.front();
   data->force_sigma_N = noise.force_sigma_N;
   data->disp_sigma_m = noise.disp_sigma_m;
+  data->force_resolution_N = res_F;
+  data->disp_resolution_m = res_d;
 
   // Starting values: F^{2/3} linear in δ on the upper half of the first loading branch.
   std::vector<double> xs, ys;
@@ -156,6 +158,8 @@ PreparedLog prepare_tangential(const ApparatusLog& log, const std::string& base_
   auto data = std::make_shared<effects::Data>();
   data->force_sigma_N = sT;
   data->disp_sigma_m = sd;
+  data->force_resolution_N = settings.force_resolution_N;
+  data->disp_resolution_m = settings.disp_resolution_m;
   double mu0 = 0, N0 = 0;
   for (const auto& leg : legs) {
     effects::LegInfo info;
@@ -166,15 +170,22 @@ PreparedLog prepare_tangential(const ApparatusLog& log, const std::string& base_
     {
       const auto& D = log.tangential_disp_m;
       const auto& T = log.time_s;
-      std::size_t b = leg.begin, e = std::min(leg.begin + 10, leg.end), at = leg.begin;
-      if (!leg.virgin && !data->legs.empty()) {
+      auto line = [&](std::size_t b, std::size_t e, double& c0, double& c1) {
+        double c00, c01, c11, ss;
+        return e > b + 3 && gsl_fit_linear(T.data() + b, 1, D.data() + b, 1, e - b, &c0, &c1, &c00, &c01, &c11, &ss) == 0;
+      };
+      double a0, a1, b0, b1;
+      if (leg.virgin) {
+        if (line(leg.begin, std::min(leg.begin + 10, leg.end), a0, a1)) info.origin_disp_m = a0 + a1 * T[leg.begin];
+      } else {
+        // A reversal: where the ramps before and after it meet (robust to a phase
+        // boundary one row off).
         const std::size_t pe = legs[data->legs.size() - 1].end;
-        b = pe >= 10 ? pe - 10 : 0, e = pe, at = pe - 1;
-      }
-      if (e > b + 3) {
-        double c0, c1, c00, c01, c11, ss;
-        gsl_fit_linear(T.data() + b, 1, D.data() + b, 1, e - b, &c0, &c1, &c00, &c01, &c11, &ss);
-        info.origin_disp_m = c0 + c1 * T[at];
+        if (pe >= 12 && line(pe - 12, pe - 2, a0, a1) && line(leg.begin + 2, std::min(leg.begin + 12, leg.end), b0, b1) &&
+            std::abs(a1 - b1) > 0) {
+          const double t_apex = (b0 - a0) / (a1 - b1);
+          info.origin_disp_m = a0 + a1 * t_apex;
+        }
       }
     }
     info.origin_force_N = leg.origin_force_N;

@@ -68,6 +68,7 @@ struct Data {
   double max_force_N = 0;       // largest |force| of the log (for plausibility, %-errors)
   double duration_s = 0;
   double force_sigma_N = 0, disp_sigma_m = 0;
+  double force_resolution_N = 0.02, disp_resolution_m = 0.01e-6;
 };
 
 // The point a layer evaluates at.

@@ -4,6 +4,8 @@
 //
 //   bench_dem --lammps-data FILE [--threads T] [--steps S] [--repeat R]
 //       the state LAMMPS wrote (write_data, atom_style sphere) — the same packing
+//   bench_dem --lammps-data FILE --replicate K ...
+//       the same state tiled K×K×K (an exact periodic packing, K³ times as many spheres)
 //   bench_dem --generate N [--threads T] ...
 //       its own dense packing: fcc sites (d_max spacing), d uniform 1–2 mm from a seed,
 //       compressed by shrinking the cell with damping to ~100 kPa (bench-only helper, not
@@ -13,6 +15,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -155,12 +158,33 @@ State generate_dense(std::size_t n_target, double p_target, unsigned seed) {
   return out;
 }
 
+State replicate(const State& s, int k) {
+  State out;
+  out.cell.h = s.cell.h * double(k);
+  const std::size_t n = s.p.size();
+  out.p.resize(n * k * k * k);
+  std::size_t q = 0;
+  for (int a = 0; a < k; ++a)
+    for (int b = 0; b < k; ++b)
+      for (int c = 0; c < k; ++c)
+        for (std::size_t i = 0; i < n; ++i, ++q) {
+          const Eigen::Vector3d x = Eigen::Vector3d(s.p.x[i], s.p.y[i], s.p.z[i]) +
+                                    s.cell.h * Eigen::Vector3d(a, b, c);
+          out.p.x[q] = x[0]; out.p.y[q] = x[1]; out.p.z[q] = x[2];
+          out.p.vx[q] = s.p.vx[i]; out.p.vy[q] = s.p.vy[i]; out.p.vz[q] = s.p.vz[i];
+          out.p.wx[q] = s.p.wx[i]; out.p.wy[q] = s.p.wy[i]; out.p.wz[q] = s.p.wz[i];
+          out.p.radius[q] = s.p.radius[i]; out.p.mass[q] = s.p.mass[i];
+          out.p.inertia[q] = s.p.inertia[i];
+        }
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   std::string data;
   std::size_t generate = 0;
-  int threads = 1, repeat = 3;
+  int threads = 1, repeat = 3, tiles = 1;
   long steps = 2000;
   double shear = 1.0e-3, dt = 1.0e-7;
   for (int k = 1; k < argc; ++k) {
@@ -171,6 +195,7 @@ int main(int argc, char** argv) {
     };
     if (a == "--lammps-data") data = next();
     else if (a == "--generate") generate = std::stoul(next());
+    else if (a == "--replicate") tiles = std::stoi(next());
     else if (a == "--threads") threads = std::stoi(next());
     else if (a == "--steps") steps = std::stol(next());
     else if (a == "--repeat") repeat = std::stoi(next());
@@ -185,8 +210,14 @@ int main(int argc, char** argv) {
   try {
     const auto t0 = std::chrono::steady_clock::now();
     State s = data.empty() ? generate_dense(generate, 1.0e5, 4928459u) : read_lammps_data(data);
+    if (tiles > 1) s = replicate(s, tiles);
     const double prep_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::vector<double> times;
+    std::vector<double> times, cpu;
+    auto cpu_now = [] {
+      timespec t;
+      clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+      return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+    };
     double p0 = 0, p1 = 0, z = 0;
     long rebuilds = 0;
     for (int r = 0; r < repeat; ++r) {
@@ -201,18 +232,23 @@ int main(int argc, char** argv) {
       L(0, 1) = shear;  // v_x = γ̇ y, as LAMMPS fix deform xy erate
       sys.set_velocity_gradient(L);
       const auto a = std::chrono::steady_clock::now();
+      const double c0 = cpu_now();
       sys.run(steps);
+      cpu.push_back(cpu_now() - c0);
       times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count());
       p1 = sys.measures().mean_stress_Pa;
       z = sys.measures().coordination;
       rebuilds = sys.neighbour_rebuilds();
     }
     std::sort(times.begin(), times.end());
-    const double med = times[times.size() / 2];
+    std::sort(cpu.begin(), cpu.end());
+    const double med = times[times.size() / 2], cmed = cpu[cpu.size() / 2];
     std::printf("{\"n\": %zu, \"threads\": %d, \"steps\": %ld, \"seconds_median\": %.4f, "
-                "\"seconds_min\": %.4f, \"particle_steps_per_s\": %.4e, \"p_start_Pa\": %.1f, "
+                "\"seconds_min\": %.4f, \"particle_steps_per_s\": %.4e, \"cpu_seconds_median\": %.4f, "
+                "\"particle_steps_per_cpu_s\": %.4e, \"p_start_Pa\": %.1f, "
                 "\"p_end_Pa\": %.1f, \"Z\": %.3f, \"rebuilds\": %ld, \"prep_s\": %.1f, \"state\": \"%s\"}\n",
-                s.p.size(), threads, steps, med, times.front(), double(s.p.size()) * steps / med, p0, p1, z,
+                s.p.size(), threads, steps, med, times.front(), double(s.p.size()) * steps / med, cmed,
+                double(s.p.size()) * steps / cmed, p0, p1, z,
                 rebuilds, prep_s, data.empty() ? "generated" : data.c_str());
   } catch (const std::exception& e) {
     std::cerr << "bench_dem: " << e.what() << "\n";

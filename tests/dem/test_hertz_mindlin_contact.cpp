@@ -60,7 +60,7 @@ Impact head_on(double v, bool damping, double e, double dt, bool polynomial = fa
 
 }  // namespace
 
-TEST(HertzMindlinContact, ImpactDurationMatchesHertz) {
+TEST(DemHertzMindlinContact, ImpactDurationMatchesHertz) {
   const double Es = effective_modulus(kE, kNu), Rs = effective_radius(kR, kR);
   const double m = kRho * 4.0 / 3.0 * std::numbers::pi * kR * kR * kR, ms = m / 2;
   for (double v : {0.1, 1.0}) {
@@ -71,7 +71,7 @@ TEST(HertzMindlinContact, ImpactDurationMatchesHertz) {
   }
 }
 
-TEST(HertzMindlinContact, DampingGivesTheSetRestitution) {
+TEST(DemHertzMindlinContact, DampingGivesTheSetRestitution) {
   const double Es = effective_modulus(kE, kNu), Rs = effective_radius(kR, kR);
   const double m = kRho * 4.0 / 3.0 * std::numbers::pi * kR * kR * kR, ms = m / 2;
   for (double e : {0.5, 0.8}) {
@@ -88,7 +88,7 @@ TEST(HertzMindlinContact, DampingGivesTheSetRestitution) {
   }
 }
 
-TEST(HertzMindlinContact, NormalForceIsTheHertzLaw) {
+TEST(DemHertzMindlinContact, NormalForceIsTheHertzLaw) {
   PairState s{};
   s.R_star = 0.4e-3;
   s.E_star = effective_modulus(kE, kNu);
@@ -108,7 +108,7 @@ TEST(HertzMindlinContact, NormalForceIsTheHertzLaw) {
 // incremental spring rises with slope 8G*a (Mindlin's initial slope, equal to the MD
 // closed form's initial slope 3μN/(2δ_slip)), reaches μN at (2/3) δ_slip (the MD curve
 // softens and reaches it only at δ_slip), slides at μN, and unloads elastically.
-TEST(HertzMindlinContact, MindlinTangentialLoopAgainstClosedForm) {
+TEST(DemHertzMindlinContact, MindlinTangentialLoopAgainstClosedForm) {
   PairState s{};
   s.R_star = 0.5e-3;
   s.E_star = effective_modulus(kE, kNu);
@@ -152,7 +152,7 @@ TEST(HertzMindlinContact, MindlinTangentialLoopAgainstClosedForm) {
 
 // LAMMPS' 'damping tsuji' polynomial, evaluated in the full engine, against a plain RK4
 // solution of the same oscillator written out here (an independent second integration).
-TEST(HertzMindlinContact, LammpsTsujiPolynomialDoesNotReturnTheSetRestitution) {
+TEST(DemHertzMindlinContact, LammpsTsujiPolynomialDoesNotReturnTheSetRestitution) {
   auto oscillator = [](double alpha) {
     double x = 0, v = 1;
     const double h = 1e-4;
@@ -178,7 +178,7 @@ TEST(HertzMindlinContact, LammpsTsujiPolynomialDoesNotReturnTheSetRestitution) {
   EXPECT_NEAR(restitution_of_alpha(restitution_alpha(0.5)), 0.5, 1e-9);
 }
 
-TEST(HertzMindlinContact, TsujiAlphaValidatesRestitution) {
+TEST(DemHertzMindlinContact, TsujiAlphaValidatesRestitution) {
   EXPECT_THROW(tsuji_alpha(0.0), std::invalid_argument);
   EXPECT_THROW(tsuji_alpha(1.5), std::invalid_argument);
   EXPECT_NEAR(tsuji_alpha(1.0), 0.0, 1e-3) << "e = 1: no damping";

@@ -9,7 +9,7 @@
 
 using namespace graincal::dem;
 
-TEST(NeighborList, MatchesBruteForceInATriclinicCell) {
+TEST(DemNeighborList, MatchesBruteForceInATriclinicCell) {
   PeriodicCell cell;
   cell.h << 12e-3, 3e-3, -2e-3, 0.0, 11e-3, 2.5e-3, 0.0, 0.0, 10e-3;
   std::mt19937_64 rng(17);
@@ -49,7 +49,7 @@ TEST(NeighborList, MatchesBruteForceInATriclinicCell) {
   EXPECT_EQ(got, want);
 }
 
-TEST(NeighborList, RefusesACellThinnerThanThreeCutoffs) {
+TEST(DemNeighborList, RefusesACellThinnerThanThreeCutoffs) {
   PeriodicCell cell = PeriodicCell::cuboid(5e-3, 20e-3, 20e-3);
   std::vector<double> x{1e-3}, y{1e-3}, z{1e-3};
   EXPECT_THROW(bin_particles(cell, x.data(), y.data(), z.data(), 1, 2.2e-3), std::invalid_argument);

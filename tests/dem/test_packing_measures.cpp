@@ -14,7 +14,7 @@ using namespace graincal::dem;
 // Simple cubic lattice, spacing s < 2r: every sphere has 6 equal contacts. σ_xx = σ_yy =
 // σ_zz = (N F s)/V with F the Hertz force at δ = 2r − s, off-diagonals 0. A small sphere in
 // one cube centre touches nothing: a rattler, which Z counts and Z_mech does not.
-TEST(PackingMeasures, SimpleCubicLatticeStressAndCoordination) {
+TEST(DemPackingMeasures, SimpleCubicLatticeStressAndCoordination) {
   const int n = 4;
   const double r = 0.5e-3, s = 0.99e-3, L = n * s;
   Particles p;
@@ -53,7 +53,7 @@ TEST(PackingMeasures, SimpleCubicLatticeStressAndCoordination) {
 // Second method: for frictionless contacts the elastic energy U(ε) of an affinely strained
 // configuration gives the stress, −∂U/∂ε_ab = V σ_ab (compression positive), by central
 // differences; any configuration will do (equilibrium is not needed).
-TEST(PackingMeasures, LoveWeberStressIsTheStrainDerivativeOfTheEnergy) {
+TEST(DemPackingMeasures, LoveWeberStressIsTheStrainDerivativeOfTheEnergy) {
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> U(0.0, 1.0);
   const double L = 8e-3;

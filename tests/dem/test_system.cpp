@@ -54,7 +54,7 @@ Eigen::Vector3d momentum(const System& s) {
 
 }  // namespace
 
-TEST(System, ElasticGasConservesEnergyAndMomentum) {
+TEST(DemSystem, ElasticGasConservesEnergyAndMomentum) {
   const int n = 6;
   const double spacing = 2.2e-3, L = n * spacing;
   EngineSettings es;
@@ -88,7 +88,7 @@ TEST(System, ElasticGasConservesEnergyAndMomentum) {
   }
 }
 
-TEST(System, SameSeedAndThreadsGiveIdenticalBits) {
+TEST(DemSystem, SameSeedAndThreadsGiveIdenticalBits) {
   const int n = 6;
   const double spacing = 2.05e-3, L = n * spacing;
   for (int threads : {1, 2}) {
@@ -127,7 +127,7 @@ TEST(System, SameSeedAndThreadsGiveIdenticalBits) {
 // point of j relative to i by γ̇ d dt per step along x; with the rotations frozen (huge
 // inertia) the tangential spring must read ξ = γ̇ d t and F_t = 8 G* a ξ (lib/laws), and
 // Love–Weber σ_xy follows. A positions-only remap would leave ξ = 0.
-TEST(System, VelocityGradientLoadsTangentialSprings) {
+TEST(DemSystem, VelocityGradientLoadsTangentialSprings) {
   const int N = 4;
   const double r = 1e-3, delta = 2e-6, d = 2 * r - delta;
   Particles p;
@@ -170,7 +170,7 @@ TEST(System, VelocityGradientLoadsTangentialSprings) {
 
 // The same trajectory with frequent and with rare neighbour rebuilds: the tangential
 // history must follow its pair through the spatial re-sorts (keyed by stable ids).
-TEST(System, TangentialHistorySurvivesRebuilds) {
+TEST(DemSystem, TangentialHistorySurvivesRebuilds) {
   const int n = 6;
   const double spacing = 2.02e-3, L = n * spacing;
   std::vector<std::vector<double>> results;
@@ -204,7 +204,7 @@ TEST(System, TangentialHistorySurvivesRebuilds) {
   EXPECT_LT(diff, 1e-6 * scale);
 }
 
-TEST(System, CheckpointOfContactsRoundTrips) {
+TEST(DemSystem, CheckpointOfContactsRoundTrips) {
   const int n = 6;
   const double spacing = 2.02e-3, L = n * spacing;
   EngineSettings es;
@@ -233,7 +233,7 @@ TEST(System, CheckpointOfContactsRoundTrips) {
   EXPECT_LT((copy.measures().stress_Pa - sigma).norm(), 1e-9 * sigma.norm());
 }
 
-TEST(System, RejectsBadInputWithAMessage) {
+TEST(DemSystem, RejectsBadInputWithAMessage) {
   Particles p;
   p.resize(2);
   p.radius = {1e-3, -1e-3};
@@ -250,7 +250,7 @@ TEST(System, RejectsBadInputWithAMessage) {
       << "cell thinner than 3 cutoffs";
 }
 
-TEST(System, InertialNumberOfSimpleShear) {
+TEST(DemSystem, InertialNumberOfSimpleShear) {
   Eigen::Matrix3d L = Eigen::Matrix3d::Zero();
   L(0, 1) = 1e-3;
   EXPECT_NEAR(shear_rate(L), 1e-3, 1e-15);

@@ -11,6 +11,7 @@ Action configure_export(CLI::App&);
 Action configure_dem(CLI::App&);
 Action configure_fit(CLI::App&);
 Action configure_ranges(CLI::App&);
+Action configure_diagnose(CLI::App&);
 
 const std::vector<Command>& commands() {
   static const std::vector<Command> table = {
@@ -19,8 +20,10 @@ const std::vector<Command>& commands() {
       {"simulate-apparatus", "Simulate apparatus logs (and their truth.json) from a virtual-apparatus CONFIG.toml", configure_simulate_apparatus},
       {"params", "DEM parameter file (TOML) from fit / diagnosis results: E, nu, rho, mu, k_t ratio, roughness, provenance", configure_params},
       {"export", "LAMMPS / LIGGGHTS / YADE deck with the parameter file's contact law and a G_max or two-sphere probe", configure_export},
+      {"dem", "Embedded DEM core: prepare a sample to p', bench a state, export it to LAMMPS", configure_dem},
       {"fit", "Fit contact laws (Hertz + plastic offset, Mindlin-Deresiewicz) to apparatus logs with Ceres: values, intervals, goodness", configure_fit},
       {"ranges", "Per-parameter ranges (mean, std, min, quartiles, max) across folders of fit results", configure_ranges},
+      {"diagnose", "Trace fit residuals to apparatus effects (compliance, drift, offset, creep, sled friction...): before/after error", configure_diagnose},
   };
   return table;
 }

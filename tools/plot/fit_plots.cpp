@@ -33,8 +33,8 @@ std::string plot_normal_fit(const fit::NormalFitResult& r, const std::filesystem
     curve.x.push_back(model(p, s) * um);
     curve.y.push_back(s.x);
   }
-  Panel top{"normal displacement (um)", "normal force above baseline (N)", {data, curve}, 2.0};
-  Panel bottom{"normal displacement (um)", "displacement residual (nm)", {resid}, 1.0};
+  Panel top{"normal displacement (um)", "normal force above baseline (N)", {data, curve}, 2.0, false, {}};
+  Panel bottom{"normal displacement (um)", "displacement residual (nm)", {resid}, 1.0, false, {}};
   if (!r.samples.empty()) top.vertical_lines_x = bottom.vertical_lines_x = {r.samples.front().y * um, r.samples.back().y * um};
   return render_png(Figure{title + ": normal fit (window between dashed lines)", {top, bottom}}, png);
 }
@@ -50,14 +50,14 @@ std::string plot_tangent_stiffness(const fit::NormalFitResult& r, const std::fil
     law.x.push_back(k.disp_m[i] * um), law.y.push_back(k.law_N_per_m[i] * 1e-6);
     hertz.x.push_back(k.disp_m[i] * um), hertz.y.push_back(k.hertz_2Ea_N_per_m[i] * 1e-6);
   }
-  Panel panel{"normal displacement (um)", "tangent stiffness k_n = dF/d(delta) (N/um)", {data, law, hertz}, 1.0};
+  Panel panel{"normal displacement (um)", "tangent stiffness k_n = dF/d(delta) (N/um)", {data, law, hertz}, 1.0, false, {}};
   return render_png(Figure{title + ": normal tangent stiffness", {panel}, 900, 500}, png);
 }
 
 std::string plot_tangential_fit(const fit::TangentialFitResult& r, const std::filesystem::path& png,
                                 const std::string& title) {
-  Panel top{"tangential displacement (um)", "tangential force (N)", {}, 2.0};
-  Panel bottom{"tangential displacement (um)", "force residual (N)", {}, 1.0};
+  Panel top{"tangential displacement (um)", "tangential force (N)", {}, 2.0, false, {}};
+  Panel bottom{"tangential displacement (um)", "force residual (N)", {}, 1.0, false, {}};
   for (const auto& lf : r.legs) {
     const std::string name = "leg " + std::to_string(lf.leg.index);
     Series data{name + " data", {}, {}, "points pt 7 ps 0.3"};
@@ -105,9 +105,9 @@ std::string plot_slip_scaling(const fit::SlipScalingResult& s,
   };
   Panel top{"normal force N (N)", "delta_slip (um)",
             {ds, curve(s.mindlin, "joint fit, delta_slip ~ N^(2/3)", "lines lw 2", false),
-             curve(s.free, "joint fit, free exponent", "lines lw 1 dt 2", false)}, 1.0};
+             curve(s.free, "joint fit, free exponent", "lines lw 1 dt 2", false)}, 1.0, false, {}};
   Panel bottom{"normal force N (N)", "k_t0 = 3 mu N / (2 delta_slip) (N/um)",
-               {kt, curve(s.mindlin, "joint fit, Mindlin 2/3", "lines lw 2", true)}, 1.0};
+               {kt, curve(s.mindlin, "joint fit, Mindlin 2/3", "lines lw 2", true)}, 1.0, false, {}};
   return render_png(Figure{title + ": slip displacement and initial tangential stiffness vs N (data support " +
                                s.preferred + ")", {top, bottom}}, png);
 }

@@ -1,0 +1,47 @@
+// Fit benchmark: per bench log, the wall time of read + fit + covariance (the whole
+// `graincal fit` work for one log, minus writing JSON), median over repeats.
+// Peer: tests/bench/fit_scipy.py (scipy.optimize.curve_fit on the same models and data);
+// run both with tests/bench/run_fit_benchmark.sh.
+//   bench_fit [SHARED_DIR (default ../shared, from the repo root)] [REPEATS]   prints one line per log and the total median (ms)
+#include <glog/logging.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "data_formats/log/log_reader.hpp"
+#include "lib/fit/normal_fit.hpp"
+#include "lib/fit/tangential_fit.hpp"
+
+int main(int argc, char** argv) {
+  FLAGS_minloglevel = 3;
+  const std::string shared = argc > 1 ? argv[1] : "../shared";
+  const int repeats = argc > 2 ? std::atoi(argv[2]) : 30;
+  const char* logs[] = {"LBS-N01.csv", "LBS-N02.csv", "LBS-N03.csv", "LBS-T02.csv", "LBS-T05.csv", "LBS-T10.csv"};
+  double total = 0;
+  for (const char* name : logs) {
+    const std::string path = shared + "/data/bench/" + name;
+    std::vector<double> ms;
+    double check = 0;
+    for (int r = 0; r < repeats; ++r) {
+      const auto t0 = std::chrono::steady_clock::now();
+      const auto log = graincal::read_apparatus_log(path);
+      if (log.test == graincal::TestKind::normal) {
+        const auto f = graincal::fit::fit_normal_test(log);
+        check = f.summary.find("E_Pa")->value;
+      } else {
+        const auto f = graincal::fit::fit_tangential_test(log);
+        check = f.combined.find("delta_slip_m")->value;
+      }
+      ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    }
+    std::nth_element(ms.begin(), ms.begin() + ms.size() / 2, ms.end());
+    const double median = ms[ms.size() / 2];
+    total += median;
+    std::printf("cpp %s median_ms %.3f result %.6g\n", name, median, check);
+  }
+  std::printf("cpp TOTAL median_ms %.3f\n", total);
+  return 0;
+}

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Runs the fit benchmark and its scipy peer on the six bench logs, in one go, and prints
+# the speed ratio. usage: tests/bench/run_fit_benchmark.sh [BUILD_DIR] [REPEATS]
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+BUILD=${1:-build}
+REPEATS=${2:-20}
+SHARED=${GRAINCAL_SHARED_DIR:-../shared}
+"$BUILD/bench/bench_fit" "$SHARED" "$REPEATS" | tee /tmp/graincal_bench_cpp.txt
+/usr/bin/python3 tests/bench/fit_scipy.py "$SHARED" "$REPEATS" | tee /tmp/graincal_bench_scipy.txt
+cpp=$(awk '/TOTAL/ {print $4}' /tmp/graincal_bench_cpp.txt)
+py=$(awk '/TOTAL/ {print $4}' /tmp/graincal_bench_scipy.txt)
+awk -v c="$cpp" -v p="$py" 'BEGIN { printf "ratio scipy/graincal = %.1fx (graincal %.1f ms, scipy %.1f ms for the six logs, medians)\n", p / c, c, p }'

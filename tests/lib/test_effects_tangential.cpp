@@ -1,0 +1,67 @@
+// Tangential effects against closed forms: sled friction shifts readings and leg origins,
+// series compliance satisfies u = s + C·T(s) (checked by substitution), slip hardening
+// raises the plateau by h·(slid distance).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "lib/effects/sled_friction.hpp"
+#include "lib/effects/slip_hardening.hpp"
+#include "lib/effects/tangential_base.hpp"
+#include "lib/effects/tangential_compliance.hpp"
+
+using namespace graincal::effects;
+
+namespace {
+// Mindlin virgin curve written out: T = μN[1 − (1 − δ/δs)^{3/2}], μN beyond δs.
+double virgin(double d, double mu, double N, double ds) { return d >= ds ? mu * N : mu * N * (1 - std::pow(1 - d / ds, 1.5)); }
+Data one_leg(double origin_force) {
+  Data d;
+  LegInfo leg;
+  leg.origin_disp_m = 0;
+  leg.origin_force_N = origin_force;
+  leg.normal_force_N = 5.0;
+  leg.direction = 1;
+  leg.virgin = true;
+  leg.travel_m = 40e-6;
+  d.legs.push_back(leg);
+  return d;
+}
+Row shear(double x) {
+  Row r;
+  r.kind = RowKind::shear;
+  r.x = x;
+  r.leg = 0;
+  return r;
+}
+template <class M>
+double at(const M& m, const double* p, const Row& r, const Data& d) {
+  return m.eval(p, Point<double>{r.x, 0.0, 0.0, 0.0, &r, &d});
+}
+}  // namespace
+
+TEST(EffectsTangential, SledFrictionAddsToReadingsAndToTheMovingOrigin) {
+  const double s = 0.05;
+  const Data d = one_leg(s);  // origin read with the sled moving: contact force 0 there
+  const double p[] = {0.21, 3e-6, s};
+  const Row r = shear(1e-6);
+  EXPECT_NEAR(at(SledFriction<MindlinBase>{}, p, r, d), virgin(1e-6, 0.21, 5.0, 3e-6) + s, 1e-12);
+  EXPECT_NEAR(at(SledFriction<MindlinBase>{}, p, shear(20e-6), d), 0.21 * 5.0 + s, 1e-12);
+}
+
+TEST(EffectsTangential, ComplianceSolvesTheSeriesEquation) {
+  const Data d = one_leg(0.0);
+  const double C = 3e-7, p[] = {0.21, 3e-6, C};
+  for (double u : {0.3e-6, 1e-6, 2e-6}) {
+    const double T = at(TangentialCompliance<MindlinBase>{}, p, shear(u), d);
+    EXPECT_NEAR(T, virgin(u - C * T, 0.21, 5.0, 3e-6), 1e-9) << "u = " << u;
+  }
+}
+
+TEST(EffectsTangential, SlipHardeningRaisesThePlateauWithDistanceSlid) {
+  const Data d = one_leg(0.0);
+  const double h = 800, ds = 3e-6, p[] = {0.21, ds, h};
+  const double x = 30e-6;  // slid x − δs beyond the slip displacement
+  EXPECT_NEAR(at(SlipHardening<MindlinBase>{}, p, shear(x), d), (0.21 + h * (x - ds)) * 5.0, 1e-12);
+  EXPECT_NEAR(at(SlipHardening<MindlinBase>{}, p, shear(1e-6), d), virgin(1e-6, 0.21, 5.0, ds), 1e-12);
+}

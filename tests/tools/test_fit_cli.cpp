@@ -1,0 +1,120 @@
+// End to end: `graincal fit` on the bench logs (three file variants) writes fit.json with
+// the documented keys and values that match truth.json; `graincal ranges` aggregates them;
+// a log that cannot be fitted gets a message and a non-zero exit.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kBench = std::string(GRAINCAL_SHARED_DIR) + "/data/bench/";
+
+int run(const std::string& args, const fs::path& out_file) {
+  const std::string cmd = std::string(GRAINCAL_EXE) + " " + args + " > " + out_file.string() + " 2>&1";
+  return std::system(cmd.c_str());
+}
+
+nlohmann::json load(const fs::path& p) {
+  std::ifstream in(p);
+  return nlohmann::json::parse(in);
+}
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("graincal_test_fit_cli_" + name);
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+}  // namespace
+
+TEST(FitCli, BenchLogsGiveDocumentedJsonMatchingTruth) {
+  const fs::path out = fresh_dir("bench");
+  std::string args = "fit";
+  for (const char* n : {"LBS-N01.csv", "LBS-N02.csv", "LBS-N03.csv", "LBS-T02.csv", "LBS-T05.csv", "LBS-T10.csv"})
+    args += " " + kBench + n;
+  args += " --out " + out.string();
+  ASSERT_EQ(run(args, out / "stdout.txt"), 0) << std::ifstream(out / "stdout.txt").rdbuf();
+  const auto truth = load(kBench + "truth.json");
+  for (const char* n : {"LBS-N01", "LBS-N02", "LBS-N03"}) {
+    const auto j = load(out / (std::string(n) + ".fit.json"));
+    const auto& t = truth[std::string(n) + ".csv"];
+    EXPECT_EQ(j["test"], "normal");
+    EXPECT_TRUE(j["converged"].get<bool>());
+    for (const char* key : {"fit_window", "goodness", "provenance", "parameters"}) EXPECT_TRUE(j.contains(key)) << key;
+    EXPECT_EQ(j["provenance"]["sha256"].get<std::string>().size(), 64u);
+    const auto& E = j["parameters"]["E_Pa"];
+    EXPECT_EQ(E["unit"], "Pa");
+    EXPECT_NEAR(E["value"].get<double>() / t["E_Pa"].get<double>(), 1.0, 0.02) << n;
+    EXPECT_LE(E["ci95"][0].get<double>(), E["value"].get<double>());
+    EXPECT_GE(E["ci95"][1].get<double>(), E["value"].get<double>());
+    EXPECT_NEAR(j["parameters"]["plastic_offset_m"]["value"].get<double>(), t["plastic_offset_m"].get<double>(),
+                std::max(0.1 * t["plastic_offset_m"].get<double>(), 0.1e-6));
+    EXPECT_TRUE(j["goodness"].contains("reduced_chi2"));
+    EXPECT_TRUE(j["goodness"].contains("aic"));
+  }
+  for (const char* n : {"LBS-T02", "LBS-T05", "LBS-T10"}) {
+    const auto j = load(out / (std::string(n) + ".fit.json"));
+    const auto& t = truth[std::string(n) + ".csv"];
+    EXPECT_EQ(j["test"], "tangential");
+    EXPECT_NEAR(j["parameters"]["mu"]["value"].get<double>(), t["mu"].get<double>(), 0.005);
+    EXPECT_NEAR(j["parameters"]["delta_slip_m"]["value"].get<double>() / t["delta_slip_m"].get<double>(), 1.0, 0.1);
+    EXPECT_EQ(j["parameters"]["kt0_N_per_m"]["unit"], "N/m");
+    EXPECT_TRUE(j["parameters"]["kt0_N_per_m"]["derived"].get<bool>());
+  }
+  EXPECT_EQ(load(out / "LBS-T10.fit.json")["legs"].size(), 2u);
+  // one grain pair at 2, 5, 10 N
+  bool found = false;
+  for (const auto& e : fs::directory_iterator(out))
+    if (e.path().string().ends_with(".slip_scaling.json")) {
+      found = true;
+      EXPECT_EQ(load(e.path())["preferred"], "mindlin_2/3");
+    }
+  EXPECT_TRUE(found);
+
+  // ranges over the folder
+  ASSERT_EQ(run("ranges " + out.string(), out / "ranges.txt"), 0);
+  const auto r = load(out / "ranges.json");
+  const auto& E = r["parameters"]["E_Pa"];
+  EXPECT_EQ(E["n"], 3);
+  EXPECT_NEAR(E["min"].get<double>() / 51e9, 1.0, 0.02);
+  EXPECT_NEAR(E["max"].get<double>() / 84e9, 1.0, 0.02);
+  EXPECT_NEAR(E["median"].get<double>() / 62e9, 1.0, 0.02);
+  EXPECT_EQ(r["parameters"]["mu"]["n"], 3);
+}
+
+TEST(FitCli, UnfittableLogGetsMessageAndNonZeroExit) {
+  const fs::path out = fresh_dir("bad");
+  // a normal test whose force never leaves zero
+  std::ofstream log(out / "flat.csv");
+  log << "# graincal-log: 1\n# test: normal\n# radius1_mm: 0.7\n# radius2_mm: 0.7\n# poisson: 0.12\n"
+         "time_s,normal_disp_um,normal_force_N,tangential_disp_um,tangential_force_N\n";
+  for (int i = 0; i < 300; ++i) log << 0.5 * i << "," << 0.01 * i << ",0,0,0\n";
+  log.close();
+  EXPECT_NE(run("fit " + (out / "flat.csv").string() + " --out " + out.string(), out / "stdout.txt"), 0);
+  std::ifstream txt(out / "stdout.txt");
+  const std::string text((std::istreambuf_iterator<char>(txt)), {});
+  EXPECT_NE(text.find("NOT FITTED"), std::string::npos) << text;
+  const auto j = load(out / "flat.fit.json");
+  EXPECT_FALSE(j["usable"].get<bool>());
+  EXPECT_TRUE(j["parameters"].empty());
+  EXPECT_FALSE(j["message"].get<std::string>().empty());
+}
+
+TEST(FitCli, PlotsAreWritten) {
+  const fs::path out = fresh_dir("plots");
+  ASSERT_EQ(run("fit " + kBench + "LBS-N01.csv " + kBench + "LBS-T10.csv --plots --out " + out.string(),
+                out / "stdout.txt"), 0);
+  for (const char* f : {"LBS-N01.png", "LBS-N01.stiffness.png", "LBS-T10.png"}) {
+    ASSERT_TRUE(fs::exists(out / f)) << f;
+    std::ifstream png(out / f, std::ios::binary);
+    char magic[4] = {};
+    png.read(magic, 4);
+    EXPECT_EQ(std::string(magic + 1, 3), "PNG") << f;
+  }
+}
