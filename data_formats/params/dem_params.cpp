@@ -353,11 +353,11 @@ DemParams parse_dem_params(std::string_view text, const std::string& src) {
   }
   if (const toml::table* t = rd.table(root, "roughness", "", false, &root)) {
     rd.check_keys(*t, "roughness", {{"model", nullptr, nullptr}, {"plastic_offset_m", "plastic_offset", "m"},
-                                    {"crush_force_N", "crush_force", "N"}});
+                                    {"soft_start_force_N", "soft_start_force", "N"}});
     RoughnessParams r;
     r.model = *rd.string(*t, "model", "roughness", {"asperity_layer"}, true);
     r.plastic_offset_m = *rd.number(*t, "plastic_offset_m", "roughness", kOffset, true);
-    r.crush_force_N = rd.number(*t, "crush_force_N", "roughness", kForce, false);
+    r.soft_start_force_N = rd.number(*t, "soft_start_force_N", "roughness", kForce, false);
     p.roughness = r;
   }
   if (const toml::table* t = rd.table(root, "damping", "", false, &root)) {
@@ -411,7 +411,7 @@ std::string format_dem_params(const DemParams& p) {
     o << "\n[roughness]\n"
       << "model = " << quoted(p.roughness->model) << "\n"
       << "plastic_offset_m = " << g17(p.roughness->plastic_offset_m) << "\n";
-    if (p.roughness->crush_force_N) o << "crush_force_N = " << g17(*p.roughness->crush_force_N) << "\n";
+    if (p.roughness->soft_start_force_N) o << "soft_start_force_N = " << g17(*p.roughness->soft_start_force_N) << "\n";
   }
   o << "\n[damping]\n"
     << "restitution = " << g17(p.damping.restitution) << "  # Tsuji viscous damping from e\n"

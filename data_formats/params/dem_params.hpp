@@ -5,7 +5,7 @@
 // derived here (lib/calibration/parameter_ranges.hpp does that).
 //
 // Units are in the key names, SI only (E_Pa, density_kg_m3, plastic_offset_m,
-// crush_force_N); dimensionless keys (poisson, mu, kt_ratio, restitution) have none.
+// soft_start_force_N); dimensionless keys (poisson, mu, kt_ratio, restitution) have none.
 // Inside a distribution table the entries take the unit of the table's key
 // ([material.E_Pa] mean/std/min/max are in Pa).
 //
@@ -16,7 +16,7 @@
 //                    (normal/lognormal: mean and std of E itself; min/max truncate, optional)
 //   [friction]   mu, mu_prep (optional: friction while a sample is prepared)
 //   [tangential] law = "mindlin", kt_ratio (k_t0 / Mindlin's 8 G* a; 1 = Mindlin as is)
-//   [roughness]  optional: model = "asperity_layer", plastic_offset_m, crush_force_N (opt.)
+//   [roughness]  optional: model = "asperity_layer", plastic_offset_m, soft_start_force_N (opt.)
 //   [damping]    restitution (Tsuji, (0,1]), local (PFC non-viscous α, [0,1)),
 //                tangential_ratio (η_t/η_n)
 //   [ranges.<name>]  optional, informational: n, mean, std, std_measurement, min, q1,
@@ -76,7 +76,7 @@ struct TangentialParams {
 struct RoughnessParams {
   std::string model = "asperity_layer";
   double plastic_offset_m = 0;
-  std::optional<double> crush_force_N;
+  std::optional<double> soft_start_force_N;
 };
 
 struct DampingParams {

@@ -36,13 +36,23 @@ const json* at_path(const json& doc, const std::string& path) {
   }
 }
 
-// The first number found at one of the paths, times its scale (mm → m).
+// The first number found at one of the paths, times its scale (mm -> m). Metadata carried
+// from the log holds text ("0.72"), which is read as a number when the whole of it is one.
 std::optional<double> find_number(const json& doc, std::initializer_list<std::pair<const char*, double>> paths) {
   for (const auto& [path, scale] : paths) {
     const json* v = at_path(doc, path);
-    if (v && v->is_number()) return v->get<double>() * scale;
-    if (v && v->is_object() && v->contains("value") && (*v)["value"].is_number())
-      return (*v)["value"].get<double>() * scale;
+    if (!v) continue;
+    if (v->is_number()) return v->get<double>() * scale;
+    if (v->is_object() && v->contains("value") && (*v)["value"].is_number()) return (*v)["value"].get<double>() * scale;
+    if (v->is_string()) {
+      const std::string text = v->get<std::string>();
+      try {
+        std::size_t used = 0;
+        const double x = std::stod(text, &used);
+        if (used == text.size()) return x * scale;
+      } catch (const std::exception&) {
+      }
+    }
   }
   return std::nullopt;
 }
@@ -110,18 +120,21 @@ Result read_result(const RangeInput& in) {
   const bool diagnosis = d.contains("parameters_after") || d.contains("effects_found");
   r.kind = diagnosis ? "diagnosis" : "fit";
   r.test = find_string(d, {"test", "log.test", "fit.test"});
-  r.log_file = find_string(d, {"log_file", "log.file", "source.file", "log.source_path", "file"});
-  r.log_sha256 = find_string(d, {"log_sha256", "log.sha256", "source.sha256", "sha256"});
+  r.log_file = find_string(d, {"provenance.source", "log_file", "log.file", "source.file", "log"});
+  r.log_sha256 = find_string(d, {"provenance.sha256", "log_sha256", "log.sha256", "source.sha256"});
   r.parameters = read_parameters(diagnosis && d.contains("parameters_after") ? d["parameters_after"]
                                  : d.contains("parameters")                  ? d["parameters"]
                                                                              : json());
   r.radius1_m = find_number(d, {{"radius1_m", 1}, {"log.radius1_m", 1}, {"grains.radius1_m", 1}, {"geometry.radius1_m", 1},
-                                {"grains.radius1_mm", 1e-3}, {"log.radius1_mm", 1e-3}, {"radius1_mm", 1e-3}});
+                                {"metadata.radius1_m", 1}, {"metadata.radius1_mm", 1e-3}, {"grains.radius1_mm", 1e-3},
+                                {"log.radius1_mm", 1e-3}, {"radius1_mm", 1e-3}});
   r.radius2_m = find_number(d, {{"radius2_m", 1}, {"log.radius2_m", 1}, {"grains.radius2_m", 1}, {"geometry.radius2_m", 1},
-                                {"grains.radius2_mm", 1e-3}, {"log.radius2_mm", 1e-3}, {"radius2_mm", 1e-3}});
-  r.poisson = find_number(d, {{"poisson", 1}, {"log.poisson", 1}, {"grains.poisson", 1}, {"geometry.poisson", 1}});
+                                {"metadata.radius2_m", 1}, {"metadata.radius2_mm", 1e-3}, {"grains.radius2_mm", 1e-3},
+                                {"log.radius2_mm", 1e-3}, {"radius2_mm", 1e-3}});
+  r.poisson = find_number(d, {{"poisson", 1}, {"log.poisson", 1}, {"grains.poisson", 1}, {"geometry.poisson", 1}, {"metadata.poisson", 1}});
   r.normal_force_N = find_number(d, {{"normal_force_N", 1}, {"log.normal_force_N", 1}, {"parameters.normal_force_N", 1},
-                                     {"normal_force_setpoint_N", 1}, {"log.normal_force_setpoint_N", 1}});
+                                     {"normal_force_setpoint_N", 1}, {"log.normal_force_setpoint_N", 1},
+                                     {"metadata.normal_force_setpoint_N", 1}});
   r.asperity_layer = names_asperity_layer(d.contains("effects_found") ? d["effects_found"] : json());
   return r;
 }
@@ -204,6 +217,12 @@ ParameterRanges derive_parameter_ranges(const std::vector<RangeInput>& inputs, c
         if (!(r.*field)) r.*field = (*same).*field;
       out.warnings.push_back(in.file + ": diagnosis supersedes the fit " + same->input->file + " of the same log");
       *same = r;
+    } else if (r.kind == "fit" && same->kind == "diagnosis") {
+      using Field = std::optional<double> Result::*;
+      for (Field field : {&Result::radius1_m, &Result::radius2_m, &Result::poisson, &Result::normal_force_N})
+        if (!((*same).*field)) (*same).*field = r.*field;
+      if (same->test.empty()) same->test = r.test;
+      out.warnings.push_back(same->input->file + ": diagnosis supersedes the fit " + in.file + " of the same log");
     } else {
       out.warnings.push_back(in.file + ": a second result for the log " + key + ", kept the first");
     }
@@ -243,7 +262,7 @@ ParameterRanges derive_parameter_ranges(const std::vector<RangeInput>& inputs, c
     E.push_back(r->parameters.at("E_Pa").value);
     E_se.push_back(r->parameters.at("E_Pa").stderr_);
     if (r->parameters.count("plastic_offset_m")) offsets.push_back(r->parameters.at("plastic_offset_m").value);
-    for (const char* k : {"crush_force_N", "soft_start_force_N"})
+    for (const char* k : {"soft_start_force_N", "soft_start_force_N"})
       if (r->parameters.count(k)) {
         crush.push_back(r->parameters.at(k).value);
         break;
@@ -344,7 +363,7 @@ ParameterRanges derive_parameter_ranges(const std::vector<RangeInput>& inputs, c
     if (offsets.empty())
       out.warnings.push_back("a diagnosis found an asperity layer but no result gives plastic_offset_m");
     rough.plastic_offset_m = mean_of(offsets);
-    if (!crush.empty()) rough.crush_force_N = mean_of(crush);
+    if (!crush.empty()) rough.soft_start_force_N = mean_of(crush);
     if (!offsets.empty()) {
       p.ranges["plastic_offset_m"] = summarize(offsets, {});
       p.roughness = rough;

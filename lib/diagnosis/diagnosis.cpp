@@ -245,6 +245,15 @@ DiagnosisResult diagnose(const ApparatusLog& log, const DiagnosisSettings& setti
         cand.specs.push_back({ep.name, ep.unit, ep.initial, ep.lower, ep.upper, ep.scale, false});
       cand.effects.push_back(pool[c]->name);
       Evaluated e = solve(cand, prep, settings.fit);
+      if (!e.summary.converged || e.summary.correlation.size() == 0) {
+        // Warm start failed (a degenerate corner of the previous fit): start the inner
+        // parameters again from the data-driven values of the base.
+        Stack fresh = cand;
+        for (std::size_t i = 0; i < prep0.base_specs.size(); ++i) fresh.specs[i].initial = prep0.base_specs[i].initial;
+        Evaluated e2 = solve(fresh, prep, settings.fit);
+        if (e2.summary.correlation.size() > 0 && (e.summary.correlation.size() == 0 || e2.summary.goodness.bic < e.summary.goodness.bic))
+          e = e2, cand = fresh;
+      }
       trial.bic = e.summary.goodness.bic;
       trial.delta_bic = current.summary.goodness.bic - e.summary.goodness.bic;
       const std::size_t own0 = stack.specs.size();
@@ -310,21 +319,21 @@ DiagnosisResult diagnose(const ApparatusLog& log, const DiagnosisSettings& setti
   }
 
   // A structured residual at the end: keep only the effects that explained a real share
-  // of the base's excess chi2 (chi2 - dof); smaller gains may be an effect bending itself
+  // of the excess chi2 (chi2 - dof) left before it; smaller gains may be an effect bending itself
   // around a disturbance no effect models (a step, a ripple) and are not findings.
   if (!result.steps.back().verdict.white && result.steps.size() > 1) {
-    const auto& g0 = result.steps.front().fit.goodness;
-    const double excess = g0.rss_weighted - (double(g0.n_points) - double(g0.n_parameters));
     std::size_t keep = 1;
     while (keep < result.steps.size()) {
-      const double gain = result.steps[keep - 1].fit.goodness.rss_weighted - result.steps[keep].fit.goodness.rss_weighted;
+      const auto& g0 = result.steps[keep - 1].fit.goodness;
+      const double excess = g0.rss_weighted - (double(g0.n_points) - double(g0.n_parameters));
+      const double gain = g0.rss_weighted - result.steps[keep].fit.goodness.rss_weighted;
       if (!(excess > 0) || gain < settings.min_share_of_excess * excess) break;
       ++keep;
     }
     for (std::size_t s = keep; s < result.steps.size(); ++s) {
       result.steps[s].kept = false;
       result.steps[s].note = "structure remains and this effect removed less than " +
-                             fmt(100 * settings.min_share_of_excess) + " % of the base's excess chi2: not a finding";
+                             fmt(100 * settings.min_share_of_excess) + " % of the excess chi2 left before it: not a finding";
     }
     if (keep < result.steps.size()) {
       result.effects_found.resize(keep - 1);

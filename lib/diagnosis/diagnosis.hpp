@@ -16,8 +16,8 @@
 //      still asks for the effect to pay for itself.
 //   4. verdict on the final residual: white, or "unexplained structure", located in force
 //      and time (the bin with the largest mean residual) and sized, plus a spectral peak.
-//      When structure remains, effects whose step removed less than 50 % of the base's
-//      excess χ² (χ² − dof) are rolled back (kept = false): an effect bending itself round
+//      When structure remains, effects whose step removed less than 50 % of the excess χ²
+//      (χ² − dof) left before it are rolled back, with every later one (kept = false): an effect bending itself round
 //      a disturbance no effect models is not a finding.
 // Residuals are tested after collapsing runs of consecutive rows that read the same
 // quantised force (0.02 N steps): their quantisation error is a sawtooth in force, not
@@ -37,7 +37,7 @@ struct DiagnosisSettings {
   std::string base_law;  // "" = by test kind (hertz_plastic_offset / mindlin_deresiewicz)
   double delta_bic_threshold = 10.0;
   double max_correlation = 0.999;  // |rho| of an effect's parameter with an existing one
-  double min_share_of_excess = 0.5;  // see diagnosis.cpp: structure left at the end
+  double min_share_of_excess = 0.5;  // of the excess chi2 left before the step (structure left at the end)
   int max_effects = 4;
   std::vector<std::string> candidates;  // empty: every registered effect of the log's kind
   ResidualTestSettings tests;

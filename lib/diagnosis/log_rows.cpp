@@ -116,7 +116,9 @@ PreparedLog prepare_normal(const ApparatusLog& log, const std::string& base_law)
     const double d0 = std::clamp(origin - D[contact], 1e-8, 5e-6);
     out.base_specs.push_back({"contact_disp_m", "m", D[contact], -3e-3, 3e-3, 1e-6, false});
     out.base_specs.push_back({"plastic_offset_m", "m", d0, desc[1].lower, desc[1].upper, 1e-6, false});
-    out.base_specs.push_back({"soft_start_force_N", "N", 0.05 * data->max_force_N, 1e-4,
+    // F_y well below the window's lowest force makes the layer a sharp offset, collinear
+    // with contact_disp_m: bound it at a third of that force.
+    out.base_specs.push_back({"soft_start_force_N", "N", 0.05 * data->max_force_N, F_lo / 3.0,
                               std::max(data->max_force_N, 1e-3), 1.0, false});
     out.base_includes = {"asperity_layer"};
   }

@@ -7,8 +7,9 @@
 // Tripp (1967) J. Appl. Mech. 34, 153 in spirit; the law form is the one of
 // lib/laws/hertz_plastic_offset.hpp.
 // Plausible: 5 nm ≤ δ0 ≤ 5 µm (asperity heights of sand grains: tenths of a µm, Cavarretta
-// et al. 2010 Géotechnique 60, 413), 1 mN ≤ F_y ≤ 0.3·F_max (a layer still giving way at the
-// top of the test is not a surface layer).
+// et al. 2010 Géotechnique 60, 413), 11 mN ≤ F_y ≤ 0.3·F_max (a layer still giving way at the
+// top of the test is not a surface layer). Fit bound F_y ≥ 10 mN: far below the window's
+// lowest force (≥ 0.04 N) the layer is a sharp offset, collinear with the contact point.
 #include <algorithm>
 #include <cmath>
 
@@ -37,7 +38,7 @@ inline std::vector<EffectParameter> asperity_layer_parameters(const Data& data) 
   const double Fmax = std::max(data.max_force_N, 0.1);
   return {
       {"plastic_offset_m", "m", 0.3e-6, 0.0, 20e-6, 1e-6, 5e-9, 5e-6, "asperity heights of sand grains, tenths of a um"},
-      {"soft_start_force_N", "N", 0.05 * Fmax, 1e-4, Fmax, 1.0, 1e-3, 0.3 * Fmax,
+      {"soft_start_force_N", "N", 0.05 * Fmax, 0.01, Fmax, 1.0, 0.011, 0.3 * Fmax,
        "a surface layer gives way well below the peak force"},
   };
 }

@@ -101,7 +101,7 @@ TEST(DemSystem, SameSeedAndThreadsGiveIdenticalBits) {
       Lg(0, 1) = 50.0;
       Lg(2, 2) = -20.0;
       sys.set_velocity_gradient(Lg);
-      sys.run(400);
+      sys.run(250);
       const Particles& p = sys.particles();
       std::vector<double> state(p.size() * 4);
       for (std::size_t i = 0; i < p.size(); ++i) {

@@ -118,7 +118,7 @@ TEST(ParamsFile, RoundTripIsBitExact) {
   EXPECT_EQ(q.tangential.kt_ratio, p.tangential.kt_ratio);
   ASSERT_TRUE(q.roughness.has_value());
   EXPECT_EQ(q.roughness->plastic_offset_m, p.roughness->plastic_offset_m);
-  EXPECT_EQ(*q.roughness->crush_force_N, 0.1);
+  EXPECT_EQ(*q.roughness->soft_start_force_N, 0.1);
   EXPECT_EQ(q.damping.local, 0.05);
   EXPECT_EQ(q.damping.tangential_ratio, 0.9);
   EXPECT_EQ(q.ranges.at("kt_ratio").mean, 1.0 / 3.0);

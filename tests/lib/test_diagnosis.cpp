@@ -94,8 +94,13 @@ TEST_F(Diagnosis, NamesTheUndeclaredEffectAndUnbiasesE) {
     if (!ok || std::abs(after - 1) >= 0.03) {
       std::string found;
       for (const auto& e : r.effects_found) found += e + " ";
+      std::string trail;
+      for (const auto& st : r.steps) {
+        trail += "\n  step '" + st.effect_added + "' " + st.verdict.verdict() + (st.kept ? "" : " (rolled back)");
+        for (const auto& t : st.trials) trail += "\n    " + t.effect + " dBIC " + std::to_string(t.delta_bic) + " " + t.rejected_because;
+      }
       ADD_FAILURE() << c.label << " seed " << c.config.seed << ": found [" << found << "] E/E_true " << before << " -> " << after
-                    << " (counted; the suite asks for >= 90 %)";
+                    << " (counted; the suite asks for >= 90 %)" << trail;
     }
   }
   const double n = double(cases.size());

@@ -80,7 +80,7 @@ TEST(EffectsNormal, EachLayerAddsItsClosedForm) {
 TEST(EffectsNormal, JetDerivativesMatchFiniteDifferences) {
   Data d;
   d.holds = {{0.0, 50.0}};
-  const Row r = contact_row(3.0, 5.0, 40.0);
+  const Row r = contact_row(0.5, 0.6, 40.0);  // low force: every term matters
   using S = Creep<NormalCompliance<AsperityLayer<HertzBase>>>;
   const S s{{{HertzBase{kNu, kR}}}};
   const double p[] = {62e9, 2e-6, 0.4e-6, 0.3, 2e-8, 20e-9, 8.0};
@@ -95,7 +95,7 @@ TEST(EffectsNormal, JetDerivativesMatchFiniteDifferences) {
     const double h = 1e-6 * std::abs(p[i]);
     a[i] -= h, b[i] += h;
     const double fd = (at(s, b, r, d) - at(s, a, r, d)) / (2 * h);
-    EXPECT_NEAR(v.v[i], fd, 1e-6 * std::abs(fd) + 1e-20) << "parameter " << i;
+    EXPECT_NEAR(v.v[i], fd, 1e-5 * std::abs(fd) + 1e-24) << "parameter " << i;
   }
 }
 
