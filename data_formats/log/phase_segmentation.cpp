@@ -79,7 +79,11 @@ ArmMotion arm_motion(const std::vector<double>& x, double resolution) {
   const std::size_t n = x.size();
   out.sign.assign(n, 0);
   if (n < 3) return out;
+  // An arm whose whole travel is within a few resolution steps did not move.
+  const auto [lowest, highest] = std::minmax_element(x.begin(), x.end());
+  if (*highest - *lowest <= 10.0 * resolution) return out;
   const double noise = sample_noise(x, resolution);
+  const std::size_t stride = std::max<std::size_t>(1, n / 100000);  // typical speed from a sample
   const std::size_t cap = std::max<std::size_t>(4, std::min<std::size_t>(64, n / 20));
   std::vector<double> slope;
   double threshold = 0.0;
@@ -87,14 +91,13 @@ ArmMotion arm_motion(const std::vector<double>& x, double resolution) {
     slope = window_slope(x, w);
     const double m = static_cast<double>(2 * w + 1);
     const double slope_noise = noise / std::sqrt(m * (m * m - 1.0) / 12.0);
-    std::vector<double> speed(slope.size());
-    for (std::size_t i = 0; i < slope.size(); ++i) speed[i] = std::abs(slope[i]);
+    std::vector<double> speed;
+    speed.reserve(slope.size() / stride + 1);
+    for (std::size_t i = 0; i < slope.size(); i += stride) speed.push_back(std::abs(slope[i]));
     const double typical = quantile(std::move(speed), 0.9);
     const double noise_threshold = 5.0 * slope_noise;
     out.window = w;
-    out.moves = typical > 2.0 * noise_threshold &&
-                std::abs(*std::max_element(x.begin(), x.end()) - *std::min_element(x.begin(), x.end())) >
-                    10.0 * resolution;
+    out.moves = typical > 2.0 * noise_threshold;
     threshold = std::max(noise_threshold, 0.3 * typical);
     if (noise_threshold <= 0.15 * typical || w >= cap) break;
   }

@@ -117,6 +117,19 @@ FitSummary fit_legs(const std::vector<ShearLeg>& legs, double N, double N_stderr
     summary = problem.solve(settings.options, &cov, &free_index);
     for (int k = 0; k < 3; ++k) specs[k].initial = summary.parameters[k].value;
   }
+  // Goodness against the a-priori noise (not the re-estimated region σ's, which make χ² ≈ N−p
+  // by construction): reduced χ² = Σ (r_i/σ_i)² / (N − p), σ_i² = σ_T² + (dT/dδ)² σ_δ².
+  {
+    set_weights(samples, model, summary.parameters[0].value, summary.parameters[1].value, force_sigma, disp_sigma);
+    double chi2 = 0;
+    for (std::size_t i = 0; i < samples.size(); ++i) chi2 += std::pow(summary.residuals[i] / samples[i].sigma, 2);
+    auto& g = summary.goodness;
+    const double n = double(g.n_points);
+    g.rss_weighted = chi2;
+    g.reduced_chi2 = chi2 / (n - double(g.n_parameters));
+    g.aic = n * std::log(chi2 / n) + 2.0 * double(g.n_parameters);
+    g.bic = n * std::log(chi2 / n) + double(g.n_parameters) * std::log(n);
+  }
   summary.law = "mindlin_deresiewicz";
   const double mu = summary.parameters[0].value, ds = summary.parameters[1].value;
   const double kt0 = laws::mindlin_initial_stiffness(mu, N, ds);
@@ -136,8 +149,8 @@ FitSummary fit_legs(const std::vector<ShearLeg>& legs, double N, double N_stderr
   summary.goodness.noise_source =
       "sigma_T = " + fmt(force_sigma) + " N, scatter of the servo-held normal force over the shear legs (same load "
       "cell type), sigma_disp = " + fmt(disp_sigma) + " m, scatter of tangential displacement about a line in time; "
-      "both floored at resolution/sqrt(12); weights sigma_i^2 = sigma_T^2 + (dT/d delta)^2 sigma_disp^2; reduced chi2 "
-      "= sum(r_i/sigma_i)^2/(N-p)";
+      "both floored at resolution/sqrt(12); reduced chi2 = sum(r_i/sigma_i)^2/(N-p) with sigma_i^2 = sigma_T^2 + "
+      "(dT/d delta)^2 sigma_disp^2; the fit itself (and s^2) weights the rise and the plateau by their own residual RMS";
   return summary;
 }
 

@@ -6,6 +6,7 @@
 #include "lib/laws/hertz_law.hpp"
 #include "lib/laws/hertz_plastic_offset.hpp"
 #include "lib/laws/mindlin_deresiewicz.hpp"
+#include "lib/laws/rough_hertz.hpp"
 
 namespace graincal::laws {
 
@@ -21,6 +22,7 @@ const std::vector<LawEntry>& law_registry() {
       {"hertz", make<HertzLaw>, LawKind::normal},
       {"hertz_plastic_offset", make<HertzPlasticOffsetLaw>, LawKind::normal},
       {"mindlin_deresiewicz", make<MindlinDeresiewiczLaw>, LawKind::tangential},
+      {"rough_hertz", make<RoughHertzLaw>, LawKind::normal},
   };
   return table;
 }

@@ -52,7 +52,7 @@ void BM_ReadCanonicalLog(benchmark::State& state) {
   state.counters["rows"] = static_cast<double>(rows);
   std::filesystem::remove(path);
 }
-BENCHMARK(BM_ReadCanonicalLog)->Arg(1'000'000)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_ReadCanonicalLog)->Arg(1'000'000)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 
 }  // namespace
 

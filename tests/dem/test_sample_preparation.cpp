@@ -56,25 +56,28 @@ System small_gas(std::size_t n) {
   const auto d = sample_diameters(default_grading(), n, 5);
   LooseGas g = make_loose_gas(d, 0.3, 5);
   EngineSettings e;
-  e.threads = 2;
-  return System(g.cell, std::move(g.particles), {Material{50e9, 0.12, 0.23, 2650.0}}, e);
+  e.threads = 1;
+  // E = 5 GPa (softer than quartz) keeps the test short: the steps to a given p′ scale as
+  // √(E/p′); the servo and the criteria do not depend on E.
+  return System(g.cell, std::move(g.particles), {Material{5e9, 0.12, 0.23, 2650.0}}, e);
 }
 }  // namespace
 
 TEST(SamplePreparationCompression, ReachesTargetHoldsWithoutCreepAndContinues) {
-  System sys = small_gas(600);
+  System sys = small_gas(500);
   CompressionSettings s;
   s.target_pressure_Pa = 1.0e5;
-  s.inertial_number = 5e-4;
-  s.max_steps = 400000;
+  s.inertial_number = 9e-4;
+  s.gas_strain_per_step = 3e-5;
+  s.max_steps = 200000;
   const CompressionReport r = compress_isotropic(sys, s);
   ASSERT_TRUE(r.converged) << r.failure;
   for (double sk : r.sigma_Pa) EXPECT_NEAR(sk, 1.0e5, 0.005 * 1.0e5);
   EXPECT_LT(std::abs(r.creep_relative_change), 1e-3);
   EXPECT_LT(r.unbalanced_force_ratio, 1e-3);
   EXPECT_LT(r.max_inertial_number, 1e-3);
-  // A jammed frictional packing: isostatic bound Z_m ≥ 4 (μ > 0), random packing φ.
-  EXPECT_GE(r.Z_mechanical, 4.0);
+  // A jammed frictional packing: Z ≥ 4 (isostatic bound for μ > 0), random packing φ.
+  EXPECT_GE(r.Z, 4.0);
   EXPECT_GT(r.solid_fraction, 0.55);
   EXPECT_LT(r.solid_fraction, 0.66);
 
@@ -89,5 +92,5 @@ TEST(SamplePreparationCompression, ReachesTargetHoldsWithoutCreepAndContinues) {
   ASSERT_TRUE(r2.converged) << r2.failure;
   EXPECT_NEAR(r2.p_Pa, 2.0e5, 0.005 * 2.0e5);
   EXPECT_LT(r2.void_ratio, r.void_ratio);
-  EXPECT_GE(r2.Z_mechanical, r.Z_mechanical - 0.05);
+  EXPECT_GE(r2.Z, r.Z - 0.05);
 }

@@ -22,6 +22,8 @@ TEST(LawsRegistry, EveryRowBuildsAValidatedLawOfItsKind) {
     std::unique_ptr<ContactLaw> law;
     if (std::string(entry.name) == "mindlin_deresiewicz")
       law = entry.factory({{"mu", 0.21}, {"delta_slip_m", 3.7e-6}}, ctx);
+    else if (std::string(entry.name) == "hertz")
+      law = entry.factory({{"E_Pa", 62e9}}, ctx);
     else
       law = entry.factory({{"E_Pa", 62e9}, {"plastic_offset_m", 0.0}}, ctx);
     EXPECT_STREQ(law->name(), entry.name);

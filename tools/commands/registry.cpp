@@ -12,6 +12,8 @@ Action configure_dem(CLI::App&);
 Action configure_fit(CLI::App&);
 Action configure_ranges(CLI::App&);
 Action configure_diagnose(CLI::App&);
+Action configure_pipeline(CLI::App&);
+Action configure_gmax(CLI::App&);
 
 const std::vector<Command>& commands() {
   static const std::vector<Command> table = {
@@ -24,6 +26,8 @@ const std::vector<Command>& commands() {
       {"fit", "Fit contact laws (Hertz + plastic offset, Mindlin-Deresiewicz) to apparatus logs with Ceres: values, intervals, goodness", configure_fit},
       {"ranges", "Per-parameter ranges (mean, std, min, quartiles, max) across folders of fit results", configure_ranges},
       {"diagnose", "Trace fit residuals to apparatus effects (compliance, drift, offset, creep, sled friction...): before/after error", configure_diagnose},
+      {"pipeline", "Logs to G_max: import, fit, diagnose, ranges, params, DEM samples, G_max-p' vs a target, rough-Hertz loop, band, report", configure_pipeline},
+      {"gmax", "G_max of DEM samples by linear response and/or strain probe; Hardin fit over p' stages", configure_gmax},
   };
   return table;
 }

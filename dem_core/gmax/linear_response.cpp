@@ -1,0 +1,333 @@
+#include "dem_core/gmax/linear_response.hpp"
+
+#include <chrono>
+#include <cmath>
+
+#include <Eigen/Dense>
+#include <Eigen/Sparse>
+#include <Eigen/SparseCholesky>
+
+namespace graincal::dem {
+namespace {
+
+Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return m;
+}
+
+// Unit compressive strain k in Voigt order (engineering shear): E = −e_k.
+Eigen::Matrix3d unit_strain(int k) {
+  Eigen::Matrix3d E = Eigen::Matrix3d::Zero();
+  static const int ij[6][2] = {{0, 0}, {1, 1}, {2, 2}, {1, 2}, {0, 2}, {0, 1}};
+  const int i = ij[k][0], j = ij[k][1];
+  if (i == j) E(i, i) = -1.0;
+  else E(i, j) = E(j, i) = -0.5;
+  return E;
+}
+
+Eigen::Matrix<double, 6, 1> to_voigt(const Eigen::Matrix3d& s) {
+  const Eigen::Matrix3d m = 0.5 * (s + s.transpose());
+  Eigen::Matrix<double, 6, 1> v;
+  v << m(0, 0), m(1, 1), m(2, 2), m(1, 2), m(0, 2), m(0, 1);
+  return v;
+}
+
+// The network restricted to stable particles, with the dof numbering.
+struct Problem {
+  const ContactNetwork* net;
+  std::vector<const NetworkContact*> contacts;
+  std::vector<long> slot;   // particle → stable index or −1
+  int nd = 6;               // dof per particle
+  long dofs = 0;
+  Eigen::Matrix3d sigma0 = Eigen::Matrix3d::Zero();  // of the kept contacts
+  // global dof of particle slot k, component d (translation of slot 0 pinned: −1)
+  long dof(long k, int d) const { return (k == 0 && d < 3) ? -1 : k * nd + d - 3; }
+};
+
+// Per-contact matrices: Δ = B q_local + E l with q_local = [u_a θ_a u_b θ_b] (or [u_a u_b]).
+struct ContactOperator {
+  Eigen::Matrix<double, 3, 12> B;      // full displacement at the contact
+  Eigen::Matrix<double, 3, 12> Bc;     // centre relative displacement
+  Eigen::Matrix3d Kc, Gm;              // contact and geometric stiffness
+};
+
+ContactOperator contact_operator(const NetworkContact& c, bool sliding, const LinearResponseSettings& s) {
+  ContactOperator op;
+  op.B.setZero();
+  op.Bc.setZero();
+  const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
+  op.B.block<3, 3>(0, 0) = -I;
+  op.B.block<3, 3>(0, 6) = I;
+  op.Bc = op.B;
+  if (!s.frictionless) {
+    op.B.block<3, 3>(0, 3) = c.arm_a * skew(c.n);   // −(r θ) × n = r n × θ
+    op.B.block<3, 3>(0, 9) = c.arm_b * skew(c.n);
+  }
+  const Eigen::Matrix3d nn = c.n * c.n.transpose();
+  const Eigen::Matrix3d P = I - nn;
+  op.Kc = c.kn * nn;
+  if (!s.frictionless) {
+    Eigen::Matrix3d Pt = P;
+    if (sliding && c.ft.norm() > 0) {
+      const Eigen::Vector3d t = c.ft.normalized();
+      Pt -= t * t.transpose();
+    }
+    op.Kc += c.kt * Pt;
+  }
+  op.Gm = s.geometric_terms ? Eigen::Matrix3d(-(c.fn / c.l.norm()) * P) : Eigen::Matrix3d::Zero();
+  return op;
+}
+
+struct Solution {
+  Voigt6 C = Voigt6::Zero();
+  Eigen::MatrixXd q;            // dofs × 6 relaxed responses to the unit strains
+  std::size_t zero_modes = 0;
+  bool factored = true;
+};
+
+// Stress increment and contact force increments for dof vector q under strain E.
+Eigen::Matrix3d stress_increment(const Problem& pb, const std::vector<ContactOperator>& ops,
+                                 const Eigen::Ref<const Eigen::VectorXd>& q, const Eigen::Matrix3d& E,
+                                 std::vector<Eigen::Vector3d>* df_out = nullptr) {
+  Eigen::Matrix3d ds = Eigen::Matrix3d::Zero();
+  if (df_out) df_out->resize(pb.contacts.size());
+  for (std::size_t m = 0; m < pb.contacts.size(); ++m) {
+    const NetworkContact& c = *pb.contacts[m];
+    const ContactOperator& op = ops[m];
+    Eigen::Matrix<double, 12, 1> ql = Eigen::Matrix<double, 12, 1>::Zero();
+    const long ka = pb.slot[c.a], kb = pb.slot[c.b];
+    for (int d = 0; d < pb.nd; ++d) {
+      const long ga = pb.dof(ka, d), gb = pb.dof(kb, d);
+      const int la = d < 3 ? d : d, lb = d < 3 ? 6 + d : 6 + d;
+      if (ga >= 0 && q.size()) ql[la] = q[ga];
+      if (gb >= 0 && q.size()) ql[lb] = q[gb];
+    }
+    const Eigen::Vector3d El = E * c.l;
+    const Eigen::Vector3d D = op.B * ql + El, Dc = op.Bc * ql + El;
+    const Eigen::Vector3d df = -(op.Kc * D + op.Gm * Dc);
+    ds += df * c.l.transpose() + (c.fn * c.n + c.ft) * Dc.transpose();
+    if (df_out) (*df_out)[m] = df;
+  }
+  ds /= pb.net->volume_m3;
+  ds -= pb.sigma0 * E.trace();
+  return ds;
+}
+
+Solution solve(const Problem& pb, const std::vector<ContactOperator>& ops) {
+  using Trip = Eigen::Triplet<double>;
+  std::vector<Trip> trips;
+  trips.reserve(pb.contacts.size() * 144);
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(pb.dofs, 6);
+  for (std::size_t m = 0; m < pb.contacts.size(); ++m) {
+    const NetworkContact& c = *pb.contacts[m];
+    const ContactOperator& op = ops[m];
+    const Eigen::Matrix<double, 12, 12> Kl =
+        op.B.transpose() * op.Kc * op.B + op.Bc.transpose() * op.Gm * op.Bc;
+    long g[12];
+    const long ka = pb.slot[c.a], kb = pb.slot[c.b];
+    for (int d = 0; d < 6; ++d) {
+      g[d] = d < pb.nd ? pb.dof(ka, d) : -1;
+      g[6 + d] = d < pb.nd ? pb.dof(kb, d) : -1;
+    }
+    for (int r = 0; r < 12; ++r) {
+      if (g[r] < 0) continue;
+      for (int k = 0; k < 12; ++k)
+        if (g[k] >= 0 && Kl(r, k) != 0.0) trips.emplace_back(g[r], g[k], Kl(r, k));
+    }
+    for (int k = 0; k < 6; ++k) {
+      const Eigen::Vector3d El = unit_strain(k) * c.l;
+      const Eigen::Matrix<double, 12, 1> f = -(op.B.transpose() * op.Kc * El + op.Bc.transpose() * op.Gm * El);
+      for (int r = 0; r < 12; ++r)
+        if (g[r] >= 0) rhs(g[r], k) += f[r];
+    }
+  }
+  Eigen::SparseMatrix<double> K(pb.dofs, pb.dofs);
+  K.setFromTriplets(trips.begin(), trips.end());
+  Solution sol;
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt;
+  ldlt.compute(K);
+  double dmax = 0;
+  if (ldlt.info() == Eigen::Success) {
+    const Eigen::VectorXd D = ldlt.vectorD();
+    dmax = D.cwiseAbs().maxCoeff();
+    for (Eigen::Index i = 0; i < D.size(); ++i) sol.zero_modes += D[i] <= 1e-10 * dmax;
+  } else {
+    sol.zero_modes = 1;
+  }
+  if (sol.zero_modes > 0) {
+    // regularise the zero modes (local floppy rotations) and see whether G survives
+    double diag = 0;
+    for (int k = 0; k < K.outerSize(); ++k) diag += K.coeff(k, k);
+    diag /= double(std::max<long>(1, pb.dofs));
+    Eigen::SparseMatrix<double> Id(pb.dofs, pb.dofs);
+    Id.setIdentity();
+    K += (1e-9 * diag) * Id;
+    ldlt.compute(K);
+    if (ldlt.info() != Eigen::Success) { sol.factored = false; return sol; }
+  }
+  sol.q = ldlt.solve(rhs);
+  for (int k = 0; k < 6; ++k)
+    sol.C.col(k) = to_voigt(stress_increment(pb, ops, sol.q.col(k), unit_strain(k)));
+  return sol;
+}
+
+Eigen::Matrix<double, 6, 1> triaxial_strain(const Voigt6& C, int ax) {
+  const int l1 = (ax + 1) % 3, l2 = (ax + 2) % 3;
+  Eigen::Matrix2d A;
+  A << C(l1, l1), C(l1, l2), C(l2, l1), C(l2, l2);
+  const Eigen::Vector2d b(-C(l1, ax), -C(l2, ax));
+  const Eigen::Vector2d x = A.fullPivLu().solve(b);
+  Eigen::Matrix<double, 6, 1> e = Eigen::Matrix<double, 6, 1>::Zero();
+  e[ax] = 1;
+  e[l1] = x[0];
+  e[l2] = x[1];
+  return e;
+}
+
+}  // namespace
+
+Moduli moduli_from_tensor(const Voigt6& C, int ax) {
+  Moduli m;
+  m.C = C;
+  const Eigen::Matrix<double, 6, 1> e = triaxial_strain(C, ax);
+  const int l1 = (ax + 1) % 3, l2 = (ax + 2) % 3;
+  const Eigen::Matrix<double, 6, 1> ds = C * e;
+  const double dq = ds[ax] - 0.5 * (ds[l1] + ds[l2]);
+  const double deq = (2.0 / 3.0) * (e[ax] - 0.5 * (e[l1] + e[l2]));
+  m.G_triaxial_Pa = dq / (3.0 * deq);
+  m.lateral_ratio = -0.5 * (e[l1] + e[l2]);
+  const double diag = C(0, 0) + C(1, 1) + C(2, 2);
+  const double off = (C(0, 1) + C(1, 0) + C(0, 2) + C(2, 0) + C(1, 2) + C(2, 1)) / 2.0;
+  const double shear = C(3, 3) + C(4, 4) + C(5, 5);
+  m.G_isotropic_Pa = (diag - off + 3.0 * shear) / 15.0;
+  m.K_isotropic_Pa = (diag + 2.0 * off) / 9.0;
+  m.valid = std::isfinite(m.G_triaxial_Pa) && m.G_triaxial_Pa > 0;
+  if (!m.valid) m.note = "triaxial modulus not positive";
+  return m;
+}
+
+WaltonModuli walton_moduli(const ContactNetwork& net, bool rattlers_removed) {
+  const std::vector<bool> keep = rattlers_removed ? stable_particles(net, 3)
+                                                  : std::vector<bool>(net.particles, true);
+  WaltonModuli w;
+  for (const auto& c : net.contacts) {
+    if (!keep[c.a] || !keep[c.b]) continue;
+    const double l2 = c.l.squaredNorm();
+    w.K_Pa += c.kn * l2 / 9.0;
+    w.G_frictionless_Pa += c.kn * l2 / 15.0;
+    w.G_no_slip_Pa += (c.kn / 15.0 + c.kt / 10.0) * l2;
+  }
+  w.K_Pa /= net.volume_m3;
+  w.G_frictionless_Pa /= net.volume_m3;
+  w.G_no_slip_Pa /= net.volume_m3;
+  return w;
+}
+
+LinearResponseResult linear_response(const System& system, const LinearResponseSettings& s) {
+  return linear_response(contact_network(system), s);
+}
+
+LinearResponseResult linear_response(const ContactNetwork& net, const LinearResponseSettings& s) {
+  const auto t0 = std::chrono::steady_clock::now();
+  LinearResponseResult res;
+  Problem pb;
+  pb.net = &net;
+  pb.nd = s.frictionless ? 3 : 6;
+  const std::vector<bool> keep = stable_particles(net, s.frictionless ? 4 : 3);
+  pb.slot.assign(net.particles, -1);
+  long k = 0;
+  for (std::size_t i = 0; i < net.particles; ++i)
+    if (keep[i]) pb.slot[i] = k++;
+  res.particles = std::size_t(k);
+  res.rattlers = net.particles - res.particles;
+  for (const auto& c : net.contacts)
+    if (keep[c.a] && keep[c.b]) {
+      pb.contacts.push_back(&c);
+      pb.sigma0 += (c.fn * c.n + c.ft) * c.l.transpose();
+    }
+  pb.sigma0 /= net.volume_m3;
+  res.contacts = pb.contacts.size();
+  if (k < 2 || pb.contacts.empty()) {
+    res.stick.note = res.affine.note = "no mechanically stable particles: the packing is not jammed";
+    return res;
+  }
+  pb.dofs = k * pb.nd - 3;
+  res.dofs = std::size_t(pb.dofs);
+
+  std::vector<bool> near(pb.contacts.size(), false), sliding(pb.contacts.size(), false);
+  for (std::size_t m = 0; m < pb.contacts.size(); ++m) {
+    const NetworkContact& c = *pb.contacts[m];
+    near[m] = !s.frictionless && c.mu > 0 && c.ft.norm() >= (1.0 - s.near_limit_tolerance) * c.mu * c.fn;
+    res.near_limit_contacts += near[m];
+  }
+  std::vector<ContactOperator> ops(pb.contacts.size());
+  for (std::size_t m = 0; m < ops.size(); ++m) ops[m] = contact_operator(*pb.contacts[m], false, s);
+
+  // affine: no relaxation
+  {
+    Voigt6 C;
+    const Eigen::VectorXd none;
+    for (int j = 0; j < 6; ++j) C.col(j) = to_voigt(stress_increment(pb, ops, none, unit_strain(j)));
+    res.affine = moduli_from_tensor(C, s.axial);
+  }
+  Solution stick = solve(pb, ops);
+  res.zero_modes_stick = stick.zero_modes;
+  if (!stick.factored) {
+    res.stick.note = "stiffness matrix could not be factorised (mechanism)";
+    return res;
+  }
+  res.stick = moduli_from_tensor(stick.C, s.axial);
+  if (stick.zero_modes > 0)
+    res.stick.note = std::to_string(stick.zero_modes) + " zero modes regularised (local floppy modes)";
+
+  if (s.active_set && !s.frictionless) {
+    res.has_active = true;
+    Solution cur = stick;
+    Moduli mod = res.stick;
+    for (int it = 0; it < s.max_active_iterations; ++it) {
+      res.active_iterations = it + 1;
+      // loading path: drained triaxial compression on the present tangent tensor
+      const Eigen::Matrix<double, 6, 1> e = triaxial_strain(cur.C, s.axial);
+      Eigen::Matrix3d E = Eigen::Matrix3d::Zero();
+      Eigen::VectorXd q = Eigen::VectorXd::Zero(pb.dofs);
+      for (int j = 0; j < 3; ++j) { E += e[j] * unit_strain(j); q += e[j] * cur.q.col(j); }
+      std::vector<Eigen::Vector3d> df;
+      stress_increment(pb, ops, q, E, &df);
+      bool changed = false;
+      for (std::size_t m = 0; m < pb.contacts.size(); ++m) {
+        if (!near[m]) continue;
+        const NetworkContact& c = *pb.contacts[m];
+        const Eigen::Vector3d t = c.ft.normalized();
+        const double dfn = c.n.dot(df[m]);
+        const Eigen::Vector3d dft = df[m] - dfn * c.n;
+        const bool slide = t.dot(dft) > c.mu * dfn;
+        if (slide != sliding[m]) {
+          sliding[m] = slide;
+          ops[m] = contact_operator(c, slide, s);
+          changed = true;
+        }
+      }
+      if (!changed) break;
+      cur = solve(pb, ops);
+      if (!cur.factored) break;
+    }
+    res.sliding_contacts = std::size_t(std::count(sliding.begin(), sliding.end(), true));
+    res.zero_modes_active = cur.zero_modes;
+    if (!cur.factored) {
+      res.active.note = "mechanism: the stiffness matrix with the sliding contacts is singular";
+    } else {
+      res.active = moduli_from_tensor(cur.C, s.axial);
+      if (res.active.valid && res.stick.valid &&
+          res.active.G_triaxial_Pa < s.mechanism_ratio * res.stick.G_triaxial_Pa) {
+        res.active.valid = false;
+        res.active.note = "mechanism: G collapses once the " + std::to_string(res.sliding_contacts) +
+                          " contacts at the Coulomb limit slide";
+      }
+    }
+  }
+  res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return res;
+}
+
+}  // namespace graincal::dem

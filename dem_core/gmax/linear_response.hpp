@@ -1,0 +1,80 @@
+#pragma once
+// Small-strain stiffness of a DEM packing by linear response (no time stepping):
+// the packing's stiffness matrix K for the fluctuating displacements u_i and rotations
+// θ_i of its non-rattler particles (6 dof each), relaxed under a unit macroscopic strain E:
+//   contact displacement  Δ = u_b − u_a + E l − (r_a θ_a + r_b θ_b) × n
+//   contact force (a on b)  Δf = −[k_n n nᵀ + k_t (P − s t tᵀ)] Δ + (f_n/|l|) P (u_b − u_a + E l)
+// with P = I − n nᵀ, k_n = 2E*a, k_t = 8G*a, t the unit tangential force and s = 1 for a
+// contact that slides in this increment (k_t → 0 along t), 0 otherwise. The last term is
+// the geometric stiffness of the pre-stress (the normal force turning with the normal); the
+// tangential force turning with the tangent plane is left out (|f_t| ≤ μ f_n, and only
+// the normal part of its rotation would matter). Minimising ½ Σ_c Δ·(−Δf) over (u, θ)
+// gives K q = −K_{qE} E; the stress increment is
+//   Δσ = (1/V) Σ_c [Δf ⊗ l + f ⊗ Δl] − σ tr E     (Love–Weber, compression positive)
+// so it measures what the engine's Love–Weber stress would read after the increment.
+// Solved with Eigen's SimplicialLDLT (one factorisation, six right-hand sides). A
+// mechanism (zero modes, or G collapsing once contacts slide) is reported, not hidden.
+// References: Agnolin & Roux (2007) Phys. Rev. E 76, 061304 (stiffness matrix of
+// frictional packings, rattlers, geometric terms); Makse, Gland, Johnson & Schwartz
+// (2004) Phys. Rev. E 70, 061302 (why the affine effective medium fails);
+// Walton (1987) J. Mech. Phys. Solids 35, 213 (affine moduli).
+#include <string>
+
+#include <Eigen/Core>
+
+#include "dem_core/gmax/contact_network.hpp"
+#include "dem_core/system.hpp"
+
+namespace graincal::dem {
+
+using Voigt6 = Eigen::Matrix<double, 6, 6>;  // order xx yy zz yz xz xy, engineering shear
+
+struct LinearResponseSettings {
+  bool frictionless = false;       // normal springs only (3 dof, rotations dropped)
+  bool geometric_terms = true;     // include −(f_n/|l|) P
+  bool active_set = true;          // also the sliding (Coulomb) response
+  double near_limit_tolerance = 1e-3;  // |f_t| ≥ (1 − tol) μ f_n: at the limit
+  int max_active_iterations = 40;
+  double mechanism_ratio = 1e-3;   // G_active < ratio × G_stick: a mechanism
+  int axial = 2;                   // the triaxial axis (z)
+};
+
+// Moduli derived from one stiffness tensor C (Δσ = C Δε, compression positive).
+struct Moduli {
+  Voigt6 C = Voigt6::Zero();       // Pa
+  double G_triaxial_Pa = 0;        // dq / (3 dε_q), axial strain with lateral Δσ = 0
+  double lateral_ratio = 0;        // −dε_lateral / dε_axial on that path (Poisson-like)
+  double G_isotropic_Pa = 0;       // Voigt isotropic average [ΣC_ii − ΣC_ij(i<j) + 3ΣC_44..66]/15
+  double K_isotropic_Pa = 0;       // [ΣC_ii + 2ΣC_ij(i<j)]/9
+  bool valid = false;
+  std::string note;                // why not valid (mechanism, singular, …)
+};
+
+struct LinearResponseResult {
+  Moduli affine;                   // no relaxation (q = 0): the effective-medium value
+  Moduli stick;                    // every contact sticks: the elastic response on reversal
+  Moduli active;                   // Coulomb active set on the triaxial loading path
+  bool has_active = false;
+  std::size_t particles = 0, rattlers = 0, contacts = 0, dofs = 0;
+  std::size_t near_limit_contacts = 0, sliding_contacts = 0;
+  int active_iterations = 0;
+  std::size_t zero_modes_stick = 0, zero_modes_active = 0;
+  double seconds = 0;
+};
+
+LinearResponseResult linear_response(const System& system, const LinearResponseSettings& s = {});
+LinearResponseResult linear_response(const ContactNetwork& net, const LinearResponseSettings& s = {});
+
+// Moduli of a tensor C (helper, also used by the probe comparison).
+Moduli moduli_from_tensor(const Voigt6& C, int axial = 2);
+
+// Walton (1987) affine moduli at the network's actual contacts with an isotropic fabric:
+//   K = (1/9V) Σ k_n |l|²,  G_frictionless = (1/15V) Σ k_n |l|²,
+//   G_no_slip = (1/V) Σ (k_n/15 + k_t/10) |l|²
+// (identical spheres: K = Zφ k_n/(6πR), G = Zφ (2k_n + 3k_t)/(20πR)).
+struct WaltonModuli {
+  double K_Pa = 0, G_frictionless_Pa = 0, G_no_slip_Pa = 0;
+};
+WaltonModuli walton_moduli(const ContactNetwork& net, bool rattlers_removed = true);
+
+}  // namespace graincal::dem

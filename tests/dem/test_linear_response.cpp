@@ -1,0 +1,138 @@
+// Linear response (stiffness matrix) of DEM packings against independent references:
+//  - a compressed FCC crystal: every sphere is a centre of symmetry, so the non-affine
+//    relaxation vanishes and the relaxed moduli equal the affine ones (exact);
+//  - the isotropic (Voigt) average of the affine tensor equals Walton's (1987) affine
+//    moduli at the network's contacts (frictionless and no-slip forms) — an identity that
+//    checks the assembly and the stress increment independently of the solver;
+//  - a random packing relaxes: its G lies well below Walton's no-slip value (Makse et al.
+//    2004), sliding contacts only soften it, and the affine frictionless G is within ~15%
+//    of Walton's frictionless value (LAMMPS' affine step: 1.09–1.12×).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "dem_core/gmax/contact_network.hpp"
+#include "dem_core/gmax/contact_statistics.hpp"
+#include "dem_core/gmax/linear_response.hpp"
+#include "tests/dem/gmax_test_sample.hpp"
+
+using namespace graincal::dem;
+
+namespace {
+System fcc_crystal(int cells, double R, double overlap) {
+  const double nn = 2 * R - overlap, a = nn * std::sqrt(2.0);
+  const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
+  Particles p;
+  p.resize(std::size_t(4 * cells * cells * cells));
+  std::size_t k = 0;
+  for (int i = 0; i < cells; ++i)
+    for (int j = 0; j < cells; ++j)
+      for (int l = 0; l < cells; ++l)
+        for (const auto& b : basis) {
+          p.x[k] = (i + b[0] + 0.25) * a;
+          p.y[k] = (j + b[1] + 0.25) * a;
+          p.z[k] = (l + b[2] + 0.25) * a;
+          p.radius[k] = R;
+          ++k;
+        }
+  EngineSettings e;
+  e.threads = 1;
+  return System(PeriodicCell::cuboid(cells * a, cells * a, cells * a), std::move(p),
+                {Material{5e9, 0.12, 0.23, 2650.0}}, e);
+}
+
+class LinearResponseRandom : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { sys_ = new System(testing::gmax_test_sample()); }
+  static void TearDownTestSuite() { delete sys_; }
+  static System* sys_;
+};
+System* LinearResponseRandom::sys_ = nullptr;
+}  // namespace
+
+TEST(LinearResponseFcc, RelaxedEqualsAffineAndCubicSymmetry) {
+  System sys = fcc_crystal(3, 1e-3, 2e-6);
+  const ContactNetwork net = contact_network(sys);
+  ASSERT_EQ(net.contacts.size(), 108u * 12u / 2u);
+  const LinearResponseResult r = linear_response(net);
+  ASSERT_TRUE(r.stick.valid) << r.stick.note;
+  EXPECT_EQ(r.rattlers, 0u);
+  EXPECT_EQ(r.zero_modes_stick, 0u);
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j)
+      EXPECT_NEAR(r.stick.C(i, j), r.affine.C(i, j), 1e-7 * r.affine.C(0, 0)) << i << "," << j;
+  // cubic: C11 = C22 = C33, C44 = C55 = C66
+  EXPECT_NEAR(r.stick.C(0, 0), r.stick.C(2, 2), 1e-9 * r.stick.C(0, 0));
+  EXPECT_NEAR(r.stick.C(3, 3), r.stick.C(5, 5), 1e-9 * r.stick.C(3, 3));
+  // normal springs only, FCC nearest neighbours, no pre-stress term:
+  // C11 = 2 k_n / a_lat, C12 = C44 = k_n / a_lat (Born–Huang; k_n = 2E*√(R*δ))
+  LinearResponseSettings fr;
+  fr.frictionless = true;
+  fr.geometric_terms = false;
+  const LinearResponseResult f = linear_response(net, fr);
+  const double Es = 5e9 / (2 * (1 - 0.12 * 0.12));
+  const double kn = 2 * Es * std::sqrt(0.5e-3 * 2e-6);
+  const double alat = (2e-3 - 2e-6) * std::sqrt(2.0);
+  EXPECT_NEAR(f.stick.C(0, 0), 2 * kn / alat, 1e-6 * kn / alat);
+  EXPECT_NEAR(f.stick.C(0, 1), kn / alat, 1e-6 * kn / alat);
+  EXPECT_NEAR(f.stick.C(3, 3), kn / alat, 1e-6 * kn / alat);
+}
+
+TEST_F(LinearResponseRandom, AffineIsotropicAverageIsWaltonAtTheContacts) {
+  const ContactNetwork net = contact_network(*sys_);
+  const WaltonModuli w = walton_moduli(net);
+  LinearResponseSettings s;
+  s.geometric_terms = false;
+  s.active_set = false;
+  const LinearResponseResult r = linear_response(net, s);
+  EXPECT_NEAR(r.affine.G_isotropic_Pa, w.G_no_slip_Pa, 1e-9 * w.G_no_slip_Pa);
+  EXPECT_NEAR(r.affine.K_isotropic_Pa, w.K_Pa, 1e-9 * w.K_Pa);
+  s.frictionless = true;
+  const LinearResponseResult f = linear_response(net, s);
+  const WaltonModuli wf = walton_moduli(net, false);
+  (void)wf;
+  // the frictionless run removes particles with < 4 contacts, Walton here those with < 3:
+  // compare on the frictionless run's own network through the identity G = 3K/5
+  EXPECT_NEAR(f.affine.G_isotropic_Pa, 0.6 * f.affine.K_isotropic_Pa, 1e-9 * f.affine.K_isotropic_Pa);
+  // the triaxial-path affine modulus sees the real fabric: near Walton's isotropic value
+  EXPECT_NEAR(f.affine.G_triaxial_Pa / (0.6 * f.affine.K_isotropic_Pa), 1.0, 0.15);
+}
+
+TEST_F(LinearResponseRandom, RelaxedFarBelowWaltonAndSlidingSoftens) {
+  const ContactNetwork net = contact_network(*sys_);
+  const WaltonModuli w = walton_moduli(net);
+  const LinearResponseResult r = linear_response(net);
+  ASSERT_TRUE(r.stick.valid) << r.stick.note;
+  EXPECT_GT(r.stick.G_triaxial_Pa, 0.05 * w.G_no_slip_Pa);
+  EXPECT_LT(r.stick.G_triaxial_Pa, 0.8 * w.G_no_slip_Pa);   // non-affine relaxation
+  EXPECT_LT(r.stick.G_triaxial_Pa, r.affine.G_triaxial_Pa);
+  EXPECT_LT(r.stick.K_isotropic_Pa, r.affine.K_isotropic_Pa * 1.0001);
+  ASSERT_TRUE(r.has_active);
+  if (r.active.valid) EXPECT_LE(r.active.G_triaxial_Pa, r.stick.G_triaxial_Pa * (1 + 1e-9));
+  EXPECT_LE(r.sliding_contacts, r.near_limit_contacts);
+  // the pre-stress term softens (repulsive forces): a small effect, p′/G ~ 1e-3
+  LinearResponseSettings ng;
+  ng.geometric_terms = false;
+  ng.active_set = false;
+  const LinearResponseResult g = linear_response(net, ng);
+  EXPECT_GT(g.stick.G_triaxial_Pa, r.stick.G_triaxial_Pa);
+  EXPECT_LT(g.stick.G_triaxial_Pa, 1.05 * r.stick.G_triaxial_Pa);
+  std::printf("  random packing: Z %.2f  phi %.4f  rattlers %zu  G affine %.4g  stick %.4g  active %.4g (%zu sliding)  Walton no-slip %.4g  frictionless %.4g Pa\n",
+              2.0 * double(r.contacts) / double(r.particles), net.solid_fraction, r.rattlers,
+              r.affine.G_triaxial_Pa, r.stick.G_triaxial_Pa, r.active.G_triaxial_Pa, r.sliding_contacts,
+              w.G_no_slip_Pa, w.G_frictionless_Pa);
+}
+
+TEST_F(LinearResponseRandom, ContactStatisticsAreConsistent) {
+  const ContactNetwork net = contact_network(*sys_);
+  const ContactStatistics s = contact_statistics(net, 10);
+  std::size_t total = 0;
+  for (auto c : s.kn_counts) total += c;
+  EXPECT_EQ(total, net.contacts.size());
+  EXPECT_LE(s.ft_fn_quartiles[4], 0.23 * (1 + 1e-6));  // Coulomb: f_s ≤ μ f_n
+  EXPECT_LE(s.ft_fn_quartiles[1], s.ft_fn_quartiles[2]);
+  EXPECT_GT(s.kn_max_N_m, s.kn_min_N_m);
+  // Love–Weber of the elastic network = the engine's stress (state at rest)
+  const Eigen::Matrix3d sn = network_stress(net);
+  EXPECT_NEAR(sn.trace() / 3, sys_->measures().mean_stress_Pa, 0.01 * sys_->measures().mean_stress_Pa);
+}

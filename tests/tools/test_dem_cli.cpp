@@ -1,0 +1,105 @@
+// graincal dem: prepare prints its criteria and writes a state that bench, export-lammps
+// and a restart read; bench prints one JSON line; SIGTERM writes a checkpoint, exit 143.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "data_formats/state/dem_state.hpp"
+
+namespace {
+
+struct Run {
+  int rc;
+  std::string out;
+};
+
+Run run(const std::string& args) {
+  const std::string cmd = std::string(GRAINCAL_EXE) + " " + args + " 2>&1";
+  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
+  std::string out;
+  char buf[4096];
+  while (std::size_t n = std::fread(buf, 1, sizeof buf, pipe.get())) out.append(buf, n);
+  const int status = pclose(pipe.release());
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+class DemCli : public ::testing::Test {
+ protected:
+  static std::filesystem::path dir;
+  static Run prepared;
+  static void SetUpTestSuite() {
+    dir = std::filesystem::temp_directory_path() / ("graincal_dem_cli_" + std::to_string(::getpid()));
+    std::filesystem::create_directories(dir);
+    prepared = run("dem prepare --particles 300 --pressure 1e5 --E 5e9 --mu 0.3 --mu-prep 0.1 --seed 4 "
+                   "--threads 1 --inertial-number 9e-4 --out " + (dir / "s.h5").string());
+  }
+  static void TearDownTestSuite() { std::filesystem::remove_all(dir); }
+};
+std::filesystem::path DemCli::dir;
+Run DemCli::prepared;
+
+}  // namespace
+
+TEST_F(DemCli, PrepareReportsCriteriaAndWritesState) {
+  ASSERT_EQ(prepared.rc, 0) << prepared.out;
+  for (const char* key : {"READY", "void ratio", "Z_mech", "unbalanced force ratio", "Coulomb limit",
+                          "creep test", "inertial number", "[stage with mu_prep]"})
+    EXPECT_NE(prepared.out.find(key), std::string::npos) << key << "\n" << prepared.out;
+  const auto st = graincal::formats::read_dem_state((dir / "s.h5").string());
+  EXPECT_EQ(st.particles(), 300u);
+  EXPECT_DOUBLE_EQ(st.run.at("mu"), 0.3);  // test friction after the preparation stage
+  EXPECT_DOUBLE_EQ(st.run.at("mu_prep"), 0.1);
+  const auto stats = nlohmann::json::parse(st.text.at("statistics_json"));
+  ASSERT_EQ(stats.size(), 2u);
+  EXPECT_NEAR(stats[1]["p_Pa"].get<double>(), 1e5, 0.005 * 1e5);
+  EXPECT_TRUE(stats[1]["creep_ok"].get<bool>());
+}
+
+TEST_F(DemCli, BenchPrintsOneJsonLine) {
+  const Run r = run("dem bench " + (dir / "s.h5").string() + " --steps 200 --threads 1");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["particles"].get<int>(), 300);
+  EXPECT_EQ(j["steps"].get<int>(), 200);
+  EXPECT_EQ(j["threads"].get<int>(), 1);
+  EXPECT_GT(j["seconds"].get<double>(), 0);
+  EXPECT_NEAR(j["particle_steps_per_s"].get<double>(), 300.0 * 200 / j["seconds"].get<double>(), 1e-6 * j["particle_steps_per_s"].get<double>());
+  // a prepared sample at rest: p′ does not move over 200 steps
+  EXPECT_NEAR(j["p_end_Pa"].get<double>(), j["p_start_Pa"].get<double>(), 1e-3 * j["p_start_Pa"].get<double>());
+}
+
+TEST_F(DemCli, ExportLammpsWritesDataAndDeck) {
+  const Run r = run("dem export-lammps " + (dir / "s.h5").string() + " --out " + (dir / "lmp").string() + " --steps 50");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(dir / "lmp" / "state.data"));
+  std::ifstream in(dir / "lmp" / "in.graincal");
+  std::stringstream s;
+  s << in.rdbuf();
+  EXPECT_NE(s.str().find("hertz/material 5000000000 0.5 0.12 tangential mindlin NULL 1.0 0.29999999999999999 damping tsuji"),
+            std::string::npos) << s.str();
+  EXPECT_NE(s.str().find("run             50"), std::string::npos);
+}
+
+TEST_F(DemCli, SigtermWritesCheckpointAndExits143) {
+  const std::string ck = (dir / "ck.h5").string();
+  const std::string cmd = "sh -c '" + std::string(GRAINCAL_EXE) + " dem bench " + (dir / "s.h5").string() +
+                          " --steps 100000000 --threads 1 --checkpoint " + ck +
+                          " >/dev/null 2>&1 & pid=$!; sleep 2; kill -TERM $pid; wait $pid; exit $?'";
+  const int status = std::system(cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 143);
+  const auto st = graincal::formats::read_dem_state(ck);
+  EXPECT_EQ(st.particles(), 300u);
+  EXPECT_GT(st.step, 0u);
+}
+
+TEST_F(DemCli, BadOptionsFailWithMessage) {
+  const Run r = run("dem prepare --particles 300 --out /tmp/x.h5");
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.out.find("--pressure"), std::string::npos) << r.out;
+}

@@ -1,0 +1,288 @@
+// graincal gmax — small-strain shear modulus G_max of DEM samples, and Hardin's law over p′.
+//   graincal gmax STATE.h5...                     measure prepared states
+//   graincal gmax --params P.toml --pressures 25,50,100 --out DIR
+//                 one sample prepared and taken through the pressures in turn (kPa), as a
+//                 laboratory specimen is loaded in stages
+// Methods: `linear` (stiffness matrix, dem_core/gmax/linear_response.hpp), `probe` (a small
+// drained triaxial load–unload with a no-strain control, dem_core/gmax/strain_probe.hpp),
+// `both`. What is reported as G_max (printed beside each number):
+//   linear → the all-sticking linear response: the elastic response on reversal. Bender
+//            elements and resonant columns strain the sample by ~1e-6 and back, cycle after
+//            cycle; on each reversal every contact sticks again (Mindlin–Deresiewicz), so
+//            they see the sticking stiffness, not the first-loading one where contacts at
+//            the Coulomb limit slide. The active-set (first-loading) value is printed beside.
+//   probe  → the unload slope of the load–unload pair (the reversal).
+// Outputs in DIR: gmax.json, gmax_p.png (G_max–p′, log axes, the fitted law), probe_<p>.png
+// (q–ε_q with the fitted slope), and the states state_<p>kPa.h5 when prepared here.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "data_formats/state/dem_material_toml.hpp"
+#include "data_formats/state/dem_state.hpp"
+#include "dem_core/gmax/contact_network.hpp"
+#include "dem_core/gmax/contact_statistics.hpp"
+#include "dem_core/gmax/linear_response.hpp"
+#include "dem_core/gmax/strain_probe.hpp"
+#include "dem_core/prepare/grading.hpp"
+#include "dem_core/prepare/isotropic_compression.hpp"
+#include "dem_core/prepare/loose_gas.hpp"
+#include "dem_core/prepare/system_state.hpp"
+#include "lib/fit/hardin.hpp"
+#include "tools/commands/command.hpp"
+#include "tools/plot/gnuplot.hpp"
+#include "tools/progress/progress.hpp"
+
+namespace graincal::cli {
+namespace {
+
+struct GmaxOptions {
+  std::vector<std::string> states;
+  std::string params, out;
+  std::vector<double> pressures_kPa;
+  std::string method = "linear";
+  bool stick = false;
+  std::size_t particles = 1000;
+  std::uint64_t seed = 1;
+  int threads = 1;
+  double probe_strain = 1e-6;
+  long probe_steps = 10000;
+  double reference_pressure_Pa = 1.0e5;
+};
+
+nlohmann::json moduli_json(const dem::Moduli& m) {
+  return {{"valid", m.valid}, {"note", m.note}, {"G_triaxial_Pa", m.G_triaxial_Pa},
+          {"G_isotropic_Pa", m.G_isotropic_Pa}, {"K_isotropic_Pa", m.K_isotropic_Pa},
+          {"lateral_ratio", m.lateral_ratio}};
+}
+
+struct Point {
+  double p_Pa = 0, G_max_Pa = 0;
+  bool ok = false;
+  std::string label;
+  nlohmann::json json;
+};
+
+Point measure(const formats::DemState& st, const GmaxOptions& o, const std::string& name) {
+  Point pt;
+  dem::System sys = dem::system_from_state(st, o.threads);
+  const dem::PackingMeasures pm = sys.packing_measures();
+  const dem::ContactNetwork net = dem::contact_network(sys);
+  const dem::ContactStatistics cs = dem::contact_statistics(net, 20);
+  const dem::WaltonModuli w = dem::walton_moduli(net);
+  pt.p_Pa = pm.step.mean_stress_Pa;
+  nlohmann::json j = {{"state", name}, {"p_Pa", pt.p_Pa}, {"q_Pa", pm.step.deviator_stress_Pa},
+                      {"void_ratio", 1.0 / pm.solid_fraction - 1.0}, {"solid_fraction", pm.solid_fraction},
+                      {"Z", pm.step.coordination}, {"Z_mechanical", pm.mechanical_coordination},
+                      {"rattler_fraction", pm.rattler_fraction}, {"particles", sys.particles().size()},
+                      {"stick", o.stick}};
+  j["walton"] = {{"K_Pa", w.K_Pa}, {"G_frictionless_Pa", w.G_frictionless_Pa}, {"G_no_slip_Pa", w.G_no_slip_Pa}};
+  j["contacts"] = {{"count", cs.contacts}, {"kn_mean_N_m", cs.kn_mean_N_m},
+                   {"kn_bin_edges_N_m", cs.kn_bin_edges_N_m}, {"kn_counts", cs.kn_counts},
+                   {"ft_fn_min_q1_median_q3_max", std::vector<double>(cs.ft_fn_quartiles, cs.ft_fn_quartiles + 5)},
+                   {"near_limit_fraction", cs.near_limit_fraction}};
+  std::printf("%s: p' %.4g kPa  e %.4f  Z %.3f (Z_mech %.3f, rattlers %.1f%%)  contacts near the Coulomb limit %.1f%%\n",
+              name.c_str(), pt.p_Pa / 1e3, 1.0 / pm.solid_fraction - 1.0, pm.step.coordination,
+              pm.mechanical_coordination, 100 * pm.rattler_fraction, 100 * cs.near_limit_fraction);
+  std::printf("  k_n mean %.4g N/m (%.3g..%.3g)  f_s/f_n quartiles %.3f %.3f %.3f  Walton no-slip G %.4g MPa, frictionless %.4g MPa\n",
+              cs.kn_mean_N_m, cs.kn_min_N_m, cs.kn_max_N_m, cs.ft_fn_quartiles[1], cs.ft_fn_quartiles[2],
+              cs.ft_fn_quartiles[3], w.G_no_slip_Pa / 1e6, w.G_frictionless_Pa / 1e6);
+  const bool lin = o.method != "probe", prb = o.method != "linear";
+  if (lin) {
+    dem::LinearResponseSettings ls;
+    ls.active_set = !o.stick;
+    const dem::LinearResponseResult lr = dem::linear_response(net, ls);
+    j["linear"] = {{"affine", moduli_json(lr.affine)}, {"stick", moduli_json(lr.stick)},
+                   {"active_set", lr.has_active ? moduli_json(lr.active) : nlohmann::json(nullptr)},
+                   {"particles", lr.particles}, {"rattlers", lr.rattlers}, {"contacts", lr.contacts},
+                   {"dofs", lr.dofs}, {"near_limit_contacts", lr.near_limit_contacts},
+                   {"sliding_contacts", lr.sliding_contacts}, {"zero_modes_stick", lr.zero_modes_stick},
+                   {"zero_modes_active", lr.zero_modes_active}, {"seconds", lr.seconds}};
+    std::printf("  linear response (%zu dof, %.2f s): G stick %.4g MPa  active set %s  affine %.4g MPa  K %.4g MPa\n",
+                lr.dofs, lr.seconds, lr.stick.G_triaxial_Pa / 1e6,
+                !lr.has_active ? "(--stick)"
+                : lr.active.valid ? (std::to_string(lr.active.G_triaxial_Pa / 1e6) + " MPa (" +
+                                     std::to_string(lr.sliding_contacts) + " contacts slide)").c_str()
+                                  : lr.active.note.c_str(),
+                lr.affine.G_triaxial_Pa / 1e6, lr.stick.K_isotropic_Pa / 1e6);
+    if (lr.stick.valid) {
+      pt.ok = true;
+      pt.G_max_Pa = lr.stick.G_triaxial_Pa;
+      pt.label = "linear response, all contacts sticking (elastic response on reversal)";
+    } else {
+      std::printf("  NO G_max: %s\n", lr.stick.note.c_str());
+    }
+  }
+  if (prb) {
+    dem::StrainProbeSettings ps;
+    ps.stick = o.stick;
+    ps.axial_strain = o.probe_strain;
+    ps.steps_per_ramp = o.probe_steps;
+    ps.threads = o.threads;
+    tools::ProgressBar bar("probe " + name, 1.0);
+    ps.progress = [&](double f, const std::string& s) { bar.update(f, s); };
+    ps.stop_requested = [] { return tools::StopSignal::stop_requested(); };
+    const dem::StrainProbeResult pr = dem::strain_probe(st, ps);
+    j["probe"] = {{"valid", pr.valid}, {"note", pr.note}, {"G_Pa", pr.G_Pa}, {"G_load_Pa", pr.G_load_Pa},
+                  {"G_unload_Pa", pr.G_unload_Pa}, {"max_shear_strain", pr.max_shear_strain},
+                  {"drift_q_Pa_per_s", pr.drift_q_Pa_per_s}, {"max_lateral_error_Pa", pr.max_lateral_error_Pa},
+                  {"max_sliding_contacts", pr.max_sliding_contacts}, {"steps", pr.steps}, {"seconds", pr.seconds}};
+    std::printf("  strain probe (%ld steps, %.1f s, max eps_q %.2g): G load %.4g MPa  unload %.4g MPa  %s\n",
+                pr.steps, pr.seconds, pr.max_shear_strain, pr.G_load_Pa / 1e6, pr.G_unload_Pa / 1e6,
+                pr.valid ? "" : pr.note.c_str());
+    if (!o.out.empty() && !pr.eps_q.empty()) {
+      plot::Panel pan{"eps_q", "q - q0 (Pa)", {}};
+      for (int r = 0; r < 2; ++r) {
+        plot::Series s{r == 0 ? "load" : "unload", {}, {}, "points pt 7 ps 0.3"};
+        for (std::size_t i = 0; i < pr.eps_q.size(); ++i)
+          if (pr.ramp[i] == r) { s.x.push_back(pr.eps_q[i]); s.y.push_back(pr.q_Pa[i] - pr.q0_Pa); }
+        pan.series.push_back(s);
+      }
+      plot::Series fit{"3 G_unload eps_q (fitted slope)", {0, pr.max_shear_strain},
+                       {0, 3 * pr.G_unload_Pa * pr.max_shear_strain}, "lines lw 2"};
+      pan.series.push_back(fit);
+      const std::string msg = plot::render_png(plot::Figure{"strain probe " + name, {pan}},
+                                               std::filesystem::path(o.out) / ("probe_" + name + ".png"));
+      if (!msg.empty()) std::fprintf(stderr, "graincal gmax: plot: %s\n", msg.c_str());
+    }
+    if (!lin && pr.valid) {
+      pt.ok = true;
+      pt.G_max_Pa = pr.G_unload_Pa;
+      pt.label = "strain probe, unload slope (elastic response on reversal)";
+    }
+  }
+  j["G_max_Pa"] = pt.ok ? nlohmann::json(pt.G_max_Pa) : nlohmann::json(nullptr);
+  j["G_max_definition"] = pt.label;
+  if (pt.ok) std::printf("  G_max %.4g MPa  [%s]\n", pt.G_max_Pa / 1e6, pt.label.c_str());
+  pt.json = j;
+  return pt;
+}
+
+int run_gmax(const GmaxOptions& o) {
+  if (o.method != "linear" && o.method != "probe" && o.method != "both") {
+    std::fprintf(stderr, "graincal gmax: --method must be probe, linear or both, got '%s'\n", o.method.c_str());
+    return 2;
+  }
+  if (o.states.empty() == o.params.empty()) {
+    std::fprintf(stderr, "graincal gmax: give either state files or --params with --pressures\n");
+    return 2;
+  }
+  if (!o.params.empty() && (o.pressures_kPa.empty() || o.out.empty())) {
+    std::fprintf(stderr, "graincal gmax: --params needs --pressures (kPa) and --out\n");
+    return 2;
+  }
+  if (!o.out.empty()) std::filesystem::create_directories(o.out);
+  tools::StopSignal stop;
+  std::vector<Point> points;
+  if (!o.states.empty()) {
+    for (const auto& path : o.states)
+      points.push_back(measure(formats::read_dem_state(path), o, std::filesystem::path(path).stem().string()));
+  } else {
+    const auto m = formats::read_dem_material_toml(o.params);
+    const double E = m.E_Pa.value_or(50e9), nu = m.poisson.value_or(0.12),
+                 rho = m.density_kg_m3.value_or(2650.0), mu = m.mu.value_or(0.23),
+                 mu_prep = m.mu_prep.value_or(mu);
+    const auto d = dem::sample_diameters(dem::default_grading(), o.particles, o.seed);
+    dem::LooseGas gas = dem::make_loose_gas(d, 0.3, o.seed);
+    dem::EngineSettings es;
+    es.threads = o.threads;
+    dem::System sys(gas.cell, std::move(gas.particles), {dem::Material{E, nu, mu_prep, rho}}, es);
+    std::vector<double> ps = o.pressures_kPa;
+    std::sort(ps.begin(), ps.end());
+    bool switched = mu_prep == mu;
+    for (double pk : ps) {
+      dem::CompressionSettings cs;
+      cs.target_pressure_Pa = pk * 1e3;
+      cs.inertial_number = 8e-4;
+      tools::ProgressBar bar("prepare " + std::to_string(long(pk)) + " kPa", 1.0);
+      cs.progress = [&](double f, const std::string& s) { bar.update(f, s); };
+      cs.stop_requested = [] { return tools::StopSignal::stop_requested(); };
+      dem::CompressionReport r = dem::compress_isotropic(sys, cs);
+      if (!switched && !r.stopped) {  // preparation friction done: the test friction from here on
+        formats::DemState st = dem::checkpoint_state(sys);
+        st.run["mu"] = mu;
+        sys = dem::system_from_state(st, o.threads);
+        switched = true;
+        r = dem::compress_isotropic(sys, cs);
+      }
+      if (r.stopped) return tools::StopSignal::exit_code();
+      const std::string name = "p" + std::to_string(long(std::lround(pk))) + "kPa";
+      formats::DemState st = dem::checkpoint_state(sys);
+      formats::write_dem_state((std::filesystem::path(o.out) / ("state_" + name + ".h5")).string(), st);
+      if (!r.converged) std::printf("%s: sample NOT READY (%s) — measured anyway, see gmax.json\n", name.c_str(), r.failure.c_str());
+      Point pt = measure(st, o, name);
+      pt.json["preparation"] = {{"converged", r.converged}, {"failure", r.failure},
+                                {"creep_relative_change", r.creep_relative_change}, {"steps", r.steps}};
+      points.push_back(pt);
+    }
+  }
+  nlohmann::json out = {{"reference_pressure_Pa", o.reference_pressure_Pa}, {"method", o.method},
+                        {"points", nlohmann::json::array()}};
+  std::vector<double> P, G;
+  std::printf("\n%10s %8s %7s %12s  %s\n", "p' (kPa)", "e", "Z", "G_max (MPa)", "definition");
+  for (const auto& pt : points) {
+    out["points"].push_back(pt.json);
+    std::printf("%10.4g %8.4f %7.3f %12s  %s\n", pt.p_Pa / 1e3, pt.json["void_ratio"].get<double>(),
+                pt.json["Z"].get<double>(), pt.ok ? std::to_string(pt.G_max_Pa / 1e6).c_str() : "none",
+                pt.ok ? pt.label.c_str() : "no G_max (see notes)");
+    if (pt.ok) { P.push_back(pt.p_Pa); G.push_back(pt.G_max_Pa); }
+  }
+  if (P.size() >= 2) {
+    const fit::HardinFit h = fit::fit_hardin(P, G, o.reference_pressure_Pa);
+    out["hardin"] = {{"A_Pa", h.A_Pa}, {"A_interval_Pa", {h.A_low_Pa, h.A_high_Pa}}, {"n", h.n},
+                     {"n_interval", {h.n_low, h.n_high}}, {"confidence", h.confidence},
+                     {"has_intervals", h.has_intervals}, {"relative_scatter", h.relative_scatter},
+                     {"points", h.points}, {"reference_pressure_Pa", h.reference_pressure_Pa},
+                     {"law", "G_max = A (p'/p_a)^n"}};
+    std::printf("Hardin: G_max = A (p'/%.0f kPa)^n, A = %.4g MPa [%.4g, %.4g], n = %.4f [%.4f, %.4f] (%.0f%%)%s\n",
+                o.reference_pressure_Pa / 1e3, h.A_Pa / 1e6, h.A_low_Pa / 1e6, h.A_high_Pa / 1e6, h.n, h.n_low,
+                h.n_high, 100 * h.confidence, h.has_intervals ? "" : " — 2 points, no interval");
+    if (!o.out.empty()) {
+      plot::Panel pan{"log10(p' / p_a), p_a = 100 kPa", "G_max (Pa)", {}};
+      pan.logscale_y = true;
+      plot::Series pts{"G_max", {}, G, "points pt 7 ps 1.2"};
+      for (double p : P) pts.x.push_back(std::log10(p / o.reference_pressure_Pa));
+      plot::Series law{"A (p'/p_a)^n", {}, {}, "lines lw 2"};
+      const double lo = *std::min_element(P.begin(), P.end()) * 0.8, hi = *std::max_element(P.begin(), P.end()) * 1.25;
+      for (int k = 0; k <= 40; ++k) {
+        const double p = lo * std::pow(hi / lo, k / 40.0);
+        law.x.push_back(std::log10(p / o.reference_pressure_Pa));
+        law.y.push_back(fit::hardin_G(h, p));
+      }
+      pan.series = {pts, law};
+      const std::string msg = plot::render_png(plot::Figure{"G_max - p'", {pan}}, std::filesystem::path(o.out) / "gmax_p.png");
+      if (!msg.empty()) std::fprintf(stderr, "graincal gmax: plot: %s\n", msg.c_str());
+    }
+  }
+  if (!o.out.empty()) {
+    std::ofstream f(std::filesystem::path(o.out) / "gmax.json");
+    f << out.dump(2) << "\n";
+  }
+  for (const auto& pt : points)
+    if (!pt.ok) return 3;
+  return 0;
+}
+
+}  // namespace
+
+Action configure_gmax(CLI::App& app) {
+  static GmaxOptions o;
+  app.add_option("states", o.states, "prepared state files (HDF5)")->check(CLI::ExistingFile);
+  app.add_option("--params", o.params, "TOML with E_Pa, poisson, density_kg_m3, mu, mu_prep")->check(CLI::ExistingFile);
+  app.add_option("--pressures", o.pressures_kPa, "p' stages in kPa, e.g. 25,50,100,200,300")->delimiter(',');
+  app.add_option("--out", o.out, "output folder (gmax.json, plots, states)");
+  app.add_option("--method", o.method, "probe | linear | both")->capture_default_str();
+  app.add_flag("--stick", o.stick, "no sliding at any contact (mu -> infinity)");
+  app.add_option("--particles", o.particles, "spheres in the sample prepared from --params")->capture_default_str();
+  app.add_option("--seed", o.seed, "seed of the sample")->capture_default_str();
+  app.add_option("--threads", o.threads, "OpenMP threads of the probe")->capture_default_str();
+  app.add_option("--probe-strain", o.probe_strain, "axial strain of each probe ramp")->capture_default_str();
+  app.add_option("--probe-steps", o.probe_steps, "steps per probe ramp")->capture_default_str();
+  return [] { return run_gmax(o); };
+}
+
+}  // namespace graincal::cli

@@ -1,0 +1,548 @@
+// graincal pipeline CONFIG.toml --out DIR: the whole way through the house, resumable.
+//   logs → import (DIR/store.h5) → fit → diagnose → ranges → parameter file (DIR/params.toml)
+//   → DEM samples at the target pressures → G_max–p′ (linear response) → comparison with the
+//   target → sample-scale loop (smooth Hertz residual → rough Hertz, calibrated with NLopt)
+//   → uncertainty band → DIR/pipeline.json and DIR/index.html.
+// Every stage records the hash of its inputs in the store (/stages/<stage>); a rerun skips
+// a stage whose inputs have not changed, and a killed run resumes at the stage (for the DEM:
+// the pressure) where it stopped. One progress line per stage with an ETA.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <numeric>
+#include <optional>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "data_formats/hash/sha256.hpp"
+#include "data_formats/log/log_reader.hpp"
+#include "data_formats/params/dem_params.hpp"
+#include "data_formats/pipeline_config/pipeline_config.hpp"
+#include "data_formats/store/store.hpp"
+#include "lib/calibration/gmax_calibration.hpp"
+#include "lib/calibration/parameter_ranges.hpp"
+#include "lib/diagnosis/diagnosis.hpp"
+#include "lib/diagnosis/diagnosis_json.hpp"
+#include "lib/fit/fit_json.hpp"
+#include "lib/fit/normal_fit.hpp"
+#include "lib/fit/tangential_fit.hpp"
+#include "lib/laws/hertz_plastic_offset.hpp"
+#include "lib/pipeline/contact_stiffness.hpp"
+#include "lib/pipeline/gmax_target.hpp"
+#include "lib/pipeline/network_stiffness.hpp"
+#include "lib/version.hpp"
+#include "tools/commands/command.hpp"
+#include "tools/pipeline/dem_samples.hpp"
+#include "tools/pipeline/pipeline_report.hpp"
+
+namespace graincal::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+constexpr const char* kStageVersion = "graincal-pipeline-stage/1";
+
+struct PipelineOptions {
+  std::string config, out;
+  bool full = false, force = false;
+  int threads = -1;
+};
+
+std::string hash_of(const json& j) { return sha256_hex(std::string(kStageVersion) + j.dump()); }
+
+// One progress line per stage: "[k/N] name: what  (t s; ETA m:ss)". Weights are the
+// expected share of the wall time (DEM dominates), refined by the time taken so far.
+class StageClock {
+ public:
+  explicit StageClock(std::map<std::string, double> weights) : weights_(std::move(weights)) {
+    for (const auto& [k, w] : weights_) total_ += w;
+    start_ = std::chrono::steady_clock::now();
+  }
+  void done(const std::string& stage, const std::string& note) {
+    done_ += weights_.count(stage) ? weights_[stage] : 0.0;
+    ++count_;
+    const double t = seconds();
+    const double eta = done_ > 0 ? t / done_ * std::max(0.0, total_ - done_) : 0.0;
+    std::printf("[%zu/%zu] %-14s %s  (%.1f s elapsed; ETA %d:%02d)\n", count_, weights_.size(), stage.c_str(),
+                note.c_str(), t, int(eta) / 60, int(eta) % 60);
+    std::fflush(stdout);
+  }
+  double seconds() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  }
+
+ private:
+  std::map<std::string, double> weights_;
+  double total_ = 0, done_ = 0;
+  std::size_t count_ = 0;
+  std::chrono::steady_clock::time_point start_;
+};
+
+// Reads a stage's recorded hash and document (nullopt if absent or with other inputs).
+std::optional<json> cached(const fs::path& store_path, const std::string& stage, const std::string& key,
+                           const std::string& hash, const std::string& group, const std::string& name) {
+  if (!fs::exists(store_path)) return std::nullopt;
+  const store::Store s = store::Store::open(store_path);
+  const auto h = s.get_stage_hash(stage, key);
+  if (!h || *h != hash) return std::nullopt;
+  return s.get_document(group, name);
+}
+
+void commit(const fs::path& store_path, const std::string& stage, const std::string& key, const std::string& hash,
+            const std::string& group, const std::string& name, const json& doc) {
+  store::StoreTransaction tx(store_path);
+  tx.put_document(group, name, doc);
+  tx.put_stage_hash(stage, key, hash);
+  tx.commit();
+}
+
+json fit_document(const ApparatusLog& log, std::optional<fit::NormalFitResult>* normal_out,
+                  std::optional<fit::TangentialFitResult>* tangential_out) {
+  json j;
+  j["schema"] = "graincal-fit/1";
+  j["test"] = to_string(log.test);
+  j["specimen"] = log.specimen;
+  j["provenance"] = {{"source", log.source_path}, {"sha256", log.source_sha256}, {"tool", "graincal pipeline"},
+                     {"tool_version", version()}};
+  j["metadata"] = log.metadata;
+  if (log.test == TestKind::normal || log.test == TestKind::combined) {
+    auto r = fit::fit_normal_test(log);
+    json n = fit::to_json(r.summary);
+    n["E_star_Pa"] = r.summary.usable ? json(r.E_star_Pa) : json();
+    n["R_star_m"] = r.R_star_m;
+    std::vector<double> disp, data_k, law_k, hertz_k;
+    n["stiffness"] = {{"disp_m", r.stiffness.disp_m}, {"data_N_per_m", r.stiffness.data_N_per_m},
+                      {"law_N_per_m", r.stiffness.law_N_per_m}, {"hertz_2Ea_N_per_m", r.stiffness.hertz_2Ea_N_per_m}};
+    if (log.test == TestKind::normal)
+      for (auto& [k, v] : n.items()) j[k] = v;
+    else
+      j["normal"] = n;
+    if (normal_out) *normal_out = std::move(r);
+  }
+  if (log.test == TestKind::tangential || log.test == TestKind::combined) {
+    auto r = fit::fit_tangential_test(log);
+    json t = fit::to_json(r.combined);
+    t["normal_force_N"] = r.normal_force_N;
+    json legs = json::array();
+    for (const auto& lf : r.legs) {
+      json l = fit::to_json(lf.summary);
+      l["index"] = lf.leg.index;
+      l["virgin"] = lf.leg.virgin;
+      l["normal_force_N"] = lf.leg.normal_force_N;
+      l["reached_plateau"] = lf.reached_plateau;
+      legs.push_back(l);
+    }
+    t["legs"] = legs;
+    if (log.test == TestKind::tangential)
+      for (auto& [k, v] : t.items()) j[k] = v;
+    else
+      j["tangential"] = t;
+    if (tangential_out) *tangential_out = std::move(r);
+  }
+  return j;
+}
+
+double param_value(const json& doc, const std::string& section, const std::string& name) {
+  const json* d = &doc;
+  if (!section.empty()) {
+    if (!doc.contains(section)) return NAN;
+    d = &doc[section];
+  }
+  if (!d->contains("parameters") || !(*d)["parameters"].contains(name)) return NAN;
+  const auto& v = (*d)["parameters"][name]["value"];
+  return v.is_number() ? v.get<double>() : NAN;
+}
+
+double mean_of(const std::vector<double>& v) {
+  return v.empty() ? NAN : std::accumulate(v.begin(), v.end(), 0.0) / double(v.size());
+}
+
+int run_pipeline(const PipelineOptions& o) {
+  const formats::PipelineConfig cfg = formats::read_pipeline_config(o.config);
+  const fs::path dir(o.out);
+  fs::create_directories(dir / "plots");
+  const fs::path store_path = dir / "store.h5";
+  const std::size_t particles = o.full ? cfg.dem.particles_full : cfg.dem.particles;
+  const int threads = o.threads >= 0 ? o.threads : cfg.dem.threads;
+  const std::size_t nlogs = cfg.log_files.size();
+  const double dem_weight = 40.0 * double(particles) / 1000.0;
+  StageClock clock({{"import", 1},
+                    {"fit", 2.0 * nlogs},
+                    {"diagnose", 6.0 * nlogs},
+                    {"params", 1},
+                    {"dem", dem_weight * cfg.dem.pressures_kPa.size()},
+                    {"gmax", 1},
+                    {"loop", 6},
+                    {"uncertainty", 4},
+                    {"report", 4}});
+  pipeline_tool::PipelineResults R;
+  R.config_file = cfg.source.string();
+  R.out_dir = dir;
+
+  // --- import: every log into the store (deduplicated by the SHA-256 of its bytes)
+  std::vector<ApparatusLog> logs;
+  json import_key = json::array();
+  for (const auto& f : cfg.log_files) {
+    logs.push_back(read_apparatus_log(f));
+    import_key.push_back(logs.back().source_sha256);
+  }
+  {
+    const std::string h = hash_of(import_key);
+    bool skip = false;
+    if (!o.force && fs::exists(store_path)) {
+      const auto s = store::Store::open(store_path);
+      skip = s.get_stage_hash("import", "logs") == h;
+    }
+    if (!skip) {
+      store::StoreTransaction tx(store_path);
+      for (const auto& log : logs) tx.put_log(log, version());
+      tx.put_stage_hash("import", "logs", h);
+      tx.commit();
+    }
+    R.stages["import"] = skip ? "skipped" : "ran";
+    clock.done("import", std::to_string(logs.size()) + " logs" + (skip ? " (unchanged: skipped)" : ""));
+  }
+
+  // --- fit and diagnose, per log
+  int ran_fit = 0, ran_diag = 0;
+  std::vector<calibration::RangeInput> range_inputs;
+  for (std::size_t pass = 0; pass < 2; ++pass) {
+    for (const auto& log : logs) {
+      const std::string stem = fs::path(log.source_path).stem().string();
+      const std::string stage = pass == 0 ? "fit" : "diagnose";
+      const std::string h = hash_of({stage, log.source_sha256, version()});
+      const std::string group = std::string(pass == 0 ? "/pipeline/fits/" : "/pipeline/diagnoses/") + log.source_sha256;
+      const std::string name = pass == 0 ? "fit" : "diagnosis";
+      std::optional<json> doc = o.force ? std::nullopt : cached(store_path, stage, log.source_sha256, h, group, name);
+      pipeline_tool::LogResult* lr = nullptr;
+      for (auto& x : R.logs)
+        if (x.sha256 == log.source_sha256) lr = &x;
+      if (!lr) {
+        R.logs.push_back({});
+        lr = &R.logs.back();
+        lr->name = stem;
+        lr->sha256 = log.source_sha256;
+        lr->test = to_string(log.test);
+      }
+      if (pass == 0) {
+        if (!doc) {
+          doc = fit_document(log, &lr->normal, &lr->tangential);
+          commit(store_path, stage, log.source_sha256, h, group, name, *doc);
+          ++ran_fit;
+        } else if (!fs::exists(dir / "plots" / (stem + ".fit.png"))) {
+          fit_document(log, &lr->normal, &lr->tangential);  // only to draw the plot again
+        }
+        lr->fit = *doc;
+      } else {
+        if (!doc) {
+          const auto r = diagnosis::diagnose(log);
+          doc = diagnosis::to_json(r);
+          (*doc)["log"] = stem;
+          (*doc)["specimen"] = log.specimen;
+          (*doc)["provenance"] = {{"source", log.source_path}, {"sha256", log.source_sha256},
+                                  {"tool", "graincal pipeline"}, {"tool_version", version()}};
+          (*doc)["residual_rows"] = {{"time_s", r.time_s}, {"residual_before_N", r.residual_before_N},
+                                     {"residual_after_N", r.residual_after_N}};
+          commit(store_path, stage, log.source_sha256, h, group, name, *doc);
+          ++ran_diag;
+        }
+        lr->diagnosis = *doc;
+      }
+      calibration::RangeInput in;
+      in.file = stem + (pass == 0 ? ".fit.json" : ".diagnosis.json");
+      in.sha256 = sha256_hex(doc->dump());
+      in.document = *doc;
+      in.document.erase("residual_rows");
+      range_inputs.push_back(std::move(in));
+    }
+    if (pass == 0)
+      clock.done("fit", std::to_string(ran_fit) + " of " + std::to_string(logs.size()) + " logs fitted" +
+                            (ran_fit ? "" : " (unchanged: skipped)"));
+    else
+      clock.done("diagnose", std::to_string(ran_diag) + " of " + std::to_string(logs.size()) + " logs diagnosed" +
+                                 (ran_diag ? "" : " (unchanged: skipped)"));
+    R.stages[pass == 0 ? "fit" : "diagnose"] = (pass == 0 ? ran_fit : ran_diag) ? "ran" : "skipped";
+  }
+
+  // --- ranges → parameter file (cheap: always derived, written only when it changed)
+  calibration::RangeSettings rs;
+  rs.density_kg_m3 = cfg.dem.density_kg_m3;
+  rs.seed = cfg.dem.seed;
+  const calibration::ParameterRanges ranges = calibration::derive_parameter_ranges(range_inputs, rs);
+  formats::DemParams params = ranges.params;
+  params.provenance.command = "graincal pipeline " + o.config + " --out " + o.out;
+  const std::string params_text = formats::format_dem_params(params);
+  {
+    const fs::path p = dir / "params.toml";
+    std::string old;
+    if (fs::exists(p)) {
+      std::ifstream in(p);
+      std::ostringstream ss;
+      ss << in.rdbuf();
+      old = ss.str();
+    }
+    if (old != params_text) formats::write_dem_params(p.string(), params);
+    R.stages["params"] = old == params_text ? "skipped" : "ran";
+  }
+  R.params = params;
+  R.ranges = ranges;
+  clock.done("params", "E " + std::to_string(params.E.mean_Pa / 1e9).substr(0, 5) + " GPa, mu " +
+                           std::to_string(params.mu).substr(0, 5) + " -> params.toml");
+
+  // --- DEM samples at the target pressures (one sample loaded in stages)
+  pipeline_tool::SampleSettings ss;
+  ss.particles = particles;
+  for (double p : cfg.dem.pressures_kPa) ss.pressures_Pa.push_back(p * 1e3);
+  ss.E_Pa = params.E.mean_Pa;
+  ss.poisson = params.poisson;
+  ss.mu = params.mu;
+  ss.density_kg_m3 = params.density_kg_m3;
+  ss.seed = cfg.dem.seed;
+  ss.threads = threads;
+  ss.inertial_number = cfg.dem.inertial_number;
+  ss.max_steps = cfg.dem.max_steps;
+  ss.psd = cfg.dem.psd;
+  auto dem_hash = [&](std::size_t k) {
+    std::vector<double> upto(ss.pressures_Pa.begin(), ss.pressures_Pa.begin() + long(k) + 1);
+    return hash_of({"dem", ss.particles, upto, ss.E_Pa, ss.poisson, ss.mu, ss.density_kg_m3, ss.seed,
+                    ss.inertial_number, ss.max_steps, ss.psd.string()});
+  };
+  int dem_ran = 0;
+  const auto t_dem = std::chrono::steady_clock::now();
+  R.samples = pipeline_tool::prepare_samples(
+      ss, dir / "dem",
+      [&](std::size_t k) -> std::optional<pipeline_tool::SampleAtPressure> {
+        if (o.force) return std::nullopt;
+        auto d = cached(store_path, "dem", "p" + std::to_string(k), dem_hash(k), "/pipeline/dem/p" + std::to_string(k),
+                        "network");
+        if (!d) return std::nullopt;
+        return pipeline_tool::network_from_json(*d);
+      },
+      [&](std::size_t k, const pipeline_tool::SampleAtPressure& s) {
+        commit(store_path, "dem", "p" + std::to_string(k), dem_hash(k), "/pipeline/dem/p" + std::to_string(k),
+               "network", pipeline_tool::network_to_json(s));
+        ++dem_ran;
+        std::printf("      sample at p' %.0f kPa: %s, e %.4f, Z %.3f, %zu contacts, %ld steps\n",
+                    s.p_target_Pa / 1e3, s.report.value("converged", false) ? "ready" : "NOT READY",
+                    s.void_ratio, s.report.value("Z", 0.0), s.network.contacts.size(), s.report.value("steps", 0L));
+        std::fflush(stdout);
+      },
+      [](double, const std::string&) {});
+  R.dem_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_dem).count();
+  R.particles = particles;
+  R.stages["dem"] = dem_ran ? "ran" : "skipped";
+  clock.done("dem", std::to_string(dem_ran) + " of " + std::to_string(R.samples.size()) + " pressures prepared, " +
+                        std::to_string(particles) + " spheres" + (dem_ran ? "" : " (unchanged: skipped)"));
+
+  // --- G_max–p′ of the smooth Hertz–Mindlin samples, compared with the target
+  pipeline::GmaxTarget target;
+  if (cfg.target.kind == "hardin") {
+    target.kind = pipeline::GmaxTarget::Kind::hardin;
+    target.A = cfg.target.A, target.B = cfg.target.B, target.n = cfg.target.n;
+  } else {
+    target.kind = pipeline::GmaxTarget::Kind::points;
+    for (std::size_t k = 0; k < cfg.target.p_kPa.size(); ++k)
+      target.points.push_back({cfg.target.p_kPa[k] * 1e3, cfg.target.G_MPa[k] * 1e6, std::nullopt});
+  }
+  target.name = cfg.target.name;
+  target.validate();
+  R.target = target;
+  std::vector<double> p_meas, e_meas;
+  for (const auto& s : R.samples) {
+    p_meas.push_back(s.report.value("p_Pa", s.p_target_Pa));
+    e_meas.push_back(s.void_ratio);
+  }
+  auto gmax_all = [&](const pipeline::StiffnessParameters& sp) {
+    std::vector<double> G;
+    for (const auto& s : R.samples) G.push_back(pipeline::network_shear_modulus(s.network, pipeline::make_stiffness_law(sp)).G_Pa);
+    return G;
+  };
+  int evaluations = 0;
+  auto error_of = [&](const pipeline::StiffnessParameters& sp) {
+    ++evaluations;
+    return pipeline::compare_with_target(target, p_meas, e_meas, gmax_all(sp)).rms_log_error;
+  };
+  pipeline::StiffnessParameters smooth;
+  smooth.E_Pa = params.E.mean_Pa;
+  smooth.poisson = params.poisson;
+  smooth.kt_ratio = params.tangential.kt_ratio;
+  R.smooth = pipeline::compare_with_target(target, p_meas, e_meas, gmax_all(smooth));
+  R.smooth_parameters = smooth;
+  clock.done("gmax", "smooth Hertz-Mindlin: n " + std::to_string(R.smooth.n_sim).substr(0, 5) + " (target " +
+                         std::to_string(R.smooth.n_target).substr(0, 5) + "), RMS ln G error " +
+                         std::to_string(R.smooth.rms_log_error).substr(0, 6));
+
+  // --- sample-scale loop: the residual slope → the asperity softening the grain tests show
+  std::vector<double> offsets, soft_forces, E_values;
+  for (const auto& lr : R.logs) {
+    if (lr.test != "normal") continue;
+    const json& src = lr.diagnosis.value("usable", false) ? lr.diagnosis : lr.fit;
+    const std::string sec = lr.diagnosis.value("usable", false) ? "parameters_after" : "";
+    auto value = [&](const char* n) {
+      if (sec.empty()) return param_value(src, "", n);
+      if (!src.contains(sec) || !src[sec].contains(n)) return double(NAN);
+      const auto& v = src[sec][n]["value"];
+      return v.is_number() ? v.get<double>() : double(NAN);
+    };
+    const double d0 = value("plastic_offset_m"), fy = value("soft_start_force_N"), E = value("E_Pa");
+    if (std::isfinite(d0)) offsets.push_back(d0);
+    if (std::isfinite(fy)) soft_forces.push_back(fy);
+    if (std::isfinite(E)) E_values.push_back(E);
+    for (const auto& key : {"effects_found", "base_includes"})
+      if (lr.diagnosis.contains(key))
+        for (const auto& e : lr.diagnosis[key])
+          if (e.is_string() && e.get<std::string>() == "asperity_layer") R.asperity_found_by_diagnosis = true;
+  }
+  R.asperity_offset_m = mean_of(offsets);
+  R.asperity_force_N = mean_of(soft_forces);
+  // Trace: the measured tangent stiffness over Hertz's 2E*a at the mean contact force of
+  // each sample, from the fitted normal law (what the grain tests say the contacts do).
+  for (const auto& s : R.samples) {
+    std::vector<double> f;
+    double rs_mean = 0;
+    for (const auto& c : s.network.contacts) f.push_back(c.force_N), rs_mean += c.R_star_m;
+    rs_mean /= std::max<std::size_t>(1, s.network.contacts.size());
+    const double F = mean_of(f);
+    const double Es = effective_modulus(params.E.mean_Pa, params.poisson);
+    double ratio = NAN;
+    if (std::isfinite(R.asperity_offset_m) && std::isfinite(R.asperity_force_N))
+      ratio = laws::rough_hertz_stiffness_at_force(F, Es, rs_mean, R.asperity_offset_m, R.asperity_force_N) /
+              laws::hertz_stiffness_at_force(F, Es, rs_mean);
+    R.trace_mean_force_N.push_back(F);
+    R.trace_kn_ratio.push_back(ratio);
+  }
+  const auto& Er = params.ranges.count("E_Pa") ? params.ranges.at("E_Pa") : formats::RangeSummary{};
+  double E_lo = Er.n >= 2 ? Er.min : params.E.mean_Pa * 0.8, E_hi = Er.n >= 2 ? Er.max : params.E.mean_Pa * 1.2;
+  if (!(E_hi > E_lo)) E_lo = params.E.mean_Pa * 0.9, E_hi = params.E.mean_Pa * 1.1;
+  E_lo = std::min(E_lo, params.E.mean_Pa), E_hi = std::max(E_hi, params.E.mean_Pa);
+  R.E_bounds = {E_lo, E_hi};
+  R.E_bounds_source = Er.n >= 2 ? "min..max of E across the " + std::to_string(Er.n) + " normal tests"
+                                : "+-20 % of the one fitted E (fewer than 2 normal tests)";
+  // smooth, E only: can the level alone fix it? (the slope stays)
+  {
+    calibration::GmaxCalibrationSettings cs;
+    cs.max_evaluations = cfg.max_evaluations;
+    auto res = calibration::calibrate_to_gmax(
+        {{"E_Pa", E_lo, E_hi, params.E.mean_Pa, 0, R.E_bounds_source}},
+        [&](const std::vector<double>& x) {
+          auto sp = smooth;
+          sp.E_Pa = x[0];
+          return error_of(sp);
+        },
+        cs);
+    auto sp = smooth;
+    sp.E_Pa = res.parameters[0].value;
+    R.smooth_E_only = pipeline::compare_with_target(target, p_meas, e_meas, gmax_all(sp));
+    R.smooth_E_only_calibration = res;
+  }
+  if (std::isfinite(R.asperity_offset_m) && R.asperity_offset_m > 0 && std::isfinite(R.asperity_force_N)) {
+    calibration::GmaxCalibrationSettings cs;
+    cs.max_evaluations = cfg.max_evaluations;
+    const double r_hi = cfg.roughness_upper_factor * R.asperity_offset_m;
+    auto res = calibration::calibrate_to_gmax(
+        {{"E_Pa", E_lo, E_hi, params.E.mean_Pa, 0, R.E_bounds_source},
+         {"roughness_m", 0.0, r_hi, R.asperity_offset_m, 0,
+          "0 .. " + std::to_string(cfg.roughness_upper_factor).substr(0, 4) +
+              " x the mean asperity offset of the normal tests"}},
+        [&](const std::vector<double>& x) {
+          auto sp = smooth;
+          sp.E_Pa = x[0];
+          sp.roughness_m = x[1];
+          sp.roughness_force_N = R.asperity_force_N;
+          return error_of(sp);
+        },
+        cs);
+    pipeline::StiffnessParameters rough = smooth;
+    rough.E_Pa = res.parameters[0].value;
+    rough.roughness_m = res.parameters[1].value;
+    rough.roughness_force_N = R.asperity_force_N;
+    pipeline::StiffnessParameters rough_measured = smooth;
+    rough_measured.roughness_m = R.asperity_offset_m;
+    rough_measured.roughness_force_N = R.asperity_force_N;
+    R.rough_measured = pipeline::compare_with_target(target, p_meas, e_meas, gmax_all(rough_measured));
+    R.rough = pipeline::compare_with_target(target, p_meas, e_meas, gmax_all(rough));
+    R.rough_parameters = rough;
+    R.calibration = res;
+    R.loop_available = true;
+  } else {
+    R.loop_unavailable_reason =
+        "the normal tests give no asperity offset (plastic_offset_m, soft_start_force_N): no softening to add";
+  }
+  R.gmax_evaluations = evaluations;
+  clock.done("loop", R.loop_available ? "rough Hertz: n " + std::to_string(R.rough->n_sim).substr(0, 5) +
+                                            ", RMS ln G error " + std::to_string(R.rough->rms_log_error).substr(0, 6) +
+                                            " after " + std::to_string(evaluations) + " G_max evaluations"
+                                      : "unavailable: " + R.loop_unavailable_reason);
+
+  // --- uncertainty: E drawn from its fitted distribution → a G_max band
+  if (cfg.uncertainty_draws >= 2) {
+    const pipeline::StiffnessParameters base = R.loop_available ? R.rough_parameters : smooth;
+    formats::ModulusDistribution dist = params.E;
+    // keep the fitted relative spread about the calibrated E
+    const double scale = base.E_Pa / params.E.mean_Pa;
+    dist.mean_Pa *= scale, dist.std_Pa *= scale, dist.min_Pa *= scale;
+    if (std::isfinite(dist.max_Pa)) dist.max_Pa *= scale;
+    R.band_mode = cfg.uncertainty_mode;
+    R.band_E_distribution = dist;
+    const std::size_t np = R.samples.size();
+    std::vector<std::vector<double>> draws(np);
+    for (int d = 0; d < cfg.uncertainty_draws; ++d) {
+      formats::ModulusDistribution dd = dist;
+      dd.seed = dist.seed + std::uint64_t(d) + 1;
+      for (std::size_t k = 0; k < np; ++k) {
+        const std::size_t n = R.samples[k].network.radius_m.size();
+        std::vector<double> E = calibration::draw_moduli(dd, cfg.uncertainty_mode == "per_particle" ? n : 1);
+        if (E.size() == 1) E.assign(n, E[0]);
+        pipeline::StiffnessParameters sp = base;
+        sp.particle_E_Pa = &E;
+        draws[k].push_back(pipeline::network_shear_modulus(R.samples[k].network, pipeline::make_stiffness_law(sp)).G_Pa);
+      }
+    }
+    for (std::size_t k = 0; k < np; ++k) {
+      auto v = draws[k];
+      std::sort(v.begin(), v.end());
+      R.band_low_Pa.push_back(v.front());
+      R.band_high_Pa.push_back(v.back());
+      R.band_median_Pa.push_back(v[v.size() / 2]);
+    }
+    R.band_draws = cfg.uncertainty_draws;
+    clock.done("uncertainty", std::to_string(cfg.uncertainty_draws) + " draws of E (" + cfg.uncertainty_mode + ")");
+  } else {
+    clock.done("uncertainty", "no band (uncertainty.draws = 0)");
+  }
+
+  // --- pipeline.json and the report
+  pipeline_tool::write_results(R);
+  clock.done("report", (dir / "pipeline.json").string() + ", " + (dir / "index.html").string());
+  return 0;
+}
+
+}  // namespace
+
+Action configure_pipeline(CLI::App& sub) {
+  auto o = std::make_shared<PipelineOptions>();
+  sub.add_option("config", o->config, "pipeline CONFIG.toml (see data_formats/pipeline_config/pipeline_config.hpp)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  sub.add_option("--out", o->out, "output folder: store.h5, params.toml, pipeline.json, index.html")->required();
+  sub.add_flag("--full", o->full, "use dem.particles_full spheres (default 13000) instead of dem.particles");
+  sub.add_flag("--force", o->force, "rerun every stage even when its inputs have not changed");
+  sub.add_option("--threads", o->threads, "OpenMP threads of the DEM (default: the config's dem.threads)");
+  return [o]() -> int {
+    try {
+      return run_pipeline(*o);
+    } catch (const std::exception& e) {
+      std::cerr << "graincal pipeline: " << e.what() << "\n";
+      return 1;
+    }
+  };
+}
+
+}  // namespace graincal::cli

@@ -1,0 +1,64 @@
+#pragma once
+// What `graincal pipeline` found, and how it is written: DIR/pipeline.json (every number),
+// DIR/plots/*.png with a *.json of its numbers beside each, and DIR/index.html.
+#include <array>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "data_formats/params/dem_params.hpp"
+#include "lib/calibration/gmax_calibration.hpp"
+#include "lib/calibration/parameter_ranges.hpp"
+#include "lib/fit/normal_fit.hpp"
+#include "lib/fit/tangential_fit.hpp"
+#include "lib/pipeline/contact_stiffness.hpp"
+#include "lib/pipeline/gmax_target.hpp"
+#include "tools/pipeline/dem_samples.hpp"
+
+namespace graincal::pipeline_tool {
+
+struct LogResult {
+  std::string name, sha256, test;
+  nlohmann::json fit, diagnosis;
+  std::optional<fit::NormalFitResult> normal;          // present when fitted in this run
+  std::optional<fit::TangentialFitResult> tangential;
+};
+
+struct PipelineResults {
+  std::string config_file;
+  std::filesystem::path out_dir;
+  std::map<std::string, std::string> stages;  // name → "ran" | "skipped"
+  std::vector<LogResult> logs;
+  formats::DemParams params;
+  calibration::ParameterRanges ranges;
+  std::size_t particles = 0;
+  double dem_seconds = 0;
+  std::vector<SampleAtPressure> samples;
+  pipeline::GmaxTarget target;
+  pipeline::StiffnessParameters smooth_parameters, rough_parameters;
+  pipeline::GmaxComparison smooth, smooth_E_only, rough_measured;
+  std::optional<pipeline::GmaxComparison> rough;
+  calibration::GmaxCalibrationResult calibration, smooth_E_only_calibration;
+  bool loop_available = false;
+  std::string loop_unavailable_reason;
+  bool asperity_found_by_diagnosis = false;
+  double asperity_offset_m = 0, asperity_force_N = 0;
+  std::vector<double> trace_mean_force_N, trace_kn_ratio;
+  std::array<double, 2> E_bounds{0, 0};
+  std::string E_bounds_source;
+  int gmax_evaluations = 0;
+  std::string band_mode;
+  int band_draws = 0;
+  formats::ModulusDistribution band_E_distribution;
+  std::vector<double> band_low_Pa, band_high_Pa, band_median_Pa;
+};
+
+nlohmann::json results_json(const PipelineResults& r);
+// Writes pipeline.json, the plots and index.html into r.out_dir.
+void write_results(const PipelineResults& r);
+
+}  // namespace graincal::pipeline_tool
