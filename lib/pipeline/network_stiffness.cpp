@@ -64,7 +64,8 @@ NetworkModuli network_shear_modulus(const ContactNetwork& net, const StiffnessLa
   const double mean_diag = ndof ? diag.sum() / double(ndof) : 1.0;
   const double reg = 1e-10 * (mean_diag > 0 ? mean_diag : 1.0);
   for (std::size_t d = 0; d < ndof; ++d) trip.emplace_back(int(d), int(d), reg);
-  Eigen::SparseMatrix<double> K(int(ndof), int(ndof));
+  const Eigen::Index n_dof = Eigen::Index(ndof);
+  Eigen::SparseMatrix<double> K(n_dof, n_dof);
   K.setFromTriplets(trip.begin(), trip.end());
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver;
   solver.compute(K);
