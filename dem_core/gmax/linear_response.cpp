@@ -6,6 +6,7 @@
 #include <Eigen/Dense>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
+#include <Eigen/SparseLU>
 
 namespace graincal::dem {
 namespace {
@@ -67,15 +68,24 @@ ContactOperator contact_operator(const NetworkContact& c, bool sliding, const Li
   const Eigen::Matrix3d nn = c.n * c.n.transpose();
   const Eigen::Matrix3d P = I - nn;
   op.Kc = c.kn * nn;
+  const double ft = c.ft.norm();
   if (!s.frictionless) {
-    Eigen::Matrix3d Pt = P;
-    if (sliding && c.ft.norm() > 0) {
-      const Eigen::Vector3d t = c.ft.normalized();
-      Pt -= t * t.transpose();
+    if (sliding && ft > 0) {
+      // at the Coulomb limit: |f_t| = μ f_n along t, the spring acts only across t
+      const Eigen::Vector3d t = c.ft / ft;
+      op.Kc += c.kt * (P - t * t.transpose()) + c.mu * c.kn * t * c.n.transpose();
+    } else {
+      // sticking: Δξ = P Δ, and k_t = 8G*a grows with the overlap (Δk_t/k_t = Δδ/2δ)
+      op.Kc += c.kt * P;
+      if (s.engine_tangential_terms) op.Kc += c.ft * c.n.transpose() / (2.0 * c.delta);
     }
-    op.Kc += c.kt * Pt;
   }
-  op.Gm = s.geometric_terms ? Eigen::Matrix3d(-(c.fn / c.l.norm()) * P) : Eigen::Matrix3d::Zero();
+  op.Gm = Eigen::Matrix3d::Zero();
+  if (s.geometric_terms) {
+    op.Gm = -(c.fn / c.l.norm()) * P;  // f_n turns with the normal
+    if (!s.frictionless && s.engine_tangential_terms)
+      op.Gm += c.n * c.ft.transpose() / c.l.norm();  // f_t kept in the turning tangent plane
+  }
   return op;
 }
 
@@ -89,9 +99,13 @@ struct Solution {
 // Stress increment and contact force increments for dof vector q under strain E.
 Eigen::Matrix3d stress_increment(const Problem& pb, const std::vector<ContactOperator>& ops,
                                  const Eigen::Ref<const Eigen::VectorXd>& q, const Eigen::Matrix3d& E,
-                                 std::vector<Eigen::Vector3d>* df_out = nullptr) {
+                                 std::vector<Eigen::Vector3d>* df_out = nullptr,
+                                 std::vector<Eigen::Vector3d>* D_out = nullptr,
+                                 std::vector<Eigen::Vector3d>* Dc_out = nullptr) {
   Eigen::Matrix3d ds = Eigen::Matrix3d::Zero();
   if (df_out) df_out->resize(pb.contacts.size());
+  if (D_out) D_out->resize(pb.contacts.size());
+  if (Dc_out) Dc_out->resize(pb.contacts.size());
   for (std::size_t m = 0; m < pb.contacts.size(); ++m) {
     const NetworkContact& c = *pb.contacts[m];
     const ContactOperator& op = ops[m];
@@ -108,6 +122,8 @@ Eigen::Matrix3d stress_increment(const Problem& pb, const std::vector<ContactOpe
     const Eigen::Vector3d df = -(op.Kc * D + op.Gm * Dc);
     ds += df * c.l.transpose() + (c.fn * c.n + c.ft) * Dc.transpose();
     if (df_out) (*df_out)[m] = df;
+    if (D_out) (*D_out)[m] = D;
+    if (Dc_out) (*Dc_out)[m] = Dc;
   }
   ds /= pb.net->volume_m3;
   ds -= pb.sigma0 * E.trace();
@@ -145,12 +161,14 @@ Solution solve(const Problem& pb, const std::vector<ContactOperator>& ops) {
   Eigen::SparseMatrix<double> K(pb.dofs, pb.dofs);
   K.setFromTriplets(trips.begin(), trips.end());
   Solution sol;
+  // zero modes from the pivots of the symmetric part (the tangential terms that follow the
+  // engine's update make K slightly non-symmetric; they are small against k_n, k_t)
+  Eigen::SparseMatrix<double> Ks = 0.5 * (K + Eigen::SparseMatrix<double>(K.transpose()));
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt;
-  ldlt.compute(K);
-  double dmax = 0;
+  ldlt.compute(Ks);
   if (ldlt.info() == Eigen::Success) {
     const Eigen::VectorXd D = ldlt.vectorD();
-    dmax = D.cwiseAbs().maxCoeff();
+    const double dmax = D.cwiseAbs().maxCoeff();
     for (Eigen::Index i = 0; i < D.size(); ++i) sol.zero_modes += D[i] <= 1e-10 * dmax;
   } else {
     sol.zero_modes = 1;
@@ -163,10 +181,12 @@ Solution solve(const Problem& pb, const std::vector<ContactOperator>& ops) {
     Eigen::SparseMatrix<double> Id(pb.dofs, pb.dofs);
     Id.setIdentity();
     K += (1e-9 * diag) * Id;
-    ldlt.compute(K);
-    if (ldlt.info() != Eigen::Success) { sol.factored = false; return sol; }
   }
-  sol.q = ldlt.solve(rhs);
+  K.makeCompressed();
+  Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>> lu;
+  lu.compute(K);
+  if (lu.info() != Eigen::Success) { sol.factored = false; return sol; }
+  sol.q = lu.solve(rhs);
   for (int k = 0; k < 6; ++k)
     sol.C.col(k) = to_voigt(stress_increment(pb, ops, sol.q.col(k), unit_strain(k)));
   return sol;
@@ -292,15 +312,18 @@ LinearResponseResult linear_response(const ContactNetwork& net, const LinearResp
       Eigen::Matrix3d E = Eigen::Matrix3d::Zero();
       Eigen::VectorXd q = Eigen::VectorXd::Zero(pb.dofs);
       for (int j = 0; j < 3; ++j) { E += e[j] * unit_strain(j); q += e[j] * cur.q.col(j); }
-      std::vector<Eigen::Vector3d> df;
-      stress_increment(pb, ops, q, E, &df);
+      std::vector<Eigen::Vector3d> D, Dc;
+      stress_increment(pb, ops, q, E, nullptr, &D, &Dc);
       bool changed = false;
       for (std::size_t m = 0; m < pb.contacts.size(); ++m) {
         if (!near[m]) continue;
         const NetworkContact& c = *pb.contacts[m];
+        // trial: the sticking increment; it leaves the cone when d|f_t| > μ df_n
+        const ContactOperator trial = contact_operator(c, false, s);
+        const Eigen::Vector3d df = -(trial.Kc * D[m] + trial.Gm * Dc[m]);
         const Eigen::Vector3d t = c.ft.normalized();
-        const double dfn = c.n.dot(df[m]);
-        const Eigen::Vector3d dft = df[m] - dfn * c.n;
+        const double dfn = c.n.dot(df);
+        const Eigen::Vector3d dft = df - dfn * c.n;
         const bool slide = t.dot(dft) > c.mu * dfn;
         if (slide != sliding[m]) {
           sliding[m] = slide;

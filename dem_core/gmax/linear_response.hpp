@@ -3,16 +3,21 @@
 // the packing's stiffness matrix K for the fluctuating displacements u_i and rotations
 // θ_i of its non-rattler particles (6 dof each), relaxed under a unit macroscopic strain E:
 //   contact displacement  Δ = u_b − u_a + E l − (r_a θ_a + r_b θ_b) × n
-//   contact force (a on b)  Δf = −[k_n n nᵀ + k_t (P − s t tᵀ)] Δ + (f_n/|l|) P (u_b − u_a + E l)
-// with P = I − n nᵀ, k_n = 2E*a, k_t = 8G*a, t the unit tangential force and s = 1 for a
-// contact that slides in this increment (k_t → 0 along t), 0 otherwise. The last term is
-// the geometric stiffness of the pre-stress (the normal force turning with the normal); the
-// tangential force turning with the tangent plane is left out (|f_t| ≤ μ f_n, and only
-// the normal part of its rotation would matter). Minimising ½ Σ_c Δ·(−Δf) over (u, θ)
-// gives K q = −K_{qE} E; the stress increment is
+//   contact force (a on b)  Δf = −K_c Δ − G_c Δ_c,   Δ_c = u_b − u_a + E l (centres)
+//   sticking  K_c = k_n n nᵀ + k_t P + f_t nᵀ/(2δ)          (k_t = 8G*a grows as δ^½)
+//   sliding   K_c = k_n n nᵀ + k_t (P − t tᵀ) + μ k_n t nᵀ   (|f_t| = μ f_n along t)
+//   geometric G_c = −(f_n/|l|) P + n f_tᵀ/|l|   (f_n turning with the normal; f_t kept in
+//             the turning tangent plane, as the engine's history update does)
+// with P = I − n nᵀ, k_n = 2E*a, k_t = 8G*a, t the unit tangential force. Contacts at the
+// Coulomb limit slide when their sticking trial increment leaves the cone (d|f_t| > μ df_n)
+// on the triaxial loading path (an active set iterated to a fixed point). The small torque
+// of f_t about the turning normal is left out (|f_t|/|l| ≪ k_t). Equilibrium of the
+// generalised forces Bᵀ Δf gives K q = −K_{qE} E (K is slightly non-symmetric through the
+// tangential terms: SparseLU; the zero modes are counted on the LDLᵀ pivots of its
+// symmetric part); the stress increment is
 //   Δσ = (1/V) Σ_c [Δf ⊗ l + f ⊗ Δl] − σ tr E     (Love–Weber, compression positive)
 // so it measures what the engine's Love–Weber stress would read after the increment.
-// Solved with Eigen's SimplicialLDLT (one factorisation, six right-hand sides). A
+// One factorisation, six right-hand sides (Eigen SparseLU, COLAMD). A
 // mechanism (zero modes, or G collapsing once contacts slide) is reported, not hidden.
 // References: Agnolin & Roux (2007) Phys. Rev. E 76, 061304 (stiffness matrix of
 // frictional packings, rattlers, geometric terms); Makse, Gland, Johnson & Schwartz
@@ -32,6 +37,7 @@ using Voigt6 = Eigen::Matrix<double, 6, 6>;  // order xx yy zz yz xz xy, enginee
 struct LinearResponseSettings {
   bool frictionless = false;       // normal springs only (3 dof, rotations dropped)
   bool geometric_terms = true;     // include −(f_n/|l|) P
+  bool engine_tangential_terms = true;  // Δk_t ξ and f_t turning with the plane (as the engine)
   bool active_set = true;          // also the sliding (Coulomb) response
   double near_limit_tolerance = 1e-3;  // |f_t| ≥ (1 − tol) μ f_n: at the limit
   int max_active_iterations = 40;

@@ -338,7 +338,10 @@ ParameterRanges derive_parameter_ranges(const std::vector<RangeInput>& inputs, c
     double m, se;
     if (w_sum > 0 && ratio_se.end() == std::find(ratio_se.begin(), ratio_se.end(), 0.0)) {
       m = wr_sum / w_sum;
-      se = std::sqrt(1.0 / w_sum);
+      // the logs' scatter about each other, when larger than their stated errors allow,
+      // says the errors are too small: take the larger of the two
+      se = std::max(std::sqrt(1.0 / w_sum),
+                    ratios.size() > 1 ? rr.std / std::sqrt(static_cast<double>(ratios.size())) : 0.0);
     } else {
       m = mean_of(ratios);
       se = ratios.size() > 1 ? rr.std / std::sqrt(static_cast<double>(ratios.size())) : 0.0;

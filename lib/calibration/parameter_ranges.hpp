@@ -14,7 +14,8 @@
 //    and ratio = k_t0,fit / (8 G* a). E is that grain pair's normal fit when one has the
 //    same radii, else the mean E (said in `E_source`). Its standard error combines k_t0's
 //    and E's: 8 G* a ∝ E^{2/3}, so (σ_r/r)² = (σ_kt/kt)² + (2/3 · σ_E/E)². Across logs the
-//    inverse-variance mean; the file carries it only when its 95 % interval excludes 1
+//    inverse-variance mean (error: the larger of the propagated one and the logs' scatter/√n);
+//    the file carries it only when its 95 % interval excludes 1
 //    ("the data show one"), otherwise kt_ratio = 1 (Mindlin as is) and the range is kept.
 //  - roughness: when a diagnosis lists asperity_layer among effects_found, the mean
 //    plastic_offset_m (and crush/soft-start force when given) of the normal results.

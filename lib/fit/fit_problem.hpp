@@ -52,6 +52,7 @@ struct FitOptions {
   // (1 + ρ)/(1 − ρ), ρ > 0 the lag-1 autocorrelation of the weighted residuals in sample
   // order (the AR(1) effective-sample-size correction, N_eff = N (1 − ρ)/(1 + ρ)).
   bool autocorrelation_correction = true;
+  bool compute_covariance = true;  // off for intermediate passes (re-weighting)
 };
 
 // Two-sided 95 % Student-t quantile for `dof` degrees of freedom.
@@ -108,7 +109,7 @@ class FitProblem {
     }
 
     ceres::Solver::Options solver_options;
-    solver_options.linear_solver_type = ceres::DENSE_QR;
+    solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;  // p is tiny, N ~ 10³
     solver_options.max_num_iterations = options.max_iterations;
     solver_options.function_tolerance = 1e-12;
     solver_options.gradient_tolerance = 1e-14;
@@ -170,7 +171,7 @@ class FitProblem {
 
     Eigen::MatrixXd cov = Eigen::MatrixXd::Constant(p, p, std::nan(""));
     bool have_cov = false;
-    if (dof > 0 && p > 0) {
+    if (dof > 0 && p > 0 && options.compute_covariance) {
       ceres::Covariance::Options cov_options;
       cov_options.algorithm_type = ceres::DENSE_SVD;
       cov_options.null_space_rank = 0;
@@ -187,6 +188,10 @@ class FitProblem {
           }
         have_cov = cov.allFinite();
       }
+    }
+    if (!options.compute_covariance) {
+      summary.usable = summary.converged;
+      return summary;
     }
     if (have_cov) {
       fill_uncertainty(summary, free_index, cov, specs_, dof);

@@ -166,7 +166,9 @@ NormalFitResult fit_normal_test(const ApparatusLog& log, const NormalFitSettings
     for (int i = 0; i < 4; ++i) p[i] = specs[i].initial;
     set_weights(samples, model, p, noise);
     FitProblem<HertzPlasticOffsetModel> problem(model, specs, samples);
-    summary = problem.solve(settings.options);
+    FitOptions pass_options = settings.options;
+    pass_options.compute_covariance = pass == 1;
+    summary = problem.solve(pass_options);
     for (int i = 0; i < 4; ++i) specs[i].initial = summary.parameters[i].value;
   }
   // No plastic offset in these data: δ0 sits at 0 and F_y means nothing; hold both.

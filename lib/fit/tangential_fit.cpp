@@ -114,7 +114,9 @@ FitSummary fit_legs(const std::vector<ShearLeg>& legs, double N, double N_stderr
       for (std::size_t i = 0; i < samples.size(); ++i) samples[i].sigma = sigma[region[i]];
     }
     FitProblem<MindlinLegModel> problem(model, specs, samples);
-    summary = problem.solve(settings.options, &cov, &free_index);
+    FitOptions pass_options = settings.options;
+    pass_options.compute_covariance = pass == 2;
+    summary = problem.solve(pass_options, &cov, &free_index);
     for (int k = 0; k < 3; ++k) specs[k].initial = summary.parameters[k].value;
   }
   // Goodness against the a-priori noise (not the re-estimated region σ's, which make χ² ≈ N−p

@@ -7,7 +7,7 @@
 #include "dem_core/prepare/loose_gas.hpp"
 #include "dem_core/system.hpp"
 
-namespace graincal::dem::testing {
+namespace graincal::dem::gmax_testing {
 
 inline System gmax_test_sample(std::size_t n = 300, double p_Pa = 1.0e5, std::uint64_t seed = 5) {
   const auto d = sample_diameters(default_grading(), n, seed);
@@ -25,4 +25,4 @@ inline System gmax_test_sample(std::size_t n = 300, double p_Pa = 1.0e5, std::ui
   return sys;
 }
 
-}  // namespace graincal::dem::testing
+}  // namespace graincal::dem::gmax_testing

@@ -43,7 +43,7 @@ System fcc_crystal(int cells, double R, double overlap) {
 
 class LinearResponseRandom : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() { sys_ = new System(testing::gmax_test_sample()); }
+  static void SetUpTestSuite() { sys_ = new System(gmax_testing::gmax_test_sample()); }
   static void TearDownTestSuite() { delete sys_; }
   static System* sys_;
 };
@@ -83,14 +83,13 @@ TEST_F(LinearResponseRandom, AffineIsotropicAverageIsWaltonAtTheContacts) {
   const WaltonModuli w = walton_moduli(net);
   LinearResponseSettings s;
   s.geometric_terms = false;
+  s.engine_tangential_terms = false;  // Walton's contacts: k_n and k_t springs only
   s.active_set = false;
   const LinearResponseResult r = linear_response(net, s);
   EXPECT_NEAR(r.affine.G_isotropic_Pa, w.G_no_slip_Pa, 1e-9 * w.G_no_slip_Pa);
   EXPECT_NEAR(r.affine.K_isotropic_Pa, w.K_Pa, 1e-9 * w.K_Pa);
   s.frictionless = true;
   const LinearResponseResult f = linear_response(net, s);
-  const WaltonModuli wf = walton_moduli(net, false);
-  (void)wf;
   // the frictionless run removes particles with < 4 contacts, Walton here those with < 3:
   // compare on the frictionless run's own network through the identity G = 3K/5
   EXPECT_NEAR(f.affine.G_isotropic_Pa, 0.6 * f.affine.K_isotropic_Pa, 1e-9 * f.affine.K_isotropic_Pa);
@@ -108,7 +107,9 @@ TEST_F(LinearResponseRandom, RelaxedFarBelowWaltonAndSlidingSoftens) {
   EXPECT_LT(r.stick.G_triaxial_Pa, r.affine.G_triaxial_Pa);
   EXPECT_LT(r.stick.K_isotropic_Pa, r.affine.K_isotropic_Pa * 1.0001);
   ASSERT_TRUE(r.has_active);
-  if (r.active.valid) EXPECT_LE(r.active.G_triaxial_Pa, r.stick.G_triaxial_Pa * (1 + 1e-9));
+  if (r.active.valid) {
+    EXPECT_LE(r.active.G_triaxial_Pa, r.stick.G_triaxial_Pa * (1 + 1e-9));
+  }
   EXPECT_LE(r.sliding_contacts, r.near_limit_contacts);
   // the pre-stress term softens (repulsive forces): a small effect, p′/G ~ 1e-3
   LinearResponseSettings ng;

@@ -16,7 +16,7 @@
 using namespace graincal::dem;
 
 TEST(StrainProbe, StickProbeMatchesLinearResponseWithin3Percent) {
-  System sys = testing::gmax_test_sample();
+  System sys = gmax_testing::gmax_test_sample();
   const graincal::formats::DemState st = to_state(sys);
   StrainProbeSettings ps;
   ps.stick = true;

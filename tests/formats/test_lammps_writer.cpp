@@ -68,8 +68,16 @@ TEST(LammpsWriterFiles, DataDumpAndDeckLayout) {
   EXPECT_NE(data.find("2 atoms\n1 atom types\n"), std::string::npos);
   EXPECT_NE(data.find("0 0.01 xlo xhi"), std::string::npos);
   EXPECT_EQ(data.find("xy xz yz"), std::string::npos);
-  EXPECT_NE(data.find("Atoms # sphere\n\n1 1 0.002 2650 0.001 0.002 0.003\n"), std::string::npos) << data;
-  EXPECT_NE(data.find("\n2 1 0.0012 2650 0.001"), std::string::npos) << data;  // 11 mm → 1 mm
+  {
+    std::istringstream in(data.substr(data.find("Atoms # sphere") + 15));
+    long id, type;
+    double dia, rho, x, y, z;
+    in >> id >> type >> dia >> rho >> x >> y >> z;
+    EXPECT_EQ(id, 1); EXPECT_EQ(type, 1);
+    EXPECT_DOUBLE_EQ(dia, 2e-3); EXPECT_DOUBLE_EQ(rho, 2650); EXPECT_DOUBLE_EQ(x, 1e-3); EXPECT_DOUBLE_EQ(z, 3e-3);
+    in >> id >> type >> dia >> rho >> x >> y >> z;  // 11 mm → 1 mm, −1 mm → 9 mm (wrapped)
+    EXPECT_EQ(id, 2); EXPECT_NEAR(x, 1e-3, 1e-15); EXPECT_NEAR(y, 9e-3, 1e-15); EXPECT_DOUBLE_EQ(dia, 1.2e-3);
+  }
   EXPECT_NE(data.find("Velocities\n\n1 0.10000000000000001 0 0 0 0 1\n"), std::string::npos) << data;
 
   std::ostringstream dump;
@@ -77,16 +85,24 @@ TEST(LammpsWriterFiles, DataDumpAndDeckLayout) {
   write_lammps_dump_frame(dump, {7, &s.position_m, &s.radius_m, &s.velocity_m_s, &f, s.cell_m});
   const std::string d = dump.str();
   EXPECT_EQ(d.rfind("ITEM: TIMESTEP\n7\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp pp\n", 0), 0u) << d;
-  EXPECT_NE(d.find("ITEM: ATOMS id radius x y z vx vy vz fx fy fz\n1 0.001 0.001 0.002 0.003 0.10000000000000001 0 0 1 2 3\n"),
-            std::string::npos) << d;
+  {
+    std::istringstream in(d.substr(d.find("fx fy fz\n") + 9));
+    double v[11];
+    for (double& x : v) in >> x;
+    const double want[11] = {1, 1e-3, 1e-3, 2e-3, 3e-3, 0.1, 0, 0, 1, 2, 3};
+    for (int c = 0; c < 11; ++c) EXPECT_NEAR(v[c], want[c], 1e-15) << c;
+  }
 
   LammpsDeck deck;
   deck.E_Pa = 5e10; deck.poisson = 0.12; deck.mu = 0.23; deck.restitution = 0.5;
   deck.dt_s = 1e-7; deck.steps = 100; deck.skin_m = 2e-4;
   write_lammps_input((dir / "in.x").string(), deck);
   const std::string in = slurp((dir / "in.x").string());
-  EXPECT_NE(in.find("pair_coeff      * * hertz/material 50000000000 0.5 0.12 tangential mindlin NULL 1.0 0.23 damping tsuji\n"),
-            std::string::npos) << in;
+  const auto pc = in.find("pair_coeff      * * hertz/material 50000000000 0.5 0.12 ");
+  ASSERT_NE(pc, std::string::npos) << in;
+  const std::string line = in.substr(pc, in.find('\n', pc) - pc);
+  EXPECT_NE(line.find(" tangential mindlin NULL 1.0 0.23000000000000001 damping tsuji"), std::string::npos) << line;
+  EXPECT_NE(in.find("pair_style      granular\n"), std::string::npos);
   EXPECT_NE(in.find("timestep        9.9999999999999995e-08\n"), std::string::npos) << in;
   deck.dt_s = 0;
   EXPECT_THROW(write_lammps_input((dir / "in.y").string(), deck), std::invalid_argument);

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <set>
 
 #include "lib/laws/hertz.hpp"
@@ -18,14 +19,25 @@ TEST(LawsRegistry, EveryRowBuildsAValidatedLawOfItsKind) {
   for (const auto& entry : law_registry()) {
     EXPECT_TRUE(names.insert(entry.name).second) << "duplicate " << entry.name;
   }
+  // Rows whose parameters we know are built and checked; any other row (added by another
+  // unit) must at least reject an empty parameter set with a message naming its law.
+  const std::map<std::string, ParameterValues> known = {
+      {"hertz", {{"E_Pa", 62e9}}},
+      {"hertz_plastic_offset", {{"E_Pa", 62e9}, {"plastic_offset_m", 0.0}}},
+      {"mindlin_deresiewicz", {{"mu", 0.21}, {"delta_slip_m", 3.7e-6}}},
+  };
   for (const auto& entry : law_registry()) {
-    std::unique_ptr<ContactLaw> law;
-    if (std::string(entry.name) == "mindlin_deresiewicz")
-      law = entry.factory({{"mu", 0.21}, {"delta_slip_m", 3.7e-6}}, ctx);
-    else if (std::string(entry.name) == "hertz")
-      law = entry.factory({{"E_Pa", 62e9}}, ctx);
-    else
-      law = entry.factory({{"E_Pa", 62e9}, {"plastic_offset_m", 0.0}}, ctx);
+    const auto it = known.find(entry.name);
+    if (it == known.end()) {
+      try {
+        entry.factory({}, ctx);
+        ADD_FAILURE() << entry.name << " accepted no parameters";
+      } catch (const std::invalid_argument& e) {
+        EXPECT_NE(std::string(e.what()).find(entry.name), std::string::npos) << e.what();
+      }
+      continue;
+    }
+    const auto law = entry.factory(it->second, ctx);
     EXPECT_STREQ(law->name(), entry.name);
     EXPECT_EQ(law->kind(), entry.kind);
     for (const auto& d : law->parameters()) {
@@ -34,6 +46,7 @@ TEST(LawsRegistry, EveryRowBuildsAValidatedLawOfItsKind) {
       EXPECT_FALSE(d.meaning.empty()) << d.name;
     }
   }
+  for (const auto& [name, values] : known) EXPECT_NO_THROW(find_law(name)) << name;
 }
 
 TEST(LawsRegistry, LawsEvaluateTheirKernels) {

@@ -28,7 +28,8 @@ json parameter(double value, double se, const char* unit) {
 // Fit results as `graincal fit` writes them, values from the bench's truth (stderr given).
 std::vector<RangeInput> bench_fits(double kt_rel_se = 0.02) {
   std::vector<RangeInput> out;
-  for (const auto& [name, t] : truth().items()) {
+  const json all = truth();
+  for (const auto& [name, t] : all.items()) {
     json d;
     d["test"] = t["test"];
     d["log"] = {{"file", name}, {"sha256", "sha-" + name}, {"radius1_m", t["radius1_m"]}, {"radius2_m", t["radius2_m"]},
@@ -64,7 +65,8 @@ TEST(ParameterRanges, SummaryMatchesHandValues) {
 }
 
 TEST(ParameterRanges, StiffnessRatioRecoversTheBenchSetting) {
-  for (const auto& [name, t] : truth().items()) {
+  const json all = truth();
+  for (const auto& [name, t] : all.items()) {
     if (t["test"] != "tangential") continue;
     StiffnessRatio s;
     const double r = mindlin_stiffness_ratio(t["kt0_N_per_m"], t["normal_force_N"], t["radius1_m"], t["radius2_m"],

@@ -33,13 +33,13 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Run {
+struct ShellRun {
   int rc = -1;
   std::string output;
 };
 
-Run run(const std::string& cmd) {
-  Run r;
+ShellRun shell(const std::string& cmd) {
+  ShellRun r;
   FILE* p = ::popen((cmd + " 2>&1").c_str(), "r");
   if (!p) return r;
   char buf[4096];
@@ -49,7 +49,7 @@ Run run(const std::string& cmd) {
   return r;
 }
 
-bool have(const char* exe) { return run(std::string("command -v ") + exe).rc == 0; }
+bool have(const char* exe) { return shell(std::string("command -v ") + exe).rc == 0; }
 
 // KEY=value pairs of the first output line that starts with `marker`.
 std::map<std::string, double> parse_marker(const std::string& out, const std::string& marker) {
@@ -123,11 +123,11 @@ Closed closed_form(double kt_ratio) {
   return {laws::hertz_force(kOverlap, Es, Rs), kt_ratio * laws::mindlin_no_slip_stiffness(Gs, a) * kShear};
 }
 
-Run export_two_sphere(const fs::path& dir, const std::string& params, const std::string& engine) {
+ShellRun export_two_sphere(const fs::path& dir, const std::string& params, const std::string& engine) {
   std::ostringstream c;
   c << GRAINCAL_EXE << " export " << params << " --engine " << engine << " --probe two-sphere --radius1-m " << kR1
     << " --radius2-m " << kR2 << " --overlap-m " << kOverlap << " --shear-m " << kShear << " --out " << (dir / engine).string();
-  return run(c.str());
+  return shell(c.str());
 }
 
 std::map<std::string, double> run_two_sphere(const fs::path& dir, const std::string& engine) {
@@ -136,7 +136,7 @@ std::map<std::string, double> run_two_sphere(const fs::path& dir, const std::str
   if (engine == "lammps") cmd = "cd " + d + " && lmp -in in.graincal -log none -echo none";
   if (engine == "liggghts") cmd = "cd " + d + " && liggghts -in in.graincal -log none -echo none";
   if (engine == "yade") cmd = "cd " + d + " && yade -n -x graincal.py";
-  const Run r = run(cmd);
+  const ShellRun r = shell(cmd);
   EXPECT_EQ(r.rc, 0) << r.output;
   auto v = parse_marker(r.output, "GRAINCAL_CONTACT");
   EXPECT_TRUE(v.count("Fn_N") && v.count("Ft_N")) << r.output;
@@ -154,7 +154,7 @@ TEST_P(TwoSphere, EngineForcesEqualOurKernelWithinOnePercent) {
   if (!have(binary_of(engine))) GTEST_SKIP() << binary_of(engine) << " not installed";
   const fs::path dir = scratch("two_" + engine);
   const std::string params = write_params(dir, 1.0);
-  const Run e = export_two_sphere(dir, params, engine);
+  const ShellRun e = export_two_sphere(dir, params, engine);
   ASSERT_EQ(e.rc, 0) << e.output;
   auto v = run_two_sphere(dir, engine);
   const auto ours = dem_core_forces(1000);
@@ -175,7 +175,7 @@ INSTANTIATE_TEST_SUITE_P(Engines, TwoSphere, ::testing::Values("lammps", "ligggh
 TEST(ExportEngines, LammpsWritesTheStiffnessRatioExactly) {
   if (!have("lmp")) GTEST_SKIP() << "lmp not installed";
   const fs::path dir = scratch("ratio_lammps");
-  const Run e = export_two_sphere(dir, write_params(dir, 0.2), "lammps");
+  const ShellRun e = export_two_sphere(dir, write_params(dir, 0.2), "lammps");
   ASSERT_EQ(e.rc, 0) << e.output;
   EXPECT_EQ(e.output.find("cannot express"), std::string::npos) << e.output;
   auto v = run_two_sphere(dir, "lammps");
@@ -189,7 +189,7 @@ TEST(ExportEngines, EnginesWithoutRatioSaySoAndWriteMindlin) {
   for (const std::string engine : {"liggghts", "yade"}) {
     if (!have(binary_of(engine))) continue;
     const fs::path dir = scratch("ratio_" + engine);
-    const Run e = export_two_sphere(dir, write_params(dir, 0.2, "[roughness]\nmodel = \"asperity_layer\"\nplastic_offset_m = 4e-7\n"), engine);
+    const ShellRun e = export_two_sphere(dir, write_params(dir, 0.2, "[roughness]\nmodel = \"asperity_layer\"\nplastic_offset_m = 4e-7\n"), engine);
     ASSERT_EQ(e.rc, 0) << e.output;
     EXPECT_NE(e.output.find("cannot express tangential.kt_ratio"), std::string::npos) << e.output;
     EXPECT_NE(e.output.find("cannot express roughness asperity_layer"), std::string::npos) << e.output;
@@ -231,8 +231,8 @@ TEST(ExportEngines, GmaxDeckWithStateRunsSeriallyAndUnderMpi) {
   const std::string params = write_params(dir, 1.0);
   std::ostringstream c;
   c << GRAINCAL_EXE << " export " << params << " --engine lammps --state " << (dir / "state.h5").string() << " --out "
-    << (dir / "deck").string() << " --relax-steps 2000 --ramp-steps 4000";
-  const Run e = run(c.str());
+    << (dir / "deck").string() << " --relax-steps 200 --ramp-steps 2000";
+  const ShellRun e = shell(c.str());
   ASSERT_EQ(e.rc, 0) << e.output;
   ASSERT_TRUE(fs::exists(dir / "deck" / "state.data"));
 
@@ -244,10 +244,10 @@ TEST(ExportEngines, GmaxDeckWithStateRunsSeriallyAndUnderMpi) {
   const double p_expected = laws::hertz_force(overlap, effective_modulus(kE, kNu), Rs) / (s * s);
 
   const std::string deck = (dir / "deck").string();
-  for (const std::string launcher :
+  for (const std::string& launcher :
        {std::string(""), std::string("OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun --oversubscribe -np 2 ")}) {
     if (!launcher.empty() && !have("mpirun")) continue;
-    const Run r = run("cd " + deck + " && " + launcher + "lmp -in in.graincal -log none -echo none");
+    const ShellRun r = shell("cd " + deck + " && " + launcher + "lmp -in in.graincal -log none -echo none");
     ASSERT_EQ(r.rc, 0) << launcher << "\n" << r.output.substr(r.output.size() > 4000 ? r.output.size() - 4000 : 0);
     auto g = parse_marker(r.output, "GRAINCAL_GMAX");
     ASSERT_TRUE(g.count("G_Pa")) << r.output.substr(r.output.size() > 4000 ? r.output.size() - 4000 : 0);

@@ -135,7 +135,9 @@ Point measure(const formats::DemState& st, const GmaxOptions& o, const std::stri
                 pr.steps, pr.seconds, pr.max_shear_strain, pr.G_load_Pa / 1e6, pr.G_unload_Pa / 1e6,
                 pr.valid ? "" : pr.note.c_str());
     if (!o.out.empty() && !pr.eps_q.empty()) {
-      plot::Panel pan{"eps_q", "q - q0 (Pa)", {}};
+      plot::Panel pan;
+      pan.xlabel = "eps_q";
+      pan.ylabel = "q - q0 (Pa)";
       for (int r = 0; r < 2; ++r) {
         plot::Series s{r == 0 ? "load" : "unload", {}, {}, "points pt 7 ps 0.3"};
         for (std::size_t i = 0; i < pr.eps_q.size(); ++i)
@@ -242,7 +244,9 @@ int run_gmax(const GmaxOptions& o) {
                 o.reference_pressure_Pa / 1e3, h.A_Pa / 1e6, h.A_low_Pa / 1e6, h.A_high_Pa / 1e6, h.n, h.n_low,
                 h.n_high, 100 * h.confidence, h.has_intervals ? "" : " — 2 points, no interval");
     if (!o.out.empty()) {
-      plot::Panel pan{"log10(p' / p_a), p_a = 100 kPa", "G_max (Pa)", {}};
+      plot::Panel pan;
+      pan.xlabel = "log10(p'/p_a), p_a = " + std::to_string(long(o.reference_pressure_Pa / 1e3)) + " kPa";
+      pan.ylabel = "G_max (Pa)";
       pan.logscale_y = true;
       plot::Series pts{"G_max", {}, G, "points pt 7 ps 1.2"};
       for (double p : P) pts.x.push_back(std::log10(p / o.reference_pressure_Pa));

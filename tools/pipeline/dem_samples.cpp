@@ -41,8 +41,6 @@ SampleAtPressure freeze(const dem::System& sys, double target, const dem::Compre
   const std::size_t n = p.size();
   s.network.cell_h = sys.cell().h;
   s.network.radius_m.assign(n, 0.0);
-  std::unordered_map<std::uint32_t, std::size_t> row;  // stable id → storage row
-  for (std::size_t i = 0; i < n; ++i) row[p.id[i]] = i;
   std::vector<Eigen::Vector3d> x(n);
   for (std::size_t i = 0; i < n; ++i) {
     s.network.radius_m[p.id[i]] = p.radius[i];
@@ -69,7 +67,6 @@ SampleAtPressure freeze(const dem::System& sys, double target, const dem::Compre
     const double xi = std::sqrt(c.xi_x * c.xi_x + c.xi_y * c.xi_y + c.xi_z * c.xi_z);
     s.tangential_force_N.push_back(std::min(laws::mindlin_no_slip_stiffness(G_star, a_c) * xi, m.friction * nc.force_N));
   }
-  (void)row;
   return s;
 }
 

@@ -187,7 +187,8 @@ json results_json(const PipelineResults& r) {
     loop["rough_with_measured_roughness"] = comparison_json(r.rough_measured);
     loop["rough_calibrated"] = comparison_json(*r.rough);
     loop["calibration"] = calibration_json(r.calibration);
-    loop["dem_evaluations"] = r.gmax_evaluations;
+    loop["dem_evaluations"] = r.calibration.evaluations;  // G_max of every sample, per evaluation
+    loop["gmax_evaluations_total"] = r.gmax_evaluations;  // + the smooth E-only calibration
     loop["final_error"] = r.calibration.final_error;
   } else {
     loop["unavailable_because"] = r.loop_unavailable_reason;

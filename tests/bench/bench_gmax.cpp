@@ -1,0 +1,96 @@
+// bench_gmax — time to one G_max on the same state: the linear response (one sparse LDLᵀ
+// factorisation, six strains; plus the Coulomb active set unless --stick) against our
+// own strain probe (load + unload ramps and the no-strain control, steps per ramp as given).
+// Goal: the linear response ≥ 10× faster than the probe.
+//
+//   bench_gmax STATE.h5 [--repeat R] [--probe-steps S] [--stick] [--threads T]
+//   bench_gmax --generate N [...]      a sample of N spheres prepared here to 100 kPa
+//                                      (E 50 GPa, ν 0.12, μ 0.23, default grading)
+// Prints one JSON object: n, the medians of R runs (s) of each method, their G (Pa), ratio.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "data_formats/state/dem_state.hpp"
+#include "dem_core/gmax/linear_response.hpp"
+#include "dem_core/gmax/strain_probe.hpp"
+#include "dem_core/prepare/grading.hpp"
+#include "dem_core/prepare/isotropic_compression.hpp"
+#include "dem_core/prepare/loose_gas.hpp"
+#include "dem_core/prepare/system_state.hpp"
+
+using namespace graincal;
+
+namespace {
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string state_path;
+  std::size_t generate = 0;
+  int repeat = 3, threads = 1;
+  long probe_steps = 10000;
+  bool stick = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&] { if (i + 1 >= argc) { std::fprintf(stderr, "%s needs a value\n", a.c_str()); std::exit(2); } return std::string(argv[++i]); };
+    if (a == "--repeat") repeat = std::stoi(next());
+    else if (a == "--probe-steps") probe_steps = std::stol(next());
+    else if (a == "--threads") threads = std::stoi(next());
+    else if (a == "--generate") generate = std::stoul(next());
+    else if (a == "--stick") stick = true;
+    else if (a[0] != '-') state_path = a;
+    else { std::fprintf(stderr, "unknown option %s\n", a.c_str()); return 2; }
+  }
+  formats::DemState st;
+  if (!state_path.empty()) {
+    st = formats::read_dem_state(state_path);
+  } else if (generate > 0) {
+    const auto d = dem::sample_diameters(dem::default_grading(), generate, 1);
+    dem::LooseGas g = dem::make_loose_gas(d, 0.3, 1);
+    dem::EngineSettings e;
+    e.threads = threads;
+    dem::System sys(g.cell, std::move(g.particles), {dem::Material{}}, e);
+    dem::CompressionSettings cs;
+    cs.inertial_number = 9e-4;
+    const auto r = dem::compress_isotropic(sys, cs);
+    if (!r.converged) std::fprintf(stderr, "bench_gmax: sample not converged (%s), timing anyway\n", r.failure.c_str());
+    st = dem::to_state(sys);
+  } else {
+    std::fprintf(stderr, "usage: bench_gmax STATE.h5 | --generate N [--repeat R] [--probe-steps S] [--stick]\n");
+    return 2;
+  }
+  std::vector<double> t_lin, t_probe;
+  double G_lin = 0, G_probe = 0;
+  for (int r = 0; r < repeat; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    dem::System sys = dem::system_from_state(st, threads);
+    dem::LinearResponseSettings ls;
+    ls.active_set = !stick;
+    const auto lr = dem::linear_response(sys, ls);
+    t_lin.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    G_lin = lr.stick.G_triaxial_Pa;
+  }
+  for (int r = 0; r < repeat; ++r) {
+    dem::StrainProbeSettings ps;
+    ps.stick = stick;
+    ps.steps_per_ramp = probe_steps;
+    ps.threads = threads;
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto pr = dem::strain_probe(st, ps);
+    t_probe.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    G_probe = stick ? pr.G_Pa : pr.G_unload_Pa;
+  }
+  const double ml = median(t_lin), mp = median(t_probe);
+  std::printf("{\"n\": %zu, \"stick\": %s, \"repeat\": %d, \"probe_steps_per_ramp\": %ld, "
+              "\"linear_seconds\": %.4g, \"probe_seconds\": %.4g, \"speedup\": %.3g, "
+              "\"G_linear_Pa\": %.6g, \"G_probe_Pa\": %.6g}\n",
+              st.particles(), stick ? "true" : "false", repeat, probe_steps, ml, mp, mp / ml, G_lin, G_probe);
+  return 0;
+}

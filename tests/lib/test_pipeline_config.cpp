@@ -1,0 +1,62 @@
+// CONFIG.toml of `graincal pipeline`: the bundled example reads; bad input names
+// file:line:column and the key.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "data_formats/pipeline_config/pipeline_config.hpp"
+
+using namespace graincal::formats;
+
+namespace {
+const std::filesystem::path kExample = std::filesystem::path(GRAINCAL_SOURCE_DIR) / "examples/pipeline/config.toml";
+
+std::string error_of(const std::string& text) {
+  try {
+    parse_pipeline_config(text, kExample);  // relative paths resolve beside the example
+  } catch (const PipelineConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+const std::string kLogs = "[logs]\ndirs = [\"logs/normal\"]\n";
+const std::string kTarget = "[target]\nkind = \"hardin\"\nA = 6908\nB = 2.17\nn = 0.5\n";
+const std::string kDem = "[dem]\npressures_kPa = [100, 200]\n";
+}  // namespace
+
+TEST(PipelineConfig, TheBundledExampleReads) {
+  const auto c = read_pipeline_config(kExample);
+  EXPECT_GE(c.log_files.size(), 5u);
+  EXPECT_EQ(c.target.kind, "hardin");
+  EXPECT_DOUBLE_EQ(c.target.A, 6908.0);
+  EXPECT_EQ(c.dem.particles_full, 13000u);
+  EXPECT_LT(c.dem.particles, 13000u);
+  EXPECT_EQ(c.dem.pressures_kPa.size(), 4u);
+}
+
+TEST(PipelineConfig, DefaultsAndPoints) {
+  const auto c = parse_pipeline_config(
+      kLogs + "[target]\nkind = \"points\"\np_kPa = [50, 100]\nG_MPa = [60, 85]\n" + kDem, kExample);
+  EXPECT_EQ(c.dem.particles, 1000u);
+  EXPECT_EQ(c.dem.seed, 1u);
+  EXPECT_EQ(c.uncertainty_mode, "per_sample");
+  EXPECT_EQ(c.target.G_MPa.size(), 2u);
+}
+
+TEST(PipelineConfig, ErrorsNameLineColumnAndKey) {
+  EXPECT_NE(error_of(kLogs + kTarget + "[dem]\npressures_kPa = [200, 100]\n").find(":7:"), std::string::npos);
+  EXPECT_NE(error_of(kLogs + kTarget + "[dem]\npressures_kPa = [200, 100]\n").find("dem.pressures_kPa: values must increase"),
+            std::string::npos);
+  EXPECT_NE(error_of(kLogs + kTarget + kDem + "particle = 3\n").find("dem.particle: unknown key"), std::string::npos);
+  EXPECT_NE(error_of(kLogs + "[target]\nkind = \"hardin\"\nA = 6908\nB = 2.17\n" + kDem).find("target.n: missing"),
+            std::string::npos);
+  EXPECT_NE(error_of(kLogs + kTarget).find("dem: missing table [dem]"), std::string::npos);
+  EXPECT_NE(error_of("[logs]\ndirs = [\"nowhere\"]\n" + kTarget + kDem).find("logs.dirs: no such folder"),
+            std::string::npos);
+  EXPECT_NE(error_of(kLogs + kTarget + "[dem]\npressures_kPa = [100, 200]\nparticles = \"many\"\n")
+                .find("dem.particles: expected an integer"),
+            std::string::npos);
+  EXPECT_NE(error_of(kLogs + kTarget + kDem + "[uncertainty]\nmode = \"sometimes\"\n").find("uncertainty.mode"),
+            std::string::npos);
+}
