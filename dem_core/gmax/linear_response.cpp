@@ -42,6 +42,7 @@ struct Problem {
   int nd = 6;               // dof per particle
   long dofs = 0;
   Eigen::Matrix3d sigma0 = Eigen::Matrix3d::Zero();  // of the kept contacts
+  bool prestress = true;    // the f ⊗ Δl and −σ tr E terms of Δσ (with geometric_terms)
   // global dof of particle slot k, component d (translation of slot 0 pinned: −1)
   long dof(long k, int d) const { return (k == 0 && d < 3) ? -1 : k * nd + d - 3; }
 };
@@ -120,13 +121,14 @@ Eigen::Matrix3d stress_increment(const Problem& pb, const std::vector<ContactOpe
     const Eigen::Vector3d El = E * c.l;
     const Eigen::Vector3d D = op.B * ql + El, Dc = op.Bc * ql + El;
     const Eigen::Vector3d df = -(op.Kc * D + op.Gm * Dc);
-    ds += df * c.l.transpose() + (c.fn * c.n + c.ft) * Dc.transpose();
+    ds += df * c.l.transpose();
+    if (pb.prestress) ds += (c.fn * c.n + c.ft) * Dc.transpose();
     if (df_out) (*df_out)[m] = df;
     if (D_out) (*D_out)[m] = D;
     if (Dc_out) (*Dc_out)[m] = Dc;
   }
   ds /= pb.net->volume_m3;
-  ds -= pb.sigma0 * E.trace();
+  if (pb.prestress) ds -= pb.sigma0 * E.trace();
   return ds;
 }
 
@@ -254,7 +256,10 @@ LinearResponseResult linear_response(const ContactNetwork& net, const LinearResp
   Problem pb;
   pb.net = &net;
   pb.nd = s.frictionless ? 3 : 6;
-  const std::vector<bool> keep = stable_particles(net, s.frictionless ? 4 : 3);
+  pb.prestress = s.geometric_terms;
+  // rattlers: < 3 contacts (see contact_network.hpp). Frictionless spheres need 4 to be
+  // stable; those with 3 are kept so that a hypostatic network shows up as a mechanism.
+  const std::vector<bool> keep = stable_particles(net, 3);
   pb.slot.assign(net.particles, -1);
   long k = 0;
   for (std::size_t i = 0; i < net.particles; ++i)
@@ -298,8 +303,14 @@ LinearResponseResult linear_response(const ContactNetwork& net, const LinearResp
     return res;
   }
   res.stick = moduli_from_tensor(stick.C, s.axial);
-  if (stick.zero_modes > 0)
+  if (stick.zero_modes > 0) {
     res.stick.note = std::to_string(stick.zero_modes) + " zero modes regularised (local floppy modes)";
+    if (!(res.stick.G_triaxial_Pa > s.mechanism_ratio * res.affine.G_triaxial_Pa)) {
+      res.stick.valid = false;
+      res.stick.note = "mechanism: " + std::to_string(stick.zero_modes) +
+                       " zero modes and G ≈ 0 (the contact network does not resist shear)";
+    }
+  }
 
   if (s.active_set && !s.frictionless) {
     res.has_active = true;

@@ -36,7 +36,8 @@ using Voigt6 = Eigen::Matrix<double, 6, 6>;  // order xx yy zz yz xz xy, enginee
 
 struct LinearResponseSettings {
   bool frictionless = false;       // normal springs only (3 dof, rotations dropped)
-  bool geometric_terms = true;     // include −(f_n/|l|) P
+  bool geometric_terms = true;     // the pre-stress terms: G_c in K, f ⊗ Δl − σ tr E in Δσ
+                                   // (false: a bare spring network, Walton's setting)
   bool engine_tangential_terms = true;  // Δk_t ξ and f_t turning with the plane (as the engine)
   bool active_set = true;          // also the sliding (Coulomb) response
   double near_limit_tolerance = 1e-3;  // |f_t| ≥ (1 − tol) μ f_n: at the limit

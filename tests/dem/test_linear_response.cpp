@@ -90,11 +90,24 @@ TEST_F(LinearResponseRandom, AffineIsotropicAverageIsWaltonAtTheContacts) {
   EXPECT_NEAR(r.affine.K_isotropic_Pa, w.K_Pa, 1e-9 * w.K_Pa);
   s.frictionless = true;
   const LinearResponseResult f = linear_response(net, s);
-  // the frictionless run removes particles with < 4 contacts, Walton here those with < 3:
-  // compare on the frictionless run's own network through the identity G = 3K/5
+  ASSERT_TRUE(f.affine.valid) << f.affine.note;
+  EXPECT_NEAR(f.affine.G_isotropic_Pa, w.G_frictionless_Pa, 1e-9 * w.G_frictionless_Pa);
   EXPECT_NEAR(f.affine.G_isotropic_Pa, 0.6 * f.affine.K_isotropic_Pa, 1e-9 * f.affine.K_isotropic_Pa);
   // the triaxial-path affine modulus sees the real fabric: near Walton's isotropic value
-  EXPECT_NEAR(f.affine.G_triaxial_Pa / (0.6 * f.affine.K_isotropic_Pa), 1.0, 0.15);
+  EXPECT_NEAR(f.affine.G_triaxial_Pa / w.G_frictionless_Pa, 1.0, 0.15);
+  std::printf("  affine frictionless G (triaxial path) / Walton frictionless = %.4f\n",
+              f.affine.G_triaxial_Pa / w.G_frictionless_Pa);
+}
+
+TEST_F(LinearResponseRandom, FrictionlessNetworkOfAFrictionalPackingIsAMechanism) {
+  // Z ≈ 5 < 6 (the isostatic count of frictionless spheres): without tangential springs
+  // the network has floppy modes and no shear stiffness: detected, no number given.
+  LinearResponseSettings s;
+  s.frictionless = true;
+  const LinearResponseResult f = linear_response(*sys_, s);
+  EXPECT_GT(f.zero_modes_stick, 0u);
+  EXPECT_FALSE(f.stick.valid);
+  EXPECT_NE(f.stick.note.find("mechanism"), std::string::npos) << f.stick.note;
 }
 
 TEST_F(LinearResponseRandom, RelaxedFarBelowWaltonAndSlidingSoftens) {

@@ -375,6 +375,21 @@ int run_pipeline(const PipelineOptions& o) {
   smooth.kt_ratio = params.tangential.kt_ratio;
   R.smooth = pipeline::compare_with_target(target, p_meas, e_meas, gmax_all(smooth));
   R.smooth_parameters = smooth;
+  // cross-check with the engine's own linear response (Mindlin as the engine has it: kt_ratio 1)
+  for (const auto& s : R.samples) {
+    pipeline::StiffnessParameters eng = smooth;
+    eng.E_Pa = s.E_engine_Pa;
+    eng.kt_ratio = 1.0;
+    const double G_net = pipeline::network_shear_modulus(s.network, pipeline::make_stiffness_law(eng)).G_Pa;
+    json c = {{"p_Pa", s.p_target_Pa}, {"G_network_Pa", G_net}};
+    if (s.report.contains("G_dem_linear_response_Pa")) {
+      c["G_dem_linear_response_Pa"] = s.report["G_dem_linear_response_Pa"];
+      c["ratio"] = G_net / s.report["G_dem_linear_response_Pa"].get<double>();
+    } else {
+      c["note"] = s.report.value("G_dem_linear_response_note", std::string("not computed"));
+    }
+    R.cross_check.push_back(c);
+  }
   clock.done("gmax", "smooth Hertz-Mindlin: n " + std::to_string(R.smooth.n_sim).substr(0, 5) + " (target " +
                          std::to_string(R.smooth.n_target).substr(0, 5) + "), RMS ln G error " +
                          std::to_string(R.smooth.rms_log_error).substr(0, 6));

@@ -6,6 +6,7 @@
 
 #include "data_formats/state/dem_state.hpp"
 #include "data_formats/state/grading_table.hpp"
+#include "dem_core/gmax/linear_response.hpp"
 #include "dem_core/prepare/grading.hpp"
 #include "dem_core/prepare/isotropic_compression.hpp"
 #include "dem_core/prepare/loose_gas.hpp"
@@ -66,6 +67,19 @@ SampleAtPressure freeze(const dem::System& sys, double target, const dem::Compre
     const double a_c = laws::hertz_contact_radius(delta, nc.R_star_m);
     const double xi = std::sqrt(c.xi_x * c.xi_x + c.xi_y * c.xi_y + c.xi_z * c.xi_z);
     s.tangential_force_N.push_back(std::min(laws::mindlin_no_slip_stiffness(G_star, a_c) * xi, m.friction * nc.force_N));
+  }
+  // Second method for the smooth case: the engine's own linear response (dem_core/gmax,
+  // with geometric and history terms) — the mean of its three shear moduli C44..C66.
+  try {
+    dem::LinearResponseSettings ls;
+    ls.active_set = false;
+    const auto lr = dem::linear_response(sys, ls);
+    if (lr.stick.valid)
+      s.report["G_dem_linear_response_Pa"] = (lr.stick.C(3, 3) + lr.stick.C(4, 4) + lr.stick.C(5, 5)) / 3.0;
+    else
+      s.report["G_dem_linear_response_note"] = lr.stick.note;
+  } catch (const std::exception& e) {
+    s.report["G_dem_linear_response_note"] = std::string("dem_core/gmax linear_response failed: ") + e.what();
   }
   return s;
 }

@@ -153,6 +153,7 @@ json results_json(const PipelineResults& r) {
               {"gmax_method",
                "linear response of the frozen contact network (affine strain + relaxation of translations and "
                "rotations), contact stiffness from the law at each contact's force"}};
+  j["dem"]["gmax_cross_check"] = r.cross_check;
   json target = {{"kind", r.target.kind == pipeline::GmaxTarget::Kind::hardin ? "hardin" : "points"},
                  {"name", r.target.name}};
   if (r.target.kind == pipeline::GmaxTarget::Kind::hardin)

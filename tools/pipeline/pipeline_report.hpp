@@ -55,6 +55,7 @@ struct PipelineResults {
   int band_draws = 0;
   formats::ModulusDistribution band_E_distribution;
   std::vector<double> band_low_Pa, band_high_Pa, band_median_Pa;
+  nlohmann::json cross_check = nlohmann::json::array();  // network G vs dem_core/gmax linear response
 };
 
 nlohmann::json results_json(const PipelineResults& r);
