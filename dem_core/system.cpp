@@ -280,46 +280,100 @@ bool System::Impl::needs_rebuild() const {
   return 2.0 * std::sqrt(max_disp2) + affine_growth > skin;
 }
 
+namespace {
+
+// The velocity-Verlet half kick of particles [lo, hi), with the drift fused in when Drift
+// (kick of step n+½ and drift use the same velocities, so one pass does both). Every
+// particle is independent, so the loop vectorises; the operations and their order per
+// particle are those of the separate kick and drift loops (same bits).
+//   Damped: PFC local damping F −= α|F| sign(v) per component; Sllod: du/dt = F/m − L u
+//   (the streaming part is carried by the cell); Affine: x ← (I + L dt) x + u dt.
+template <bool Damped, bool Sllod, bool Drift, bool Affine>
+double kick_rows(System::Impl& s, std::size_t lo, std::size_t hi) {
+  Particles& p = s.p;
+  const double h = 0.5 * s.dt, dt = s.dt, alpha = s.settings.local_damping;
+  const Eigen::Matrix3d& L = s.cell.velocity_gradient;
+  const double L00 = L(0, 0), L01 = L(0, 1), L02 = L(0, 2), L10 = L(1, 0), L11 = L(1, 1),
+               L12 = L(1, 2), L20 = L(2, 0), L21 = L(2, 1), L22 = L(2, 2);
+  const Eigen::Matrix3d F = Eigen::Matrix3d::Identity() + L * dt;
+  const double F00 = F(0, 0), F01 = F(0, 1), F02 = F(0, 2), F10 = F(1, 0), F11 = F(1, 1),
+               F12 = F(1, 2), F20 = F(2, 0), F21 = F(2, 1), F22 = F(2, 2);
+  double* __restrict vx = p.vx.data(); double* __restrict vy = p.vy.data();
+  double* __restrict vz = p.vz.data(); double* __restrict wx = p.wx.data();
+  double* __restrict wy = p.wy.data(); double* __restrict wz = p.wz.data();
+  double* __restrict x = p.x.data(); double* __restrict y = p.y.data();
+  double* __restrict z = p.z.data();
+  double* __restrict dsx = s.dsx.data(); double* __restrict dsy = s.dsy.data();
+  double* __restrict dsz = s.dsz.data();
+  const double* __restrict im = s.inv_mass.data();
+  const double* __restrict ii = s.inv_inertia.data();
+  const double* __restrict fxa = p.fx.data(); const double* __restrict fya = p.fy.data();
+  const double* __restrict fza = p.fz.data(); const double* __restrict txa = p.tx.data();
+  const double* __restrict tya = p.ty.data(); const double* __restrict tza = p.tz.data();
+  auto sgn = [](double v) { return v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0); };
+  double m2 = 0;
+  for (std::size_t i = lo; i < hi; ++i) {
+    double f0 = fxa[i], f1 = fya[i], f2 = fza[i], t0 = txa[i], t1 = tya[i], t2 = tza[i];
+    const double a0 = vx[i], a1 = vy[i], a2 = vz[i];
+    if constexpr (Damped) {
+      f0 -= alpha * std::abs(f0) * sgn(a0); f1 -= alpha * std::abs(f1) * sgn(a1);
+      f2 -= alpha * std::abs(f2) * sgn(a2); t0 -= alpha * std::abs(t0) * sgn(wx[i]);
+      t1 -= alpha * std::abs(t1) * sgn(wy[i]); t2 -= alpha * std::abs(t2) * sgn(wz[i]);
+    }
+    double u0 = a0 + h * f0 * im[i], u1 = a1 + h * f1 * im[i], u2 = a2 + h * f2 * im[i];
+    if constexpr (Sllod) {
+      u0 -= h * (L00 * a0 + L01 * a1 + L02 * a2);
+      u1 -= h * (L10 * a0 + L11 * a1 + L12 * a2);
+      u2 -= h * (L20 * a0 + L21 * a1 + L22 * a2);
+    }
+    vx[i] = u0; vy[i] = u1; vz[i] = u2;
+    wx[i] = wx[i] + h * t0 * ii[i]; wy[i] = wy[i] + h * t1 * ii[i]; wz[i] = wz[i] + h * t2 * ii[i];
+    if constexpr (Drift) {
+      const double ux = u0 * dt, uy = u1 * dt, uz = u2 * dt;
+      if constexpr (Affine) {
+        const double x0 = x[i], y0 = y[i], z0 = z[i];
+        x[i] = F00 * x0 + F01 * y0 + F02 * z0 + ux;
+        y[i] = F10 * x0 + F11 * y0 + F12 * z0 + uy;
+        z[i] = F20 * x0 + F21 * y0 + F22 * z0 + uz;
+      } else {
+        x[i] += ux; y[i] += uy; z[i] += uz;
+      }
+      const double sx = dsx[i] + ux, sy = dsy[i] + uy, sz = dsz[i] + uz;
+      dsx[i] = sx; dsy[i] = sy; dsz[i] = sz;
+      const double d2 = sx * sx + sy * sy + sz * sz;
+      m2 = d2 > m2 ? d2 : m2;  // exact whatever the order: vectorises as a max
+    }
+  }
+  return m2;
+}
+
+template <bool Drift>
+double kick_dispatch(System::Impl& s, std::size_t lo, std::size_t hi) {
+  const bool damped = s.settings.local_damping > 0, sllod = s.affine;
+  if (damped) return sllod ? kick_rows<true, true, Drift, true>(s, lo, hi)
+                           : kick_rows<true, false, Drift, false>(s, lo, hi);
+  return sllod ? kick_rows<false, true, Drift, true>(s, lo, hi)
+               : kick_rows<false, false, Drift, false>(s, lo, hi);
+}
+
+// Fluctuation kinetic energy of [lo, hi), summed in index order (deterministic).
+double kinetic_energy_rows(const Particles& p, std::size_t lo, std::size_t hi) {
+  double e = 0;
+  for (std::size_t i = lo; i < hi; ++i) {
+    const double u0 = p.vx[i], u1 = p.vy[i], u2 = p.vz[i], w0 = p.wx[i], w1 = p.wy[i], w2 = p.wz[i];
+    e += p.mass[i] * (u0 * u0 + u1 * u1 + u2 * u2) + p.inertia[i] * (w0 * w0 + w1 * w1 + w2 * w2);
+  }
+  return 0.5 * e;
+}
+
+}  // namespace
+
 void System::Impl::half_kick(bool measure_energy) {
   const std::size_t n = p.size();
-  const double h = 0.5 * dt;
-  const double alpha = settings.local_damping;
-  const Eigen::Matrix3d L = cell.velocity_gradient;
-  const bool sllod = affine;
   const int T = thread_count();
   auto kick = [&](std::size_t lo, std::size_t hi) {
-    double* __restrict vx = p.vx.data(); double* __restrict vy = p.vy.data();
-    double* __restrict vz = p.vz.data(); double* __restrict wx = p.wx.data();
-    double* __restrict wy = p.wy.data(); double* __restrict wz = p.wz.data();
-    const double* __restrict im = inv_mass.data();
-    const double* __restrict ii = inv_inertia.data();
-    const double* __restrict fxa = p.fx.data(); const double* __restrict fya = p.fy.data();
-    const double* __restrict fza = p.fz.data(); const double* __restrict txa = p.tx.data();
-    const double* __restrict tya = p.ty.data(); const double* __restrict tza = p.tz.data();
-    const double* __restrict ma = p.mass.data(); const double* __restrict ia = p.inertia.data();
-    auto sgn = [](double v) { return v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0); };
-    double e = 0;
-    for (std::size_t i = lo; i < hi; ++i) {
-      double f0 = fxa[i], f1 = fya[i], f2 = fza[i], t0 = txa[i], t1 = tya[i], t2 = tza[i];
-      if (alpha > 0) {  // PFC local damping: F −= α |F| sign(v), per component
-        f0 -= alpha * std::abs(f0) * sgn(vx[i]); f1 -= alpha * std::abs(f1) * sgn(vy[i]);
-        f2 -= alpha * std::abs(f2) * sgn(vz[i]); t0 -= alpha * std::abs(t0) * sgn(wx[i]);
-        t1 -= alpha * std::abs(t1) * sgn(wy[i]); t2 -= alpha * std::abs(t2) * sgn(wz[i]);
-      }
-      double u0 = vx[i] + h * f0 * im[i], u1 = vy[i] + h * f1 * im[i], u2 = vz[i] + h * f2 * im[i];
-      if (sllod) {  // du/dt = F/m − L u (SLLOD): the streaming part is carried by the cell
-        const double a0 = vx[i], a1 = vy[i], a2 = vz[i];
-        u0 -= h * (L(0, 0) * a0 + L(0, 1) * a1 + L(0, 2) * a2);
-        u1 -= h * (L(1, 0) * a0 + L(1, 1) * a1 + L(1, 2) * a2);
-        u2 -= h * (L(2, 0) * a0 + L(2, 1) * a1 + L(2, 2) * a2);
-      }
-      vx[i] = u0; vy[i] = u1; vz[i] = u2;
-      const double w0 = wx[i] + h * t0 * ii[i], w1 = wy[i] + h * t1 * ii[i], w2 = wz[i] + h * t2 * ii[i];
-      wx[i] = w0; wy[i] = w1; wz[i] = w2;
-      if (measure_energy)
-        e += ma[i] * (u0 * u0 + u1 * u1 + u2 * u2) + ia[i] * (w0 * w0 + w1 * w1 + w2 * w2);
-    }
-    return 0.5 * e;
+    kick_dispatch<false>(*this, lo, hi);
+    return measure_energy ? kinetic_energy_rows(p, lo, hi) : 0.0;
   };
   if (T == 1) {
     threads[0].partial = kick(0, n);
@@ -344,48 +398,29 @@ void System::Impl::measure_kinetic_energy() {
   measures.kinetic_energy_J = e;
 }
 
-void System::Impl::drift() {
+void System::Impl::kick_drift() {
   const std::size_t n = p.size();
-  const Eigen::Matrix3d F = Eigen::Matrix3d::Identity() + cell.velocity_gradient * dt;
-  const bool aff = affine;
   const int T = thread_count();
-  auto move = [&](int t) {
-    const std::size_t lo = n * t / T, hi = n * (t + 1) / T;
-    double m2 = 0;
-    for (std::size_t i = lo; i < hi; ++i) {
-      const double ux = p.vx[i] * dt, uy = p.vy[i] * dt, uz = p.vz[i] * dt;
-      if (aff) {
-        const double x = p.x[i], y = p.y[i], z = p.z[i];
-        p.x[i] = F(0, 0) * x + F(0, 1) * y + F(0, 2) * z + ux;
-        p.y[i] = F(1, 0) * x + F(1, 1) * y + F(1, 2) * z + uy;
-        p.z[i] = F(2, 0) * x + F(2, 1) * y + F(2, 2) * z + uz;
-      } else {
-        p.x[i] += ux;
-        p.y[i] += uy;
-        p.z[i] += uz;
-      }
-      dsx[i] += ux;
-      dsy[i] += uy;
-      dsz[i] += uz;
-      m2 = std::max(m2, dsx[i] * dsx[i] + dsy[i] * dsy[i] + dsz[i] * dsz[i]);
-    }
-    threads[t].partial = m2;
-  };
   if (T == 1) {
-    move(0);
+    threads[0].partial = kick_dispatch<true>(*this, 0, n);
   } else {
 #pragma omp parallel num_threads(T)
-    move(omp_get_thread_num());
+    {
+      const int t = omp_get_thread_num();
+      threads[t].partial = kick_dispatch<true>(*this, n * t / T, n * (t + 1) / T);
+    }
   }
   double m2 = 0;
   for (const auto& b : threads) m2 = std::max(m2, b.partial);
   max_disp2 = m2;
-  if (aff) cell.h = F * cell.h;
+  if (affine) {
+    const Eigen::Matrix3d F = Eigen::Matrix3d::Identity() + cell.velocity_gradient * dt;
+    cell.h = F * cell.h;
+  }
 }
 
 void System::Impl::step() {
-  half_kick(false);
-  drift();
+  kick_drift();
   if (needs_rebuild()) rebuild();
   compute_forces();
   half_kick(true);
@@ -470,6 +505,102 @@ void System::set_contacts(const std::vector<ContactRecord>& records) {
   impl_->pending_history_set = true;
   impl_->rebuild();
   impl_->compute_forces(false);
+}
+
+System::RestartList System::restart_list() const {
+  const Impl& s = *impl_;
+  RestartList r;
+  if (!s.list_valid) throw std::logic_error("System::restart_list: the neighbour list is not built");
+  r.begin = s.list.begin;
+  r.j = s.list.j;
+  r.image = s.list.image;
+  r.dsx = s.dsx;
+  r.dsy = s.dsy;
+  r.dsz = s.dsz;
+  r.h_at_rebuild = s.h_at_rebuild;
+  return r;
+}
+
+void System::restore(const PeriodicCell& cell, const Particles& particles,
+                     const std::vector<ContactRecord>& contacts, const RestartList& rl) {
+  Impl& s = *impl_;
+  const std::size_t n = particles.size();
+  const auto bad = [](const std::string& what) { throw std::invalid_argument("System::restore: " + what); };
+  if (rl.begin.size() != n + 1 || rl.begin.front() != 0 || rl.begin.back() != rl.j.size())
+    bad("list begin must have n+1 entries from 0 to the pair count");
+  if (rl.image.size() != rl.j.size()) bad("list image and j must have the same length");
+  if (rl.dsx.size() != n || rl.dsy.size() != n || rl.dsz.size() != n)
+    bad("displacement since the rebuild must have one entry per particle");
+  for (const auto* f : {&particles.fx, &particles.fy, &particles.fz, &particles.tx, &particles.ty, &particles.tz})
+    if (f->size() != n) bad("the forces and torques of the last step are needed (one per particle)");
+  for (std::size_t i = 0; i < n; ++i)
+    if (rl.begin[i] > rl.begin[i + 1]) bad("list begin must not decrease");
+  for (std::uint32_t j : rl.j)
+    if (j >= n) bad("list partner out of range");
+  const std::vector<double> f[6] = {particles.fx, particles.fy, particles.fz,
+                                    particles.tx, particles.ty, particles.tz};
+  s.cell = cell;
+  s.p = particles;
+  s.setup();  // validation, masses, dt, thread buffers (the list is set below)
+
+  // the list exactly as the writer had it, pair constants re-derived, history by id
+  s.list.begin = rl.begin;
+  s.list.j = rl.j;
+  s.list.image = rl.image;
+  s.list.state.assign(rl.j.size(), PairState{});
+  std::vector<HistoryKey> old;
+  old.reserve(contacts.size());
+  for (const ContactRecord& r : contacts) {
+    if (r.id_a >= n || r.id_b >= n || r.id_a == r.id_b) bad("contact ids out of range or equal");
+    const double sg = r.id_a < r.id_b ? 1.0 : -1.0;
+    old.push_back({pair_key(r.id_a, r.id_b), {sg * r.xi_x, sg * r.xi_y, sg * r.xi_z}});
+  }
+  std::sort(old.begin(), old.end());
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t q = s.list.begin[i]; q < s.list.begin[i + 1]; ++q) {
+      const std::uint32_t j = s.list.j[q];
+      PairState& st = s.list.state[q];
+      s.fill_pair_constants(i, j, st);
+      st.xi[0] = st.xi[1] = st.xi[2] = 0.0;
+      const HistoryKey probe{pair_key(s.p.id[i], s.p.id[j]), {}};
+      auto it = std::lower_bound(old.begin(), old.end(), probe);
+      if (it == old.end() || it->key != probe.key) {
+        if (s.list.image[q] & NeighbourList::kLive) bad("a live pair of the list has no contact record");
+        continue;
+      }
+      const double sg = s.p.id[i] < s.p.id[j] ? 1.0 : -1.0;
+      for (int k = 0; k < 3; ++k) st.xi[k] = sg * it->xi[k];
+    }
+  // thread partition: the same rule as Impl::rebuild (contiguous rows, equal pair counts)
+  const std::size_t T = s.threads.size(), P = s.list.size();
+  std::size_t row = 0;
+  for (std::size_t t = 0; t < T; ++t) {
+    ThreadBuffer& b = s.threads[t];
+    b.lo = row;
+    const std::size_t target = (t + 1 == T) ? P : P * (t + 1) / T;
+    while (row < n && s.list.begin[row] < target) ++row;
+    if (t + 1 == T) row = n;
+    b.hi = row;
+    b.touch_hi = b.hi;
+    for (std::size_t q = s.list.begin[b.lo]; q < s.list.begin[b.hi]; ++q)
+      b.touch_hi = std::max<std::size_t>(b.touch_hi, s.list.j[q] + 1);
+  }
+  s.dsx = rl.dsx;
+  s.dsy = rl.dsy;
+  s.dsz = rl.dsz;
+  s.max_disp2 = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    s.max_disp2 = std::max(s.max_disp2, s.dsx[i] * s.dsx[i] + s.dsy[i] * s.dsy[i] + s.dsz[i] * s.dsz[i]);
+  s.h_at_rebuild = rl.h_at_rebuild;
+  s.list_valid = true;
+  s.pending_history.clear();
+  s.pending_history_set = false;
+  // measures() from a side evaluation (no history advance); the dynamics keep the
+  // writer's forces, bit for bit
+  s.compute_forces(false);
+  std::vector<double>* dst[6] = {&s.p.fx, &s.p.fy, &s.p.fz, &s.p.tx, &s.p.ty, &s.p.tz};
+  for (int k = 0; k < 6; ++k) *dst[k] = f[k];
+  s.measure_kinetic_energy();
 }
 
 double shear_rate(const Eigen::Matrix3d& L) {

@@ -134,6 +134,26 @@ class System {
   Particles& mutable_particles();     // any edit must be followed by invalidate()
   void invalidate();
 
+  // ---- exact restart (checkpoint → restore continues bit-identically) ----
+  // Beyond particles, cell and contact history, the next step reads the forces of the last
+  // step (first half kick), the neighbour list (its pair order fixes the summation order
+  // of the forces) and the non-affine displacement since the list was built (it decides
+  // when the next rebuild, with its re-wrap and re-sort, happens). RestartList carries the
+  // last two; rows are storage rows (particles().id[row] is the stable id).
+  struct RestartList {
+    std::vector<std::uint32_t> begin, j, image;  // CSR half list; image code incl. live bit
+    std::vector<double> dsx, dsy, dsz;           // per row, m, non-affine since the rebuild
+    Eigen::Matrix3d h_at_rebuild = Eigen::Matrix3d::Identity();
+  };
+  RestartList restart_list() const;
+  // Sets everything exactly: `particles` in the storage order of the System that wrote the
+  // checkpoint, WITH fx..tz of its last step (mass/inertia recomputed when left empty), the
+  // cell (h and L), the contact history by stable id, and the list. No re-wrap, no re-sort,
+  // and the forces are not re-evaluated into the dynamics (measures() is refreshed from a
+  // side evaluation). Same thread count as the writer → the same bits afterwards.
+  void restore(const PeriodicCell& cell, const Particles& particles,
+               const std::vector<ContactRecord>& contacts, const RestartList& list);
+
   struct Impl;  // internal (dem_core/system_impl.hpp)
 
  private:

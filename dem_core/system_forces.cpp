@@ -54,6 +54,10 @@ std::size_t find_touching(System::Impl& s, ThreadBuffer& b, const Eigen::Vector3
 
 // Pass 2: the touching pairs. Commit = false evaluates the forces of the present state
 // without advancing or writing the tangential history (construction, restart).
+// Candidates come grouped by row i (pass 1 walks the rows in order), so the data of i and
+// its force and torque sums live in registers for the whole row: fx[i] already holds every
+// contribution of the earlier rows (partners j > i only), and adding the row's forces to it
+// in list order is the same sequence of additions as the plain pair loop (same bits).
 template <bool Affine, bool Commit>
 void contact_loop(System::Impl& s, ThreadBuffer& b, std::size_t count, double* __restrict fx,
                   double* __restrict fy, double* __restrict fz, double* __restrict tx,
@@ -72,52 +76,67 @@ void contact_loop(System::Impl& s, ThreadBuffer& b, std::size_t count, double* _
   PairState* __restrict st = list.state.data();
   const Candidate* __restrict cand = b.candidates.data();
   const Eigen::Matrix3d& L = s.cell.velocity_gradient;
-  double sig[9] = {};
+  const double L00 = L(0, 0), L01 = L(0, 1), L02 = L(0, 2), L10 = L(1, 0), L11 = L(1, 1),
+               L12 = L(1, 2), L20 = L(2, 0), L21 = L(2, 1), L22 = L(2, 2);
+  // Love–Weber sums in registers (an array indexed in the loop is kept in memory)
+  double s00 = 0, s01 = 0, s02 = 0, s10 = 0, s11 = 0, s12 = 0, s20 = 0, s21 = 0, s22 = 0;
   std::size_t sliding = 0;
 
-  for (std::size_t k = 0; k < count; ++k) {
-    const std::uint32_t i = cand[k].i, q = cand[k].q, j = lj[q];
-    const Eigen::Vector3d& sh = shift[img[q] & 31u];
-    const double dx = x[j] + sh[0] - x[i], dy = y[j] + sh[1] - y[i], dz = z[j] + sh[2] - z[i];
-    const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
-    const double inv_d = 1.0 / d;
-    const double n[3] = {dx * inv_d, dy * inv_d, dz * inv_d};
-    const double delta = r[i] + r[j] - d;
-    const double arm_i = r[i] - 0.5 * delta, arm_j = r[j] - 0.5 * delta;
-    // velocity of j's contact point relative to i's: u_j − u_i + L dr − (a_i ω_i + a_j ω_j) × n
-    double vr[3] = {vx[j] - vx[i], vy[j] - vy[i], vz[j] - vz[i]};
-    if constexpr (Affine) {
-      vr[0] += L(0, 0) * dx + L(0, 1) * dy + L(0, 2) * dz;
-      vr[1] += L(1, 0) * dx + L(1, 1) * dy + L(1, 2) * dz;
-      vr[2] += L(2, 0) * dx + L(2, 1) * dy + L(2, 2) * dz;
-    }
-    const double ox = arm_i * wx[i] + arm_j * wx[j], oy = arm_i * wy[i] + arm_j * wy[j],
-                 oz = arm_i * wz[i] + arm_j * wz[j];
-    vr[0] -= oy * n[2] - oz * n[1];
-    vr[1] -= oz * n[0] - ox * n[2];
-    vr[2] -= ox * n[1] - oy * n[0];
+  std::size_t k = 0;
+  while (k < count) {
+    const std::uint32_t i = cand[k].i;
+    const double xi = x[i], yi = y[i], zi = z[i], ri = r[i];
+    const double vxi = vx[i], vyi = vy[i], vzi = vz[i], wxi = wx[i], wyi = wy[i], wzi = wz[i];
+    double fxi = fx[i], fyi = fy[i], fzi = fz[i], txi = tx[i], tyi = ty[i], tzi = tz[i];
+    do {
+      const std::uint32_t q = cand[k].q, j = lj[q];
+      const Eigen::Vector3d& sh = shift[img[q] & 31u];
+      const double dx = x[j] + sh[0] - xi, dy = y[j] + sh[1] - yi, dz = z[j] + sh[2] - zi;
+      const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
+      const double inv_d = 1.0 / d;
+      const double n[3] = {dx * inv_d, dy * inv_d, dz * inv_d};
+      const double rj = r[j];
+      const double delta = ri + rj - d;
+      const double arm_i = ri - 0.5 * delta, arm_j = rj - 0.5 * delta;
+      // velocity of j's contact point relative to i's: u_j − u_i + L dr − (a_i ω_i + a_j ω_j) × n
+      double vr[3] = {vx[j] - vxi, vy[j] - vyi, vz[j] - vzi};
+      if constexpr (Affine) {
+        vr[0] += L00 * dx + L01 * dy + L02 * dz;
+        vr[1] += L10 * dx + L11 * dy + L12 * dz;
+        vr[2] += L20 * dx + L21 * dy + L22 * dz;
+      }
+      const double ox = arm_i * wxi + arm_j * wx[j], oy = arm_i * wyi + arm_j * wy[j],
+                   oz = arm_i * wzi + arm_j * wz[j];
+      vr[0] -= oy * n[2] - oz * n[1];
+      vr[1] -= oz * n[0] - ox * n[2];
+      vr[2] -= ox * n[1] - oy * n[0];
 
-    ContactResult c;
-    if constexpr (Commit) {
-      c = hertz_mindlin_contact(n, delta, vr, st[q], model);
-      img[q] |= NeighbourList::kLive;
-    } else {
-      PairState copy = st[q];
-      c = hertz_mindlin_contact(n, delta, vr, copy, model);
-    }
-    sliding += c.sliding;
-    fx[i] += c.f[0]; fy[i] += c.f[1]; fz[i] += c.f[2];
-    fx[j] -= c.f[0]; fy[j] -= c.f[1]; fz[j] -= c.f[2];
-    // torques of the tangential part about each centre: a_i n × F_t and a_j n × F_t
-    const double cx = n[1] * c.ft[2] - n[2] * c.ft[1], cy = n[2] * c.ft[0] - n[0] * c.ft[2],
-                 cz = n[0] * c.ft[1] - n[1] * c.ft[0];
-    tx[i] += arm_i * cx; ty[i] += arm_i * cy; tz[i] += arm_i * cz;
-    tx[j] += arm_j * cx; ty[j] += arm_j * cy; tz[j] += arm_j * cz;
-    // Love–Weber: force of i on j (= −f_i) ⊗ branch vector x_j − x_i
-    const double l[3] = {dx, dy, dz};
-    for (int a = 0; a < 3; ++a)
-      for (int bb = 0; bb < 3; ++bb) sig[3 * a + bb] -= c.f[a] * l[bb];
+      ContactResult c;
+      if constexpr (Commit) {
+        c = hertz_mindlin_contact(n, delta, vr, st[q], model);
+        img[q] |= NeighbourList::kLive;
+      } else {
+        PairState copy = st[q];
+        c = hertz_mindlin_contact(n, delta, vr, copy, model);
+      }
+      sliding += c.sliding;
+      fxi += c.f[0]; fyi += c.f[1]; fzi += c.f[2];
+      fx[j] -= c.f[0]; fy[j] -= c.f[1]; fz[j] -= c.f[2];
+      // torques of the tangential part about each centre: a_i n × F_t and a_j n × F_t
+      const double cx = n[1] * c.ft[2] - n[2] * c.ft[1], cy = n[2] * c.ft[0] - n[0] * c.ft[2],
+                   cz = n[0] * c.ft[1] - n[1] * c.ft[0];
+      txi += arm_i * cx; tyi += arm_i * cy; tzi += arm_i * cz;
+      tx[j] += arm_j * cx; ty[j] += arm_j * cy; tz[j] += arm_j * cz;
+      // Love–Weber: force of i on j (= −f_i) ⊗ branch vector x_j − x_i
+      s00 -= c.f[0] * dx; s01 -= c.f[0] * dy; s02 -= c.f[0] * dz;
+      s10 -= c.f[1] * dx; s11 -= c.f[1] * dy; s12 -= c.f[1] * dz;
+      s20 -= c.f[2] * dx; s21 -= c.f[2] * dy; s22 -= c.f[2] * dz;
+      ++k;
+    } while (k < count && cand[k].i == i);
+    fx[i] = fxi; fy[i] = fyi; fz[i] = fzi;
+    tx[i] = txi; ty[i] = tyi; tz[i] = tzi;
   }
+  const double sig[9] = {s00, s01, s02, s10, s11, s12, s20, s21, s22};
   std::copy(sig, sig + 9, b.stress);
   b.contacts = count;
   b.sliding = sliding;

@@ -55,7 +55,7 @@ struct System::Impl {
   bool needs_rebuild() const;
   void compute_forces(bool commit = true);  // false: no history advance (re-evaluation)
   void half_kick(bool measure_energy);
-  void drift();
+  void kick_drift();                 // half kick + drift in one pass (same bits)
   void measure_kinetic_energy();
   void step();
   void permute(const std::vector<std::uint32_t>& order);

@@ -41,6 +41,31 @@ formats::DemState to_state(const System& sys, std::uint64_t base_step, double ba
     }
   std::vector<double>& order = s.extra_arrays["storage_order_id"];
   for (std::size_t k = 0; k < n; ++k) order.push_back(static_cast<double>(p.id[k]));
+  // Exact restart: the forces of the last step (id order, like the positions) and the
+  // neighbour list (storage rows; ids and image codes are < 2^53, so doubles hold them).
+  std::vector<double>& force = s.extra_arrays["force_N"];
+  std::vector<double>& torque = s.extra_arrays["torque_N_m"];
+  std::vector<double>& disp = s.extra_arrays["list_displacement_m"];
+  force.resize(3 * n);
+  torque.resize(3 * n);
+  disp.resize(3 * n);
+  const System::RestartList rl = sys.restart_list();
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t i = p.id[k];
+    const double f[3] = {p.fx[k], p.fy[k], p.fz[k]}, t[3] = {p.tx[k], p.ty[k], p.tz[k]},
+                 d[3] = {rl.dsx[k], rl.dsy[k], rl.dsz[k]};
+    for (int c = 0; c < 3; ++c) {
+      force[3 * i + c] = f[c];
+      torque[3 * i + c] = t[c];
+      disp[3 * i + c] = d[c];
+    }
+  }
+  s.extra_arrays["list_begin"].assign(rl.begin.begin(), rl.begin.end());
+  s.extra_arrays["list_j"].assign(rl.j.begin(), rl.j.end());
+  s.extra_arrays["list_image"].assign(rl.image.begin(), rl.image.end());
+  std::vector<double>& hr = s.extra_arrays["list_h_at_rebuild_m"];
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) hr.push_back(rl.h_at_rebuild(r, c));
   for (const ContactRecord& c : sys.contacts()) {
     s.contact_i.push_back(c.id_a);
     s.contact_j.push_back(c.id_b);
@@ -67,7 +92,7 @@ formats::DemState to_state(const System& sys, std::uint64_t base_step, double ba
 }
 
 formats::DemState checkpoint_state(System& sys, std::uint64_t base_step, double base_time_s) {
-  sys.invalidate();
+  // to_state carries everything System::restore needs; the running System is not touched.
   return to_state(sys, base_step, base_time_s);
 }
 
@@ -129,13 +154,44 @@ System system_from_state(const formats::DemState& s, int threads) {
   e.local_damping = need(s, "local_damping");
   e.density_scale = need(s, "density_scale");
   e.threads = threads > 0 ? threads : static_cast<int>(need(s, "threads"));
-  System sys(cell, std::move(p), std::move(mats), e);
   std::vector<ContactRecord> records(s.contacts());
   for (std::size_t c = 0; c < records.size(); ++c)
     records[c] = ContactRecord{static_cast<std::uint32_t>(s.contact_i[c]),
                                static_cast<std::uint32_t>(s.contact_j[c]), s.contact_tangential_m[3 * c],
                                s.contact_tangential_m[3 * c + 1], s.contact_tangential_m[3 * c + 2]};
-  sys.set_contacts(records);
+  const auto array = [&](const char* key) -> const std::vector<double>* {
+    auto it = s.extra_arrays.find(key);
+    return it == s.extra_arrays.end() ? nullptr : &it->second;
+  };
+  const std::vector<double>*force = array("force_N"), *torque = array("torque_N_m"),
+                           *disp = array("list_displacement_m"), *begin = array("list_begin"),
+                           *lj = array("list_j"), *image = array("list_image"),
+                           *hr = array("list_h_at_rebuild_m");
+  const bool exact = force && torque && disp && begin && lj && image && hr &&
+                     s.extra_arrays.count("storage_order_id");
+  if (!exact) {  // an older state (or one written elsewhere): rebuild from the positions
+    System sys(cell, std::move(p), std::move(mats), e);
+    sys.set_contacts(records);
+    return sys;
+  }
+  if (force->size() != 3 * n || torque->size() != 3 * n || disp->size() != 3 * n || hr->size() != 9)
+    throw std::runtime_error("DEM state: force_N, torque_N_m, list_displacement_m (3N) or list_h_at_rebuild_m (9) has the wrong length");
+  System::RestartList rl;
+  rl.begin.assign(begin->begin(), begin->end());
+  rl.j.assign(lj->begin(), lj->end());
+  rl.image.assign(image->begin(), image->end());
+  rl.dsx.resize(n); rl.dsy.resize(n); rl.dsz.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t i = order[k];
+    p.fx[k] = (*force)[3 * i]; p.fy[k] = (*force)[3 * i + 1]; p.fz[k] = (*force)[3 * i + 2];
+    p.tx[k] = (*torque)[3 * i]; p.ty[k] = (*torque)[3 * i + 1]; p.tz[k] = (*torque)[3 * i + 2];
+    rl.dsx[k] = (*disp)[3 * i]; rl.dsy[k] = (*disp)[3 * i + 1]; rl.dsz[k] = (*disp)[3 * i + 2];
+  }
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) rl.h_at_rebuild(r, c) = (*hr)[3 * r + c];
+  // a System to hold the settings, then the exact state (no re-wrap, no force re-evaluation)
+  System sys(cell, p, mats, e);
+  sys.restore(cell, p, records, rl);
   return sys;
 }
 

@@ -15,14 +15,17 @@ namespace graincal::dem {
 // counts from zero; the file keeps counting).
 formats::DemState to_state(const System& system, std::uint64_t base_step = 0,
                            double base_time_s = 0.0);
-// A checkpoint that a restart continues bit-identically: forces a neighbour rebuild in the
-// running System first (the engine re-sorts particles and re-derives the pair list at a
-// rebuild), so that the running System and one restored from the file are in the same
-// state — same particle storage order (kept in extra_arrays["storage_order_id"]), same
-// list, same forces. The running System then continues exactly as a restored one would.
+// A checkpoint that a restart continues bit-identically (same thread count): to_state
+// stores, beyond positions/velocities/history, the forces and torques of the last step,
+// the storage order, and the neighbour list with the displacement since its build
+// (extra_arrays force_N, torque_N_m, storage_order_id, list_begin, list_j, list_image,
+// list_displacement_m, list_h_at_rebuild_m). The running System is NOT perturbed: a run
+// that writes checkpoints gives the same bits as one that does not.
 formats::DemState checkpoint_state(System& system, std::uint64_t base_step = 0,
                                    double base_time_s = 0.0);
-// threads: 0 keeps the thread count stored in the state's settings.
+// threads: 0 keeps the thread count stored in the state's settings. A state with the
+// exact-restart arrays is restored through System::restore; an older one is rebuilt from
+// its positions (continues to round-off, not bit for bit).
 System system_from_state(const formats::DemState& state, int threads = 0);
 
 }  // namespace graincal::dem

@@ -1,5 +1,7 @@
 #include "lib/fit/fit_problem.hpp"
 
+#include <Eigen/SVD>
+
 namespace graincal::fit {
 
 void fill_uncertainty(FitSummary& summary, const std::vector<int>& free_index, const Eigen::MatrixXd& covariance,
@@ -50,6 +52,27 @@ void add_derived_parameter(FitSummary& summary, const std::string& name, const s
     summary.correlation_names.push_back(name);
   }
   summary.parameters.push_back(fp);
+}
+
+}  // namespace graincal::fit
+
+namespace graincal::fit {
+
+bool covariance_from_jacobian(const Eigen::MatrixXd& jacobian, double min_reciprocal_condition_number,
+                              Eigen::MatrixXd* covariance) {
+  if (jacobian.cols() == 0 || jacobian.rows() < jacobian.cols() || !jacobian.allFinite()) return false;
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(jacobian, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  const Eigen::VectorXd& singular = svd.singularValues();  // descending
+  const double largest = singular(0);
+  if (!(largest > 0)) return false;
+  const double min_ratio = std::sqrt(min_reciprocal_condition_number);
+  Eigen::VectorXd inverse_squared(singular.size());
+  for (Eigen::Index i = 0; i < singular.size(); ++i) {
+    if (singular(i) / largest < min_ratio) return false;  // rank deficient: not identifiable
+    inverse_squared(i) = 1.0 / (singular(i) * singular(i));
+  }
+  *covariance = svd.matrixV() * inverse_squared.asDiagonal() * svd.matrixV().transpose();
+  return true;
 }
 
 }  // namespace graincal::fit

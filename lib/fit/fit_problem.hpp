@@ -12,6 +12,14 @@
 // internally the solver works on p/scale so the problem is well conditioned.
 // Residual of a sample: (y − model(p, s)) / σ_s. A diagnosis "effect" wraps a base model
 // in another Model with more parameters and reuses FitProblem unchanged.
+//
+// Speed: without a robust loss all N residuals are ONE Ceres residual block (autodiff with
+// a dynamic residual count), so Ceres' per-block bookkeeping (one block, one evaluation
+// call, one allocation per sample) is paid once; the covariance then comes straight from
+// the Jacobian at the solution, C = V diag(1/s_i²) Vᵀ from the SVD J = U S Vᵀ, which is
+// what ceres::Covariance (DENSE_SVD) computes for such a problem (tests/lib/
+// test_fit_covariance.cpp checks both agree). A robust loss acts per sample, so with one
+// the samples stay one block each and ceres::Covariance is used.
 #include <ceres/ceres.h>
 #include <gsl/gsl_cdf.h>
 
@@ -53,7 +61,19 @@ struct FitOptions {
   // order (the AR(1) effective-sample-size correction, N_eff = N (1 − ρ)/(1 + ρ)).
   bool autocorrelation_correction = true;
   bool compute_covariance = true;  // off for intermediate passes (re-weighting)
+  // How the covariance is computed: from the final Jacobian's SVD (default, fast), or by
+  // ceres::Covariance (DENSE_SVD) — the second method the tests compare against; always
+  // ceres::Covariance under a robust loss.
+  enum class CovarianceMethod { jacobian_svd, ceres_covariance };
+  CovarianceMethod covariance_method = CovarianceMethod::jacobian_svd;
 };
+
+// Covariance of z from the Jacobian J (rows = residuals, columns = free parameters) as
+// ceres::Covariance DENSE_SVD with null_space_rank 0 does it: (JᵀJ)⁻¹ = V S⁻² Vᵀ, refused
+// (false) when a singular value ratio s_i/s_max falls below √min_reciprocal_condition.
+// Defined in fit_problem.cpp.
+bool covariance_from_jacobian(const Eigen::MatrixXd& jacobian, double min_reciprocal_condition_number,
+                              Eigen::MatrixXd* covariance);
 
 // Two-sided 95 % Student-t quantile for `dof` degrees of freedom.
 inline double t_quantile_975(double dof) { return dof > 0 ? gsl_cdf_tdist_Pinv(0.975, dof) : std::nan(""); }
@@ -92,12 +112,21 @@ class FitProblem {
     ceres::Problem::Options problem_options;
     problem_options.loss_function_ownership = ceres::TAKE_OWNERSHIP;
     ceres::Problem problem(problem_options);
-    for (const Sample& s : samples_) {
-      ceres::LossFunction* loss = nullptr;
-      if (options.loss == RobustLoss::huber) loss = new ceres::HuberLoss(options.loss_scale);
-      if (options.loss == RobustLoss::cauchy) loss = new ceres::CauchyLoss(options.loss_scale);
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Residual, 1, kP>(new Residual(this, s)), loss,
-                               z.data());
+    const bool batched = options.loss == RobustLoss::none && !samples_.empty();
+    // Owned by the problem; kept to evaluate the final Jacobian for the covariance.
+    ceres::CostFunction* batch_cost = nullptr;
+    if (batched) {
+      batch_cost = new ceres::AutoDiffCostFunction<BatchResidual, ceres::DYNAMIC, kP>(
+          new BatchResidual(this), static_cast<int>(samples_.size()));
+      problem.AddResidualBlock(batch_cost, nullptr, z.data());
+    } else {
+      for (const Sample& s : samples_) {
+        ceres::LossFunction* loss = nullptr;
+        if (options.loss == RobustLoss::huber) loss = new ceres::HuberLoss(options.loss_scale);
+        if (options.loss == RobustLoss::cauchy) loss = new ceres::CauchyLoss(options.loss_scale);
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Residual, 1, kP>(new Residual(this, s)), loss,
+                                 z.data());
+      }
     }
     std::vector<int> fixed, free_index;
     for (int i = 0; i < kP; ++i) (specs_[i].fixed ? fixed : free_index).push_back(i);
@@ -171,11 +200,35 @@ class FitProblem {
 
     Eigen::MatrixXd cov = Eigen::MatrixXd::Constant(p, p, std::nan(""));
     bool have_cov = false;
-    if (dof > 0 && p > 0 && options.compute_covariance) {
+    constexpr double kMinReciprocalCondition = 1e-14;
+    const bool from_jacobian =
+        batched && options.covariance_method == FitOptions::CovarianceMethod::jacobian_svd;
+    if (dof > 0 && p > 0 && options.compute_covariance && from_jacobian) {
+      // ∂r/∂z at the solution, N × kP row-major, then its free columns.
+      const int rows = static_cast<int>(n);
+      std::vector<double> residual_values(n), jacobian_values(n * kP);
+      const double* parameter_blocks[] = {z.data()};
+      double* jacobian_blocks[] = {jacobian_values.data()};
+      Eigen::MatrixXd c;
+      if (batch_cost->Evaluate(parameter_blocks, residual_values.data(), jacobian_blocks)) {
+        using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+        const Eigen::Map<const RowMajorMatrix> J(jacobian_values.data(), rows, kP);
+        Eigen::MatrixXd J_free(rows, static_cast<Eigen::Index>(p));
+        for (std::size_t a = 0; a < p; ++a) J_free.col(static_cast<Eigen::Index>(a)) = J.col(free_index[a]);
+        if (covariance_from_jacobian(J_free, kMinReciprocalCondition, &c)) {
+          for (std::size_t a = 0; a < p; ++a)
+            for (std::size_t b = 0; b < p; ++b) {
+              const int ia = free_index[a], ib = free_index[b];
+              cov(a, b) = c(a, b) * specs_[ia].scale * specs_[ib].scale * g.residual_scale * g.variance_inflation;
+            }
+          have_cov = cov.allFinite();
+        }
+      }
+    } else if (dof > 0 && p > 0 && options.compute_covariance) {
       ceres::Covariance::Options cov_options;
       cov_options.algorithm_type = ceres::DENSE_SVD;
       cov_options.null_space_rank = 0;
-      cov_options.min_reciprocal_condition_number = 1e-14;
+      cov_options.min_reciprocal_condition_number = kMinReciprocalCondition;
       ceres::Covariance covariance(cov_options);
       std::vector<std::pair<const double*, const double*>> blocks = {{z.data(), z.data()}};
       if (covariance.Compute(blocks, &problem)) {
@@ -214,6 +267,23 @@ class FitProblem {
   }
 
  private:
+  // All samples' residuals in one evaluation (Jets of kP derivatives through the model).
+  struct BatchResidual {
+    explicit BatchResidual(const FitProblem* owner) : owner(owner) {}
+    template <class T>
+    bool operator()(const T* z, T* r) const {
+      T p[kP];
+      for (int i = 0; i < kP; ++i) p[i] = z[i] * owner->specs_[i].scale;
+      const std::vector<Sample>& samples = owner->samples_;
+      for (std::size_t k = 0; k < samples.size(); ++k) {
+        const Sample& s = samples[k];
+        r[k] = (T(s.y) - owner->model_(p, s)) / s.sigma;
+      }
+      return true;
+    }
+    const FitProblem* owner;
+  };
+
   struct Residual {
     Residual(const FitProblem* owner, const Sample& s) : owner(owner), sample(s) {}
     template <class T>

@@ -49,3 +49,19 @@ TEST(StrainProbe, RejectsLargeStrainAndShortRamps) {
   s.steps_per_ramp = 20;
   EXPECT_THROW(strain_probe(st, s), std::invalid_argument);
 }
+
+TEST(StrainProbe, FrictionalUnloadIsTheStickingResponse) {
+  // With the real μ, first loading may slide the contacts at the Coulomb limit; on the
+  // reversal they all stick again, so the unload slope is the all-sticking linear response.
+  System sys = gmax_testing::gmax_test_sample();
+  const graincal::formats::DemState st = to_state(sys);
+  const StrainProbeResult pr = strain_probe(st, StrainProbeSettings{});
+  ASSERT_TRUE(pr.valid) << pr.note;
+  const LinearResponseResult lr = linear_response(sys);
+  ASSERT_TRUE(lr.stick.valid) << lr.stick.note;
+  std::printf("  frictional probe: load %.5g  unload %.5g Pa (max %zu sliding); linear stick %.5g, active set %.5g Pa (%zu sliding)\n",
+              pr.G_load_Pa, pr.G_unload_Pa, pr.max_sliding_contacts, lr.stick.G_triaxial_Pa,
+              lr.active.G_triaxial_Pa, lr.sliding_contacts);
+  EXPECT_NEAR(pr.G_unload_Pa / lr.stick.G_triaxial_Pa, 1.0, 0.03);
+  EXPECT_LE(pr.G_load_Pa, pr.G_unload_Pa * 1.01);
+}

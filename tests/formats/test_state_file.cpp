@@ -131,26 +131,36 @@ TEST(StateFile, ErrorsNameFileAndWhat) {
   }
 }
 
-// KNOWN GAP (see report): the engine re-wraps positions x ← h(h⁻¹x) when a System is
-// constructed, which is not bitwise idempotent, so a restored System starts a few ulp away.
-// Disabled until the engine offers a restore path without the re-wrap; the test below
-// checks what holds now (agreement to 1e-9 relative after N more steps).
-TEST(StateFile, DISABLED_CheckpointRestartContinuesBitIdentically) {
+// 2N steps straight vs N + checkpoint (through the HDF5 file) + restart + N: the same bits.
+// The checkpoint must not perturb the writer (it is compared with a run that never wrote
+// one), and the second half must contain neighbour rebuilds (their timing and the re-wrap
+// are what a naive restore gets wrong).
+TEST(StateFile, CheckpointRestartContinuesBitIdentically) {
   using namespace graincal::dem;
   const long N = 150;
+  System straight = overlapping_lattice(7, 3);
+  straight.run(2 * N);
+
   System a = overlapping_lattice(7, 3);
   a.run(N);
   const DemState ck = checkpoint_state(a);
   ASSERT_GT(ck.contacts(), 100u);
   const std::string path = temp_path("checkpoint.h5");
   graincal::formats::write_dem_state(path, ck);
+  const long rebuilds_at_checkpoint = a.neighbour_rebuilds();
+  const double p_at_checkpoint = a.measures().mean_stress_Pa;
   a.run(N);  // the run that wrote the checkpoint goes on
+  ASSERT_GT(a.neighbour_rebuilds(), rebuilds_at_checkpoint) << "no rebuild in the second half: weak test";
 
   System b = system_from_state(graincal::formats::read_dem_state(path), 1);
+  // the restored System reports the writer's stress without having re-evaluated it into the dynamics
+  EXPECT_NEAR(b.measures().mean_stress_Pa, p_at_checkpoint, 1e-9 * std::abs(p_at_checkpoint));
   b.run(N);
-  const DemState sa = to_state(a), sb = to_state(b, ck.step, ck.time_s);
-  expect_same_state(sa, sb, false);
+  const DemState s0 = to_state(straight), sa = to_state(a), sb = to_state(b, ck.step, ck.time_s);
+  expect_same_state(s0, sa, false);  // writing a checkpoint leaves the run untouched
+  expect_same_state(sa, sb, false);  // the restart continues bit for bit
   EXPECT_EQ(sa.step, sb.step);
+  EXPECT_EQ(std::memcmp(&straight.measures().stress_Pa(0, 1), &b.measures().stress_Pa(0, 1), sizeof(double)), 0);
   // and the history is live: some springs are loaded
   double xi_max = 0;
   for (double x : sb.contact_tangential_m) xi_max = std::max(xi_max, std::abs(x));
@@ -158,12 +168,16 @@ TEST(StateFile, DISABLED_CheckpointRestartContinuesBitIdentically) {
   std::filesystem::remove(path);
 }
 
+// A state without the exact-restart arrays (older file) still restarts, to round-off.
 TEST(StateFile, CheckpointRestartAgreesToRoundOff) {
   using namespace graincal::dem;
   const long N = 150;
   System a = overlapping_lattice(7, 3);
   a.run(N);
-  const DemState ck = checkpoint_state(a);
+  DemState ck = checkpoint_state(a);
+  for (const char* k : {"force_N", "torque_N_m", "list_begin", "list_j", "list_image",
+                        "list_displacement_m", "list_h_at_rebuild_m"})
+    ASSERT_EQ(ck.extra_arrays.erase(k), 1u) << k;
   const std::string path = temp_path("checkpoint2.h5");
   graincal::formats::write_dem_state(path, ck);
   a.run(N);

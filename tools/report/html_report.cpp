@@ -70,9 +70,13 @@ std::vector<std::string> referenced_files(const std::string& html) {
   for (auto it = std::sregex_iterator(html.begin(), html.end(), ref); it != std::sregex_iterator(); ++it) {
     std::string v = (*it)[1].str();
     if (!v.empty() && v[0] == '#') continue;  // in-page anchor
-    // undo the escaping of &
-    for (std::size_t p; (p = v.find("&amp;")) != std::string::npos;) v.replace(p, 5, "&");
-    out.push_back(v);
+    // undo the escaping of & (built afresh: GCC 12 warns falsely on string::replace here)
+    std::string plain;
+    for (std::size_t k = 0; k < v.size(); ++k) {
+      plain += v[k];
+      if (v.compare(k, 5, "&amp;") == 0) k += 4;
+    }
+    out.push_back(plain);
   }
   return out;
 }
