@@ -310,8 +310,9 @@ double kick_rows(System::Impl& s, std::size_t lo, std::size_t hi) {
   const double* __restrict fxa = p.fx.data(); const double* __restrict fya = p.fy.data();
   const double* __restrict fza = p.fz.data(); const double* __restrict txa = p.tx.data();
   const double* __restrict tya = p.ty.data(); const double* __restrict tza = p.tz.data();
-  auto sgn = [](double v) { return v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0); };
-  double m2 = 0;
+  // sign(v) ∈ {−1, 0, 1} without a branch (control flow stops the vectoriser)
+  auto sgn = [](double v) { return double(v > 0) - double(v < 0); };
+#pragma omp simd
   for (std::size_t i = lo; i < hi; ++i) {
     double f0 = fxa[i], f1 = fya[i], f2 = fza[i], t0 = txa[i], t1 = tya[i], t2 = tza[i];
     const double a0 = vx[i], a1 = vy[i], a2 = vz[i];
@@ -338,13 +339,22 @@ double kick_rows(System::Impl& s, std::size_t lo, std::size_t hi) {
       } else {
         x[i] += ux; y[i] += uy; z[i] += uz;
       }
-      const double sx = dsx[i] + ux, sy = dsy[i] + uy, sz = dsz[i] + uz;
-      dsx[i] = sx; dsy[i] = sy; dsz[i] = sz;
-      const double d2 = sx * sx + sy * sy + sz * sz;
-      m2 = d2 > m2 ? d2 : m2;  // exact whatever the order: vectorises as a max
+      dsx[i] += ux; dsy[i] += uy; dsz[i] += uz;
     }
   }
-  return m2;
+  if constexpr (!Drift) return 0.0;
+  // largest non-affine displacement since the rebuild (a max: exact in any order, so two
+  // independent chains)
+  double m2a = 0, m2b = 0;
+  std::size_t i = lo;
+  for (; i + 1 < hi; i += 2) {
+    const double a = dsx[i] * dsx[i] + dsy[i] * dsy[i] + dsz[i] * dsz[i];
+    const double b = dsx[i + 1] * dsx[i + 1] + dsy[i + 1] * dsy[i + 1] + dsz[i + 1] * dsz[i + 1];
+    m2a = std::max(m2a, a);
+    m2b = std::max(m2b, b);
+  }
+  if (i < hi) m2a = std::max(m2a, dsx[i] * dsx[i] + dsy[i] * dsy[i] + dsz[i] * dsz[i]);
+  return std::max(m2a, m2b);
 }
 
 template <bool Drift>

@@ -75,12 +75,23 @@ struct Loop {
         // Rate cap from the CURRENT p′ (floor 5% of the target), so I ≤ I_target throughout.
         const double pc = std::max(avg_p(), 0.05 * s.target_pressure_Pa);
         const double cap = s.inertial_number * std::sqrt(pc / rho) / d_mean;
+        // Stiffness-scaled gain: the strain rate that would close `servo_gain` of the error
+        // in one window at the packing's affine stiffness 3K (all three directions strained
+        // alike: dσ_kk = 3K dε). A fixed gain cannot work for every E: the stiffness grows
+        // as E^{2/3} p′^{1/3}, and a gain tuned at 5 GPa overshoots at 50 GPa into a limit
+        // cycle. The affine K bounds the real (non-affine) one from above, so the loop
+        // under-corrects instead of overshooting, also with the window's measurement lag.
+        const double M = 3.0 * affine_bulk_modulus(sys);
+        const double window_s = double(s.check_every) * sys.time_step();
         double rmax = 0;
         for (int k = 0; k < 3; ++k) {
           const double err = (target - avg_sigma[k]) / s.target_pressure_Pa;
-          L(k, k) = -cap * std::clamp(err / s.servo_band, -1.0, 1.0);
+          const double banded = cap * std::clamp(err / s.servo_band, -1.0, 1.0);
+          const double stiff = M > 0 ? s.servo_gain * err * s.target_pressure_Pa / (M * window_s) : banded;
+          L(k, k) = -(std::abs(stiff) < std::abs(banded) ? stiff : banded);
           rmax = std::max(rmax, std::abs(L(k, k)));
         }
+        rep.bulk_modulus_Pa = M / 3.0;
         rep.max_inertial_number = std::max(rep.max_inertial_number, inertial_number(rmax, d_mean, rho, pc));
       }
       sys.set_velocity_gradient(L);
@@ -111,36 +122,57 @@ struct Loop {
 
 }  // namespace
 
-double near_coulomb_fraction(const System& sys, double tol) {
+namespace {
+// Each touching contact of the history with its geometry, as the engine evaluates it.
+struct ContactGeometry {
+  double delta, branch, E_star, G_star, R_star, mu, xi;
+};
+template <class F>
+void for_each_contact(const System& sys, F&& f) {
   const Particles& p = sys.particles();
   std::unordered_map<std::uint32_t, std::size_t> at;
   at.reserve(p.size());
   for (std::size_t k = 0; k < p.size(); ++k) at[p.id[k]] = k;
   const Eigen::Matrix3d h = sys.cell().h, hinv = h.inverse();
   const auto& mats = sys.materials();
-  std::size_t touching = 0, near = 0;
   for (const ContactRecord& c : sys.contacts()) {
     const std::size_t a = at.at(c.id_a), b = at.at(c.id_b);
     Eigen::Vector3d dx(p.x[b] - p.x[a], p.y[b] - p.y[a], p.z[b] - p.z[a]);
     Eigen::Vector3d sfrac = hinv * dx;
     for (int k = 0; k < 3; ++k) sfrac[k] -= std::round(sfrac[k]);
     dx = h * sfrac;
-    const double delta = p.radius[a] + p.radius[b] - dx.norm();
+    const double l = dx.norm();
+    const double delta = p.radius[a] + p.radius[b] - l;
     if (!(delta > 0)) continue;
     const Material& ma = mats[p.material[a]];
     const Material& mb = mats[p.material[b]];
-    const double E_star = effective_modulus(ma.E_Pa, ma.poisson, mb.E_Pa, mb.poisson);
-    const double G_star = effective_shear_modulus(ma.E_Pa, ma.poisson, mb.E_Pa, mb.poisson);
-    const double R_star = effective_radius(p.radius[a], p.radius[b]);
-    const double mu = std::min(ma.friction, mb.friction);
-    const double fn = laws::hertz_force(delta, E_star, R_star);
-    const double ft = laws::mindlin_no_slip_stiffness(G_star, laws::hertz_contact_radius(delta, R_star)) *
-                      std::sqrt(c.xi_x * c.xi_x + c.xi_y * c.xi_y + c.xi_z * c.xi_z);
-    ++touching;
-    if (mu > 0 && ft >= (1.0 - tol) * mu * fn) ++near;
+    f(ContactGeometry{delta, l, effective_modulus(ma.E_Pa, ma.poisson, mb.E_Pa, mb.poisson),
+                      effective_shear_modulus(ma.E_Pa, ma.poisson, mb.E_Pa, mb.poisson),
+                      effective_radius(p.radius[a], p.radius[b]), std::min(ma.friction, mb.friction),
+                      std::sqrt(c.xi_x * c.xi_x + c.xi_y * c.xi_y + c.xi_z * c.xi_z)});
   }
+}
+}  // namespace
+
+double affine_bulk_modulus(const System& sys) {
+  double sum = 0;
+  for_each_contact(sys, [&](const ContactGeometry& g) {
+    sum += laws::hertz_tangent_stiffness(g.delta, g.E_star, g.R_star) * g.branch * g.branch;
+  });
+  return sum / (9.0 * sys.cell().volume());
+}
+
+double near_coulomb_fraction(const System& sys, double tol) {
+  std::size_t touching = 0, near = 0;
+  for_each_contact(sys, [&](const ContactGeometry& g) {
+    const double fn = laws::hertz_force(g.delta, g.E_star, g.R_star);
+    const double ft = laws::mindlin_no_slip_stiffness(g.G_star, laws::hertz_contact_radius(g.delta, g.R_star)) * g.xi;
+    ++touching;
+    if (g.mu > 0 && ft >= (1.0 - tol) * g.mu * fn) ++near;
+  });
   return touching ? double(near) / double(touching) : 0.0;
 }
+
 
 CompressionReport compress_isotropic(System& sys, const CompressionSettings& s) {
   if (!(s.target_pressure_Pa > 0))
@@ -150,6 +182,8 @@ CompressionReport compress_isotropic(System& sys, const CompressionSettings& s) 
   if (!(s.local_damping >= 0 && s.local_damping < 1))
     throw std::invalid_argument("compress_isotropic: local_damping must lie in [0, 1)");
   if (s.check_every < 1) throw std::invalid_argument("compress_isotropic: check_every must be ≥ 1");
+  if (!(s.servo_gain > 0 && s.servo_gain <= 1))
+    throw std::invalid_argument("compress_isotropic: servo_gain must lie in (0, 1]");
   const auto t0 = std::chrono::steady_clock::now();
   CompressionReport rep;
   Loop loop{sys, s, rep};
@@ -203,6 +237,7 @@ CompressionReport compress_isotropic(System& sys, const CompressionSettings& s) 
   rep.unbalanced_force_ratio = pm.unbalanced_force_ratio;
   rep.sliding_fraction = pm.sliding_fraction;
   rep.near_limit_fraction = near_coulomb_fraction(sys);
+  rep.bulk_modulus_Pa = affine_bulk_modulus(sys);
   rep.simulated_s = sys.time() - sim0;
   rep.seconds_wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (ok) {

@@ -7,10 +7,16 @@
 //                 over the last hold
 //   (4) no creep: with the servo off (fixed cell, local damping off, contact damping on)
 //                 |Δp′|/p′ < `creep_tolerance` (0.1%) over `creep_interval_s`.
-// Servo: per principal direction, ε̇_k = −ε̇_qs · clip((p′_t − σ̄_kk)/(b p′_t), −1, 1) with σ̄
-// averaged over the last `check_every` steps, b = `servo_band`, and ε̇_qs the rate at which
-// the inertial number I = ε̇ d̄ √(ρ/p′) equals `inertial_number` at the current p′
-// (quasi-static, I < 1e-3; GDR MiDi 2004). A loose gas (p′ ≈ 0, no inertial number to
+// Servo: per principal direction, the smaller in magnitude of
+//   ε̇_k = −g (p′_t − σ̄_kk) / (3K_aff T_w)                      (stiffness-scaled gain)
+//   ε̇_k = −ε̇_qs · clip((p′_t − σ̄_kk)/(b p′_t), −1, 1)           (rate cap)
+// with σ̄ averaged over the last window of T_w = `check_every` steps, g = `servo_gain`
+// (fraction of the error closed per window at the affine stiffness), K_aff = Σ_c k_n l²/(9V)
+// the affine bulk modulus of the contacts (k_n = 2E*a; an upper bound of the real one, so the
+// loop under-corrects rather than overshoots and converges at any E), b = `servo_band`, and
+// ε̇_qs the rate at which the inertial number I = ε̇ d̄ √(ρ/p′) equals `inertial_number` at the
+// current p′ (quasi-static, I < 1e-3; GDR MiDi 2004). Strain → stress integrates, so the
+// proportional law has no steady error and needs no integral term (nothing to wind up). A loose gas (p′ ≈ 0, no inertial number to
 // speak of) is compressed at `gas_strain_per_step` per step, checked every 50 steps, until
 // p′ reaches 5% of the target; from there on the servo rate is capped at ε̇_qs. Local (non-viscous)
 // damping α absorbs the kinetic energy (Cundall & Strack 1979; Itasca PFC manual).
@@ -37,6 +43,7 @@ struct CompressionSettings {
   double inertial_number = 2.0e-4;  // servo rate cap, quasi-static stages
   double gas_strain_per_step = 1.0e-5;
   double servo_band = 0.1;         // full rate above this relative error, proportional below
+  double servo_gain = 0.5;         // fraction of the error closed per window at 3K_aff
   double local_damping = 0.7;
   double reload_from = 0.98;       // 0 or 1: no unload–reload
   long check_every = 200;          // steps between measures
@@ -59,6 +66,7 @@ struct CompressionReport {
   double sliding_fraction = 0;        // engine: at the Coulomb limit in the last step
   double near_limit_fraction = 0;     // |f_t| ≥ 0.99 μ f_n (LAMMPS comparison)
   double max_inertial_number = 0;     // over the quasi-static stages
+  double bulk_modulus_Pa = 0;         // affine K_aff = Σ k_n l²/(9V) of the final contacts
   double creep_relative_change = 0;   // (p′_end − p′_start)/p′_start over the interval
   double creep_rate_Pa_per_ms = 0;
   double creep_interval_s = 0;
@@ -67,6 +75,11 @@ struct CompressionReport {
 
 // Runs on `system` (which keeps the compressed state, servo off, local damping off).
 CompressionReport compress_isotropic(System& system, const CompressionSettings& settings);
+
+// Affine bulk modulus of the contact network, K = Σ_c k_n l_c² / (9V), k_n = 2E*a the Hertz
+// tangent stiffness, l_c the branch length (isotropic strain moves contacts only normally,
+// so the tangential springs do not enter). Upper bound of the relaxed K (Voigt-like).
+double affine_bulk_modulus(const System& system);
 
 // |f_t| / (μ f_n) ≥ 1 − tol for the fraction returned (tangential force k_t ξ, as the engine
 // evaluates it, with ξ from the contact history and δ from the positions).

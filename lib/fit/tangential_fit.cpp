@@ -69,6 +69,9 @@ FitSummary fit_legs(const std::vector<ShearLeg>& legs, double N, double N_stderr
                     double force_sigma, double disp_sigma) {
   MindlinLegModel model;
   model.legs = legs;
+  // The model reads only each leg's origin, N and virgin flag; not a second copy of its rows
+  // (FitProblem copies the model on every pass).
+  for (ShearLeg& leg : model.legs) leg.samples = {};
   std::vector<Sample> samples;
   double mu0 = 0, ds0 = 0;
   for (std::size_t k = 0; k < legs.size(); ++k) {
@@ -256,6 +259,7 @@ TangentialFitResult fit_tangential_test(const ApparatusLog& log, const Tangentia
     return result;
   }
   std::vector<ShearLeg> fitted;
+  std::size_t last_fitted = 0;  // index in result.legs of the last leg kept
   double N_sum = 0, N_var = 0;
   for (const ShearLeg& leg : legs) {
     ShearLegFit lf;
@@ -288,6 +292,7 @@ TangentialFitResult fit_tangential_test(const ApparatusLog& log, const Tangentia
       }
       if (lf.reached_plateau && lf.summary.converged) {
         fitted.push_back(leg);
+        last_fitted = result.legs.size();
         N_sum += leg.normal_force_N;
         N_var += leg.normal_force_stderr_N * leg.normal_force_stderr_N;
       }
@@ -305,8 +310,11 @@ TangentialFitResult fit_tangential_test(const ApparatusLog& log, const Tangentia
     for (Sample& s : fitted[k].samples) s.group = int(k);
   const double N = N_sum / double(fitted.size());
   result.normal_force_N = N;
-  result.combined = fit_legs(fitted, N, std::sqrt(N_var) / double(fitted.size()), settings, result.force_sigma_N,
-                             result.disp_sigma_m);
+  // One leg kept: the combined fit is that leg's fit (same samples, weights, N and N error),
+  // so it is reused rather than solved again.
+  result.combined = fitted.size() == 1 ? result.legs[last_fitted].summary
+                                       : fit_legs(fitted, N, std::sqrt(N_var) / double(fitted.size()), settings,
+                                                  result.force_sigma_N, result.disp_sigma_m);
   auto& w = result.combined.window;
   w.rule = "every row of the " + std::to_string(fitted.size()) +
            " shear leg(s) that reached a plateau, one mu and delta_slip shared; legs start at rest (first) or at the "

@@ -1,13 +1,16 @@
 // Fit benchmark: per bench log, the wall time of read + fit + covariance (the whole
 // `graincal fit` work for one log, minus writing JSON), median over repeats.
 // Peer: tests/bench/fit_scipy.py (scipy.optimize.curve_fit on the same models and data);
-// run both with tests/bench/run_fit_benchmark.sh.
-//   bench_fit [SHARED_DIR (default ../shared, from the repo root)] [REPEATS]   prints one line per log and the total median (ms)
+// run both with tests/bench/run_fit_benchmark.sh. Besides the wall median it prints the
+// median process CPU time per log (CLOCK_PROCESS_CPUTIME_ID), the figure that stays
+// repeatable when the machine is shared (wall time then mostly measures waiting).
+//   bench_fit [SHARED_DIR (default ../shared, from the repo root)] [REPEATS]   prints one line per log and the total medians (ms)
 #include <glog/logging.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <string>
 #include <vector>
 
@@ -15,17 +18,33 @@
 #include "lib/fit/normal_fit.hpp"
 #include "lib/fit/tangential_fit.hpp"
 
+namespace {
+
+double cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return 1e3 * double(ts.tv_sec) + 1e-6 * double(ts.tv_nsec);
+}
+
+double median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   FLAGS_minloglevel = 3;
   const std::string shared = argc > 1 ? argv[1] : "../shared";
   const int repeats = argc > 2 ? std::atoi(argv[2]) : 30;
   const char* logs[] = {"LBS-N01.csv", "LBS-N02.csv", "LBS-N03.csv", "LBS-T02.csv", "LBS-T05.csv", "LBS-T10.csv"};
-  double total = 0;
+  double total = 0, total_cpu = 0;
   for (const char* name : logs) {
     const std::string path = shared + "/data/bench/" + name;
-    std::vector<double> ms;
+    std::vector<double> ms, cpu;
     double check = 0;
     for (int r = 0; r < repeats; ++r) {
+      const double c0 = cpu_ms();
       const auto t0 = std::chrono::steady_clock::now();
       const auto log = graincal::read_apparatus_log(path);
       if (log.test == graincal::TestKind::normal) {
@@ -36,12 +55,13 @@ int main(int argc, char** argv) {
         check = f.combined.find("delta_slip_m")->value;
       }
       ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      cpu.push_back(cpu_ms() - c0);
     }
-    std::nth_element(ms.begin(), ms.begin() + ms.size() / 2, ms.end());
-    const double median = ms[ms.size() / 2];
-    total += median;
-    std::printf("cpp %s median_ms %.3f result %.6g\n", name, median, check);
+    const double wall = median(ms), cpu_median = median(cpu);
+    total += wall;
+    total_cpu += cpu_median;
+    std::printf("cpp %s median_ms %.3f cpu_ms %.3f result %.6g\n", name, wall, cpu_median, check);
   }
-  std::printf("cpp TOTAL median_ms %.3f\n", total);
+  std::printf("cpp TOTAL median_ms %.3f cpu_ms %.3f\n", total, total_cpu);
   return 0;
 }

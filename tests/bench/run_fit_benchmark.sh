@@ -10,4 +10,7 @@ SHARED=${GRAINCAL_SHARED_DIR:-../shared}
 /usr/bin/python3 tests/bench/fit_scipy.py "$SHARED" "$REPEATS" | tee /tmp/graincal_bench_scipy.txt
 cpp=$(awk '/TOTAL/ {print $4}' /tmp/graincal_bench_cpp.txt)
 py=$(awk '/TOTAL/ {print $4}' /tmp/graincal_bench_scipy.txt)
-awk -v c="$cpp" -v p="$py" 'BEGIN { printf "ratio scipy/graincal = %.1fx (graincal %.1f ms, scipy %.1f ms for the six logs, medians)\n", p / c, c, p }'
+cpp_cpu=$(awk '/TOTAL/ {print $6}' /tmp/graincal_bench_cpp.txt)
+py_cpu=$(awk '/TOTAL/ {print $6}' /tmp/graincal_bench_scipy.txt)
+awk -v c="$cpp" -v p="$py" 'BEGIN { printf "ratio scipy/graincal = %.1fx wall (graincal %.1f ms, scipy %.1f ms for the six logs, medians)\n", p / c, c, p }'
+awk -v c="$cpp_cpu" -v p="$py_cpu" 'BEGIN { printf "ratio scipy/graincal = %.1fx CPU  (graincal %.1f ms, scipy %.1f ms process CPU, medians; repeatable on a loaded machine)\n", p / c, c, p }'

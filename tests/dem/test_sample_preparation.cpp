@@ -5,6 +5,8 @@
 #include <cmath>
 #include <numbers>
 
+#include <Eigen/Core>
+
 #include "dem_core/prepare/grading.hpp"
 #include "dem_core/prepare/isotropic_compression.hpp"
 #include "dem_core/prepare/loose_gas.hpp"
@@ -52,45 +54,64 @@ TEST(SamplePreparationGas, NoOverlapsAtRequestedSolidFraction) {
 }
 
 namespace {
-System small_gas(std::size_t n) {
+System small_gas(std::size_t n, double E_Pa) {
   const auto d = sample_diameters(default_grading(), n, 5);
   LooseGas g = make_loose_gas(d, 0.3, 5);
   EngineSettings e;
   e.threads = 1;
-  // E = 5 GPa (softer than quartz) keeps the test short: the steps to a given p′ scale as
-  // √(E/p′); the servo and the criteria do not depend on E.
-  return System(g.cell, std::move(g.particles), {Material{5e9, 0.12, 0.23, 2650.0}}, e);
+  return System(g.cell, std::move(g.particles), {Material{E_Pa, 0.12, 0.23, 2650.0}}, e);
 }
 }  // namespace
 
-TEST(SamplePreparationCompression, ReachesTargetHoldsWithoutCreepAndContinues) {
-  System sys = small_gas(500);
+// Quartz stiffness (E = 50 GPa, μ = 0.23), where a fixed-gain servo settled into a limit
+// cycle (89–95 kPa for 2,000 spheres): the stiffness-scaled gain converges. Criteria as the
+// issue states them: each σ_kk within 0.5% of p′_t; unbalanced force ratio < 1e-3; Z_mech
+// changes by < 0.02 over the last hold; no creep, |Δp′|/p′ < 0.1% over 0.2 ms (≈ 1,700
+// steps, several wave transits of the cell) with the servo off and no local damping.
+TEST(SamplePreparationCompression, QuartzStiffnessConvergesHoldsWithoutCreepAndContinues) {
+  System sys = small_gas(400, 50e9);
   CompressionSettings s;
   s.target_pressure_Pa = 1.0e5;
   s.inertial_number = 9e-4;
   s.gas_strain_per_step = 3e-5;
+  s.creep_interval_s = 2e-4;
   s.max_steps = 200000;
   const CompressionReport r = compress_isotropic(sys, s);
-  ASSERT_TRUE(r.converged) << r.failure;
+  ASSERT_TRUE(r.converged) << r.failure << " p " << r.p_Pa << " steps " << r.steps;
   for (double sk : r.sigma_Pa) EXPECT_NEAR(sk, 1.0e5, 0.005 * 1.0e5);
   EXPECT_LT(std::abs(r.creep_relative_change), 1e-3);
+  EXPECT_NEAR(r.creep_interval_s, 2e-4, sys.time_step());
   EXPECT_LT(r.unbalanced_force_ratio, 1e-3);
+  EXPECT_LT(r.Z_mechanical_change, 0.02);
   EXPECT_LT(r.max_inertial_number, 1e-3);
   // A jammed frictional packing: Z ≥ 4 (isostatic bound for μ > 0), random packing φ.
-  EXPECT_GE(r.Z, 4.0);
+  EXPECT_GE(r.Z_mechanical, 4.0);
   EXPECT_GT(r.solid_fraction, 0.55);
   EXPECT_LT(r.solid_fraction, 0.66);
 
-  // The servo released (fixed cell, no local damping): p′ holds within 1% over 2 ms more.
+  // The servo released (fixed cell, no local damping): p′ holds within 0.5% over 0.5 ms more.
   const double p_release = sys.measures().mean_stress_Pa;
-  sys.run(std::lround(2e-3 / sys.time_step()));
-  EXPECT_NEAR(sys.measures().mean_stress_Pa, p_release, 0.01 * p_release);
+  sys.run(std::lround(5e-4 / sys.time_step()));
+  EXPECT_NEAR(sys.measures().mean_stress_Pa, p_release, 0.005 * p_release);
 
-  // Continue to 200 kPa from this state: denser, more contacts, still at rest.
+  // Continue to 200 kPa from this state: denser, still at rest, on target.
   s.target_pressure_Pa = 2.0e5;
   const CompressionReport r2 = compress_isotropic(sys, s);
   ASSERT_TRUE(r2.converged) << r2.failure;
-  EXPECT_NEAR(r2.p_Pa, 2.0e5, 0.005 * 2.0e5);
+  for (double sk : r2.sigma_Pa) EXPECT_NEAR(sk, 2.0e5, 0.005 * 2.0e5);
   EXPECT_LT(r2.void_ratio, r.void_ratio);
-  EXPECT_GE(r2.Z, r.Z - 0.05);
+  // Hertz: K ∝ p′^{1/3} at a fixed fabric, so doubling p′ stiffens the network
+  EXPECT_GT(r2.bulk_modulus_Pa, r.bulk_modulus_Pa);
+
+  // The servo's stiffness estimate against the engine's own forces: one step of isotropic
+  // affine strain Δε (purely elastic contacts, so no viscous term) changes p′ by K_aff Δε_v.
+  sys.set_contact_damping(false);
+  sys.run(1);
+  const double K = affine_bulk_modulus(sys), p0 = sys.measures().mean_stress_Pa;
+  ASSERT_GT(K, 0.0);
+  const double eps = 1e-8;  // compressive, per direction, in one step
+  sys.set_velocity_gradient(-eps / sys.time_step() * Eigen::Matrix3d::Identity());
+  sys.run(1);
+  // Δε_v = 3 Δε; the fluctuation motion of one step at rest is far smaller than Δε l
+  EXPECT_NEAR((sys.measures().mean_stress_Pa - p0) / (3 * eps), K, 0.02 * K);
 }

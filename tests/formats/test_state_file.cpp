@@ -137,7 +137,7 @@ TEST(StateFile, ErrorsNameFileAndWhat) {
 // are what a naive restore gets wrong).
 TEST(StateFile, CheckpointRestartContinuesBitIdentically) {
   using namespace graincal::dem;
-  const long N = 150;
+  const long N = 1500;
   System straight = overlapping_lattice(7, 3);
   straight.run(2 * N);
 
@@ -168,8 +168,10 @@ TEST(StateFile, CheckpointRestartContinuesBitIdentically) {
   std::filesystem::remove(path);
 }
 
-// A state without the exact-restart arrays (older file) still restarts, to round-off.
-TEST(StateFile, CheckpointRestartAgreesToRoundOff) {
+// A state without the exact-restart arrays (older file) still restarts, closely but not
+// bit for bit: the forces are re-evaluated at the end-of-step velocities (the step itself
+// evaluates the viscous part at mid-step velocities), a difference of order dt·a.
+TEST(StateFile, CheckpointWithoutListArraysRestartsClosely) {
   using namespace graincal::dem;
   const long N = 150;
   System a = overlapping_lattice(7, 3);
@@ -186,10 +188,10 @@ TEST(StateFile, CheckpointRestartAgreesToRoundOff) {
   const DemState sa = to_state(a), sb = to_state(b, ck.step, ck.time_s);
   ASSERT_EQ(sa.particles(), sb.particles());
   const double L = sa.cell_m[0];
-  for (std::size_t i = 0; i < sa.position_m.size(); ++i) ASSERT_NEAR(sa.position_m[i], sb.position_m[i], 1e-9 * L);
+  for (std::size_t i = 0; i < sa.position_m.size(); ++i) ASSERT_NEAR(sa.position_m[i], sb.position_m[i], 1e-7 * L);
   double vmax = 0;
   for (double v : sa.velocity_m_s) vmax = std::max(vmax, std::abs(v));
-  for (std::size_t i = 0; i < sa.velocity_m_s.size(); ++i) ASSERT_NEAR(sa.velocity_m_s[i], sb.velocity_m_s[i], 1e-6 * vmax);
+  for (std::size_t i = 0; i < sa.velocity_m_s.size(); ++i) ASSERT_NEAR(sa.velocity_m_s[i], sb.velocity_m_s[i], 1e-2 * vmax);
   EXPECT_EQ(sa.contacts(), sb.contacts());
   EXPECT_EQ(sa.step, sb.step);
   std::filesystem::remove(path);

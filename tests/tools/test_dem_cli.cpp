@@ -2,6 +2,8 @@
 // and a restart read; bench prints one JSON line; SIGTERM writes a checkpoint, exit 143.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -102,4 +104,38 @@ TEST_F(DemCli, BadOptionsFailWithMessage) {
   const CliRun r = run("dem prepare --particles 300 --out /tmp/x.h5");
   EXPECT_NE(r.rc, 0);
   EXPECT_NE(r.out.find("--pressure"), std::string::npos) << r.out;
+}
+
+// --params goes through the one parameter-file reader (data_formats/params/dem_params.hpp):
+// a distribution of E gives one modulus per sphere (stored per particle in the state), and
+// the reader's errors (file:line:column, key) reach the user.
+TEST_F(DemCli, PrepareReadsDemParamsWithModulusDistribution) {
+  const std::string toml = (dir / "p.toml").string();
+  std::ofstream(toml) << "format = \"graincal-dem-params\"\nversion = 1\n[material]\npoisson = 0.2\n"
+                         "density_kg_m3 = 2500.0\n[material.E_Pa]\ndistribution = \"normal\"\nmean = 6.0e9\n"
+                         "std = 1.0e9\nmin = 3.0e9\nmax = 9.0e9\nseed = 5\n[friction]\nmu = 0.4\nmu_prep = 0.2\n"
+                         "[damping]\nrestitution = 0.6\nlocal = 0.05\n";
+  // A tiny step budget: the run stops early (exit 3) but still writes its state.
+  const CliRun r = run("dem prepare --particles 200 --pressure 1e5 --params " + toml +
+                       " --threads 1 --max-steps 200 --out " + (dir / "pp.h5").string());
+  EXPECT_EQ(r.rc, 3) << r.out;
+  const auto st = graincal::formats::read_dem_state((dir / "pp.h5").string());
+  ASSERT_EQ(st.E_Pa.size(), 200u) << r.out;
+  double mean = 0, lo = 1e99, hi = 0;
+  for (double e : st.E_Pa) { mean += e / 200; lo = std::min(lo, e); hi = std::max(hi, e); }
+  EXPECT_NEAR(mean, 6.0e9, 4 * 1.0e9 / std::sqrt(200.0));  // 4 standard errors of the mean
+  EXPECT_GE(lo, 3.0e9);
+  EXPECT_LE(hi, 9.0e9);
+  EXPECT_GT(hi - lo, 1.0e9);  // drawn, not one value
+  for (double v : st.poisson) EXPECT_DOUBLE_EQ(v, 0.2);
+  for (double d : st.density_kg_m3) EXPECT_DOUBLE_EQ(d, 2500.0);
+  EXPECT_DOUBLE_EQ(st.run.at("restitution"), 0.6);
+  EXPECT_DOUBLE_EQ(st.run.at("local_damping"), 0.05);
+  EXPECT_DOUBLE_EQ(st.run.at("mu_prep"), 0.2);
+
+  std::ofstream(toml) << "format = \"graincal-dem-params\"\nversion = 1\n[material]\nE = 5e10\n";
+  const CliRun bad = run("dem prepare --particles 200 --pressure 1e5 --params " + toml + " --out " +
+                         (dir / "bad.h5").string());
+  EXPECT_NE(bad.rc, 0);
+  EXPECT_NE(bad.out.find(toml + ":4"), std::string::npos) << bad.out;  // line of `E = …`
 }

@@ -10,15 +10,17 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <numbers>
+#include <optional>
 
 #include "data_formats/lammps/lammps_writer.hpp"
-#include "data_formats/state/dem_material_toml.hpp"
+#include "data_formats/params/dem_params.hpp"
 #include "data_formats/state/dem_state.hpp"
 #include "data_formats/state/grading_table.hpp"
 #include "dem_core/prepare/grading.hpp"
 #include "dem_core/prepare/isotropic_compression.hpp"
 #include "dem_core/prepare/loose_gas.hpp"
 #include "dem_core/prepare/system_state.hpp"
+#include "lib/calibration/parameter_ranges.hpp"
 #include "tools/commands/command.hpp"
 #include "tools/progress/progress.hpp"
 
@@ -30,6 +32,7 @@ struct PrepareOptions {
   std::vector<double> pressures_Pa;
   std::string params, psd, out;
   double E_Pa = 50e9, poisson = 0.12, density = 2650.0, mu = 0.23, mu_prep = -1;
+  double restitution = 0.5, local_damping = 0.0, tangential_damping_ratio = 1.0;
   std::uint64_t seed = 1;
   int threads = 0;
   double inertial_number = 8e-4, initial_solid_fraction = 0.3;
@@ -87,13 +90,25 @@ void print_report(const dem::CompressionReport& r, const dem::CompressionSetting
 
 int run_prepare(const PrepareOptions& o) {
   PrepareOptions opt = o;
+  std::optional<formats::DemParams> params;
   if (!opt.params.empty()) {
-    const auto m = formats::read_dem_material_toml(opt.params);
-    if (m.E_Pa) opt.E_Pa = *m.E_Pa;
-    if (m.poisson) opt.poisson = *m.poisson;
-    if (m.density_kg_m3) opt.density = *m.density_kg_m3;
-    if (m.mu) opt.mu = *m.mu;
-    if (m.mu_prep) opt.mu_prep = *m.mu_prep;
+    // The one parameter-file reader (graincal-dem-params): its values replace the
+    // command-line material options.
+    params = formats::read_dem_params(opt.params);
+    opt.E_Pa = params->E.mean_Pa;
+    opt.poisson = params->poisson;
+    opt.density = params->density_kg_m3;
+    opt.mu = params->mu;
+    opt.mu_prep = params->mu_prep ? *params->mu_prep : -1;
+    opt.restitution = params->damping.restitution;
+    opt.local_damping = params->damping.local;
+    opt.tangential_damping_ratio = params->damping.tangential_ratio;
+    if (params->tangential.kt_ratio != 1.0)
+      std::fprintf(stderr, "graincal dem prepare: %s: tangential.kt_ratio %.4g is not used (the engine's k_t is Mindlin's 8 G* a)\n",
+                   opt.params.c_str(), params->tangential.kt_ratio);
+    if (params->roughness)
+      std::fprintf(stderr, "graincal dem prepare: %s: [roughness] is not used (the engine's contacts are smooth Hertz)\n",
+                   opt.params.c_str());
   }
   if (opt.mu_prep < 0) opt.mu_prep = opt.mu;
   const formats::GradingTable grading =
@@ -102,12 +117,26 @@ int run_prepare(const PrepareOptions& o) {
   dem::LooseGas gas = dem::make_loose_gas(diameters, opt.initial_solid_fraction, opt.seed);
   dem::EngineSettings engine;
   engine.threads = opt.threads;
-  dem::System sys(gas.cell, std::move(gas.particles),
-                  {dem::Material{opt.E_Pa, opt.poisson, opt.mu_prep, opt.density}}, engine);
-  std::printf("graincal dem prepare: %zu spheres, grading %s, E %.4g Pa, nu %.3g, rho %.5g kg/m3, "
-              "mu_prep %.3g, mu %.3g, dt %.4g s, seed %llu\n",
-              opt.particles, grading.source.c_str(), opt.E_Pa, opt.poisson, opt.density, opt.mu_prep,
-              opt.mu, sys.time_step(), static_cast<unsigned long long>(opt.seed));
+  engine.restitution = opt.restitution;
+  engine.tangential_damping_ratio = opt.tangential_damping_ratio;
+  // Per-particle E when the file gives a distribution: one Material per sphere (the engine
+  // mixes E*, G* per pair), drawn reproducibly from the distribution's seed.
+  std::vector<dem::Material> materials{dem::Material{opt.E_Pa, opt.poisson, opt.mu_prep, opt.density}};
+  if (params && !params->E.is_fixed()) {
+    if (opt.particles > 65535) throw std::runtime_error("dem prepare: per-particle E supports at most 65535 spheres");
+    const std::vector<double> E = calibration::draw_moduli(params->E, opt.particles);
+    materials.clear();
+    for (std::size_t i = 0; i < opt.particles; ++i) {
+      materials.push_back(dem::Material{E[i], opt.poisson, opt.mu_prep, opt.density});
+      gas.particles.material[i] = static_cast<std::uint16_t>(i);
+    }
+  }
+  dem::System sys(gas.cell, std::move(gas.particles), std::move(materials), engine);
+  std::printf("graincal dem prepare: %zu spheres, grading %s, E %.4g Pa%s, nu %.3g, rho %.5g kg/m3, "
+              "mu_prep %.3g, mu %.3g, e %.3g, dt %.4g s, seed %llu\n",
+              opt.particles, grading.source.c_str(), opt.E_Pa,
+              sys.materials().size() > 1 ? " (mean; drawn per particle)" : "", opt.poisson, opt.density,
+              opt.mu_prep, opt.mu, opt.restitution, sys.time_step(), static_cast<unsigned long long>(opt.seed));
 
   tools::StopSignal stop;
   nlohmann::json stages = nlohmann::json::array();
@@ -116,6 +145,7 @@ int run_prepare(const PrepareOptions& o) {
   bool friction_switched = opt.mu == opt.mu_prep;
   auto write_state = [&](dem::System& s, const std::string& path) {
     formats::DemState st = dem::checkpoint_state(s, base_step, base_time);
+    st.run["local_damping"] = opt.local_damping;  // the parameter file's α for later stages
     st.seed = opt.seed;
     st.run["mu_prep"] = opt.mu_prep;
     st.text["statistics_json"] = stages.dump();
@@ -142,6 +172,7 @@ int run_prepare(const PrepareOptions& o) {
         // Preparation friction done: continue with the test friction μ at the same p′.
         formats::DemState st = dem::checkpoint_state(sys, base_step, base_time);
         st.run["mu"] = opt.mu;
+        for (double& m : st.mu) m = opt.mu;  // per-particle materials
         base_step = st.step;
         base_time = st.time_s;
         sys = dem::system_from_state(st, opt.threads);
@@ -256,7 +287,7 @@ Action configure_dem(CLI::App& app) {
   CLI::App* p = app.add_subcommand("prepare", "Generate a sample and compress it to p' (stress-controlled)");
   p->add_option("--particles", prep.particles, "number of spheres")->capture_default_str();
   p->add_option("--pressure", prep.pressures_Pa, "target isotropic p' in Pa; several: successive stages")->required();
-  p->add_option("--params", prep.params, "TOML with E_Pa, poisson, density_kg_m3, mu, mu_prep")->check(CLI::ExistingFile);
+  p->add_option("--params", prep.params, "DEM parameter file (graincal-dem-params TOML: material E_Pa/poisson/density_kg_m3, friction mu/mu_prep, damping); replaces --E/--poisson/--density/--mu/--mu-prep")->check(CLI::ExistingFile);
   p->add_option("--E", prep.E_Pa, "Young's modulus of the grains, Pa")->capture_default_str();
   p->add_option("--poisson", prep.poisson, "Poisson's ratio")->capture_default_str();
   p->add_option("--density", prep.density, "grain density, kg/m3")->capture_default_str();
