@@ -147,7 +147,7 @@ PipelineConfig parse_pipeline_config(const std::string& text, const std::filesys
   if (!dem) r.fail(root.source(), "dem", "missing table [dem] (pressures_kPa = [...])");
   const auto& dt = r.table(*dem, "dem");
   r.known(dt, "dem.", {"pressures_kPa", "particles", "particles_full", "seed", "threads", "density_kg_m3", "psd",
-                       "inertial_number", "max_steps"});
+                       "inertial_number", "max_steps", "gas_strain_per_step"});
   if (!dt.get("pressures_kPa")) r.fail(dt.source(), "dem.pressures_kPa", "missing (at least 2 pressures, kPa)");
   c.dem.pressures_kPa = r.numbers(*dt.get("pressures_kPa"), "dem.pressures_kPa");
   increasing_positive(r, *dt.get("pressures_kPa"), "dem.pressures_kPa", c.dem.pressures_kPa, 2);
@@ -184,6 +184,11 @@ PipelineConfig parse_pipeline_config(const std::string& text, const std::filesys
     if (c.dem.max_steps < 1000) r.fail(n->source(), "dem.max_steps", "must be at least 1000");
   }
 
+  if (auto* n = dt.get("gas_strain_per_step")) {
+    c.dem.gas_strain_per_step = r.number(*n, "dem.gas_strain_per_step");
+    if (!(c.dem.gas_strain_per_step > 0 && c.dem.gas_strain_per_step <= 1e-3))
+      r.fail(n->source(), "dem.gas_strain_per_step", "must lie in (0, 1e-3]");
+  }
   if (auto* n = root.get("calibration")) {
     const auto& ct = r.table(*n, "calibration");
     r.known(ct, "calibration.", {"max_evaluations", "roughness_upper_factor"});

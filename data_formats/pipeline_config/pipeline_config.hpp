@@ -13,7 +13,8 @@
 //               particles_full (default 13000: used with --full), seed (default 1),
 //               threads (0: all), density_kg_m3 (default 2650), psd (optional grading
 //               table, relative to CONFIG), inertial_number (default 8e-4),
-//               max_steps (per stage, default 3e6)
+//               max_steps (per stage, default 3e6), gas_strain_per_step (default 1e-5:
+//               strain per step while the loose gas is compressed to 5 % of p′)
 //   [calibration]  max_evaluations (default 40), roughness_upper_factor (default 4:
 //               roughness bound = factor × the asperity offset the normal tests show)
 //   [uncertainty]  draws (default 8; 0 = no band), mode = "per_particle" | "per_sample"
@@ -52,6 +53,7 @@ struct PipelineDemConfig {
   std::filesystem::path psd;  // empty: the default grading
   double inertial_number = 8e-4;
   long max_steps = 3'000'000;
+  double gas_strain_per_step = 1e-5;  // compression of the loose gas before it jams
 };
 
 struct PipelineConfig {

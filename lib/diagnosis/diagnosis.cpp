@@ -5,6 +5,9 @@
 #include <optional>
 #include <sstream>
 #include <stdexcept>
+#include <cstdint>
+
+#include <gsl/gsl_cdf.h>
 
 #include "lib/diagnosis/log_rows.hpp"
 #include "lib/effects/registry.hpp"
@@ -86,31 +89,76 @@ double rms(const std::vector<double>& v) {
   return v.empty() ? 0 : std::sqrt(s / double(v.size()));
 }
 
-// Collapse consecutive rows of one kind that read the same quantised force.
+// Randomised quantile residual of a reading y quantised to steps of `res` whose model is
+// m with noise e ~ N(0, sd²) before quantisation (Dunn & Smyth 1996, J. Comput. Graph.
+// Stat. 5, 236): u uniform on [P(Q < y), P(Q <= y)], z = Phi^-1(u). Under a right model
+// z is exactly iid N(0,1) however coarse the steps; `v` in (0,1) is the uniform draw
+// (a fixed hash of the row: reproducible).
+double quantile_residual(double y, double m, double sd, double res, double v) {
+  const double lo = (y - 0.5 * res - m) / sd, hi = (y + 0.5 * res - m) / sd;
+  if (lo + hi > 0) {  // upper tail: work with Q for accuracy
+    const double qa = gsl_cdf_ugaussian_Q(lo), qb = gsl_cdf_ugaussian_Q(hi);
+    const double q = std::max(qb + (qa - qb) * (1 - v), 1e-300);
+    return gsl_cdf_ugaussian_Qinv(q);
+  }
+  const double pa = gsl_cdf_ugaussian_P(lo), pb = gsl_cdf_ugaussian_P(hi);
+  const double p = std::max(pa + (pb - pa) * v, 1e-300);
+  return gsl_cdf_ugaussian_Pinv(p);
+}
+
+double uniform_of(std::uint64_t key) {  // splitmix64 -> (0, 1)
+  std::uint64_t x = key + 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  x ^= x >> 31;
+  return (double(x >> 11) + 0.5) / 9007199254740992.0;
+}
+
+// The points the residual tests see.
+//   normal: consecutive rows of one kind that read the same quantised force are collapsed
+//     (the reading is the independent variable: its quantisation error is a sawtooth in
+//     force, not noise; the run mean scaled by sqrt(n) is).
+//   tangential: the force is the observable and is itself quantised. Where the model is
+//     flat (the plateau at mu N) the reading sits on one or two levels and y - model has a
+//     sign fixed by where mu N falls between levels: not noise (runs test p ~ 1e-6 on
+//     clean logs). Each row is tested by its randomised quantile residual under the
+//     pre-quantisation noise: sigma_i with the load cell's share un-Sheppard-corrected,
+//     sigma_T^2 - res^2/12, floored at (res/4)^2.
 ResidualVerdict verdict_of(const PreparedLog& prep, const Evaluated& e, const std::vector<double>& rF,
                            const ResidualTestSettings& settings) {
   std::vector<double> z, r, force, time;
   const auto& rows = prep.data->rows;
+  if (prep.tangential) {
+    const double res = prep.data->force_resolution_N, sT = prep.data->force_sigma_N;
+    const double sF2 = std::max(sT * sT - res * res / 12.0, 0.0625 * res * res);
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      const double m = rows[i].y - e.summary.residuals[i];
+      const double si = prep.samples[i].sigma;
+      const double sd = std::sqrt(std::max(si * si - sT * sT, 0.0) + sF2);
+      z.push_back(res > 0 ? quantile_residual(rows[i].y, m, sd, res, uniform_of(rows[i].log_row))
+                          : (rows[i].y - m) / sd);
+      r.push_back(rF[i]);
+      force.push_back(rows[i].x);
+      time.push_back(rows[i].t);
+    }
+    return test_residuals(z, r, force, time, settings);
+  }
   std::size_t k = 0;
   while (k < rows.size()) {
     std::size_t j = k + 1;
-    const double key = prep.tangential ? rows[k].y : rows[k].x;
-    while (j < rows.size() && rows[j].kind == rows[k].kind && (prep.tangential ? rows[j].y : rows[j].x) == key &&
-           rows[j].leg == rows[k].leg && rows[j].log_row == rows[j - 1].log_row + 1)
+    const double key = rows[k].x;
+    while (j < rows.size() && rows[j].kind == rows[k].kind && rows[j].x == key && rows[j].leg == rows[k].leg &&
+           rows[j].log_row == rows[j - 1].log_row + 1)
       ++j;
     double sz = 0, sr = 0, sf = 0, st = 0;
     for (std::size_t i = k; i < j; ++i) {
       sz += e.summary.residuals[i] / prep.samples[i].sigma;
       sr += rF[i];
-      sf += prep.tangential ? rows[i].x : rows[i].x;
+      sf += rows[i].x;
       st += rows[i].t;
     }
     const double n = double(j - k);
-    // Tangential force is the quantised reading itself: a run of >= 3 identical readings
-    // only says the force is within half a step of it; a model inside that band is not
-    // a residual (the plateau at mu N reads one value for hundreds of rows).
-    const bool in_band = prep.tangential && j - k >= 3 && std::abs(sr / n) < 0.5 * prep.data->force_resolution_N;
-    z.push_back(in_band ? 0.0 : sz / std::sqrt(n));
+    z.push_back(sz / std::sqrt(n));
     r.push_back(sr / n);
     force.push_back(sf / n);
     time.push_back(st / n);

@@ -191,6 +191,20 @@ PreparedLog prepare_tangential(const ApparatusLog& log, const std::string& base_
       }
     }
     info.origin_force_N = leg.origin_force_N;
+    if (!leg.virgin && !data->legs.empty()) {
+      // A reversal from full sliding: the force there is the previous leg's plateau, flat
+      // over its last rows, so their mean is the origin force; one reading at the apex
+      // carries the whole noise + quantisation error into every row of the new leg (a
+      // constant offset of the returning branch that sled_friction then "explains").
+      const auto& prev = legs[data->legs.size() - 1].samples;
+      if (prev.size() >= 20) {
+        double lo = 1e300, hi = -1e300, sum = 0;
+        for (std::size_t i = prev.size() - 10; i < prev.size(); ++i)
+          lo = std::min(lo, prev[i].y), hi = std::max(hi, prev[i].y), sum += prev[i].y;
+        const double mean = sum / 10.0;
+        if (hi - lo <= 0.05 * std::abs(mean) + 4 * settings.force_resolution_N) info.origin_force_N = mean;
+      }
+    }
     info.normal_force_N = leg.normal_force_N;
     info.direction = leg.direction;
     info.virgin = leg.virgin;

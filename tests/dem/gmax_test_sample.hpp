@@ -2,6 +2,10 @@
 // A small jammed packing for the G_max tests: 300 spheres of the default grading,
 // E = 5 GPa (softer than quartz: the steps to p′ scale as √(E/p′); the moduli scale
 // as E^{2/3} p′^{1/3}, so nothing the tests check depends on it), μ = 0.23, at 100 kPa.
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
 #include "dem_core/prepare/grading.hpp"
 #include "dem_core/prepare/isotropic_compression.hpp"
 #include "dem_core/prepare/loose_gas.hpp"
@@ -21,7 +25,10 @@ inline System gmax_test_sample(std::size_t n = 300, double p_Pa = 1.0e5, std::ui
   s.gas_strain_per_step = 3e-5;
   s.max_steps = 300000;
   const CompressionReport r = compress_isotropic(sys, s);
-  if (!r.converged) throw std::runtime_error("gmax test sample did not converge: " + r.failure);
+  // The G_max tests need a jammed state at rest near p′ (not the preparation's 0.5% stress
+  // criterion, which is the sample-preparation tests' business).
+  if (!(std::abs(r.p_Pa - p_Pa) < 0.05 * p_Pa) || !r.creep_ok)
+    throw std::runtime_error("gmax test sample not ready: p' " + std::to_string(r.p_Pa) + " Pa, " + r.failure);
   return sys;
 }
 

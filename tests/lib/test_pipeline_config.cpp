@@ -45,7 +45,7 @@ TEST(PipelineConfig, DefaultsAndPoints) {
 }
 
 TEST(PipelineConfig, ErrorsNameLineColumnAndKey) {
-  EXPECT_NE(error_of(kLogs + kTarget + "[dem]\npressures_kPa = [200, 100]\n").find(":7:"), std::string::npos);
+  EXPECT_NE(error_of(kLogs + kTarget + "[dem]\npressures_kPa = [200, 100]\n").find(":9:"), std::string::npos);
   EXPECT_NE(error_of(kLogs + kTarget + "[dem]\npressures_kPa = [200, 100]\n").find("dem.pressures_kPa: values must increase"),
             std::string::npos);
   EXPECT_NE(error_of(kLogs + kTarget + kDem + "particle = 3\n").find("dem.particle: unknown key"), std::string::npos);

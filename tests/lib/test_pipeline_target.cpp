@@ -10,9 +10,9 @@ using namespace graincal::pipeline;
 TEST(PipelineTarget, HardinRichartRoundGrainedSand) {
   GmaxTarget t;  // 6908 (2.17 − e)²/(1 + e) p′^0.5, kPa
   t.validate();
-  // e = 0.6, p′ = 100 kPa: 6908 · 1.57² / 1.6 · 10 = 106 420.7 kPa
+  // e = 0.6, p′ = 100 kPa: 6908 · 1.57² / 1.6 · 10 = 106 422.1 kPa
   EXPECT_NEAR(t.G_Pa(100e3, 0.6), 6908.0 * 1.57 * 1.57 / 1.6 * 10.0 * 1e3, 1e-6 * 1e8);
-  EXPECT_NEAR(t.G_Pa(100e3, 0.6) / 1e6, 106.4207, 1e-3);
+  EXPECT_NEAR(t.G_Pa(100e3, 0.6) / 1e6, 106.4221, 1e-3);
   EXPECT_THROW(t.G_Pa(100e3, 2.5), std::invalid_argument);
 }
 

@@ -34,7 +34,7 @@ fs::path write_config(const fs::path& dir, const std::string& pressures) {
                      << (kLogs / "normal/PX-N03.csv").string() << "\", \""
                      << (kLogs / "tangential/PX-T05.csv").string() << "\"]\n"
                      << "[target]\nkind = \"hardin\"\nA = 6908\nB = 2.17\nn = 0.5\n"
-                     << "[dem]\npressures_kPa = " << pressures << "\nparticles = 300\nseed = 3\nthreads = 1\n"
+                     << "[dem]\npressures_kPa = " << pressures << "\nparticles = 300\nseed = 3\nthreads = 1\nmax_steps = 60000\ngas_strain_per_step = 6e-5\n"
                      << "[calibration]\nmax_evaluations = 15\n[uncertainty]\ndraws = 2\nmode = \"per_particle\"\n";
   return cfg;
 }

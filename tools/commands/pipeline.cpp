@@ -308,11 +308,12 @@ int run_pipeline(const PipelineOptions& o) {
   ss.threads = threads;
   ss.inertial_number = cfg.dem.inertial_number;
   ss.max_steps = cfg.dem.max_steps;
+  ss.gas_strain_per_step = cfg.dem.gas_strain_per_step;
   ss.psd = cfg.dem.psd;
   auto dem_hash = [&](std::size_t k) {
     std::vector<double> upto(ss.pressures_Pa.begin(), ss.pressures_Pa.begin() + long(k) + 1);
     return hash_of({"dem", ss.particles, upto, ss.E_Pa, ss.poisson, ss.mu, ss.density_kg_m3, ss.seed,
-                    ss.inertial_number, ss.max_steps, ss.psd.string()});
+                    ss.inertial_number, ss.max_steps, ss.gas_strain_per_step, ss.psd.string()});
   };
   int dem_ran = 0;
   const auto t_dem = std::chrono::steady_clock::now();

@@ -176,6 +176,7 @@ std::vector<SampleAtPressure> prepare_samples(
     cs.target_pressure_Pa = o.pressures_Pa[k];
     cs.inertial_number = o.inertial_number;
     cs.max_steps = o.max_steps;
+    cs.gas_strain_per_step = o.gas_strain_per_step;
     cs.progress = [&](double f, const std::string& stage) {
       progress((double(k) + f) / double(np), "p' " + std::to_string(long(o.pressures_Pa[k] / 1e3)) + " kPa: " + stage);
     };

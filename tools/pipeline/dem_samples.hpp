@@ -25,6 +25,7 @@ struct SampleSettings {
   int threads = 0;
   double inertial_number = 8e-4;
   long max_steps = 3'000'000;
+  double gas_strain_per_step = 1e-5;
   std::filesystem::path psd;  // empty: default grading
 };
 

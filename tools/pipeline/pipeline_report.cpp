@@ -95,7 +95,7 @@ std::string render_boxes(const std::vector<double>& x, const std::vector<std::ar
   {
     std::ofstream g(gp);
     g << "set terminal pngcairo size 900,500 noenhanced\nset output '" << png.string() << "'\n"
-      << "set title '" << title << "'\nset xlabel '" << xlabel << "'\nset ylabel '" << ylabel << "'\n"
+      << "set title \"" << title << "\"\nset xlabel \"" << xlabel << "\"\nset ylabel \"" << ylabel << "\"\n"
       << "set boxwidth 0.5 relative\nset style fill empty\nset key off\nset xtics (";
     for (std::size_t k = 0; k < x.size(); ++k) g << (k ? ", " : "") << "'" << fmt(x[k], 4) << "' " << k;
     g << ")\nset xrange [-0.6:" << double(x.size()) - 0.4 << "]\n"
@@ -103,7 +103,10 @@ std::string render_boxes(const std::vector<double>& x, const std::vector<std::ar
       << "with candlesticks lw 2.5 lc rgb '#c03030'\n";
   }
   const std::string cmd = "gnuplot '" + gp.string() + "' > '" + png.string() + ".log' 2>&1";
-  if (std::system(cmd.c_str()) != 0 || !fs::exists(png)) return "gnuplot failed, see " + png.string() + ".log";
+  if (std::system(cmd.c_str()) != 0 || !fs::exists(png)) {
+    fs::remove(png);  // a half-written image must not be linked
+    return "gnuplot failed, see " + png.string() + ".log";
+  }
   return "";
 }
 
@@ -308,8 +311,8 @@ void write_results(const PipelineResults& r) {
     report::Section s;
     s.title = "Contact stiffness from the grain tests";
     plot::Figure f;
-    f.title = "normal tangent stiffness k_n = dF/d(delta): data, fitted law, smooth Hertz 2E*a";
-    plot::Panel p{"normal displacement (um)", "k_n (N/m)", {}, 1.0, true, {}};
+    f.title = "normal tangent stiffness kn = dF/d(delta): data, fitted law, smooth Hertz 2E*a";
+    plot::Panel p{"normal displacement (um)", "kn (N/m)", {}, 1.0, true, {}};
     json kj = json::object();
     for (const auto& l : r.logs) {
       if (!l.fit.contains("stiffness")) continue;
@@ -350,9 +353,9 @@ void write_results(const PipelineResults& r) {
     if (!N.empty()) {
       plot::Figure g;
       g.title = "tangential tests: slip displacement and initial stiffness vs normal force";
-      g.panels = {plot::Panel{"normal force N (N)", "delta_slip (um)", {{"legs", N, ds, "points pt 7 ps 1.2"}}, 1.0,
+      g.panels = {plot::Panel{"normal force N (N)", "delta-slip (um)", {{"legs", N, ds, "points pt 7 ps 1.2"}}, 1.0,
                               false, {}},
-                  plot::Panel{"normal force N (N)", "k_t0 (N/m)", {{"legs", N, kt, "points pt 5 ps 1.2"}}, 1.0, false,
+                  plot::Panel{"normal force N (N)", "kt0 (N/m)", {{"legs", N, kt, "points pt 5 ps 1.2"}}, 1.0, false,
                               {}}};
       note_plot(plot::render_png(g, plots / "slip_vs_N.png"), "slip_vs_N");
       write_json(plots / "slip_vs_N.json", {{"normal_force_N", N}, {"delta_slip_um", ds}, {"kt0_N_per_m", kt}});
@@ -379,8 +382,8 @@ void write_results(const PipelineResults& r) {
       return o;
     };
     plot::Figure f;
-    f.title = "G_max - p'";
-    plot::Panel p{"p' (kPa)", "G_max (MPa)", {}, 1.0, true, {}};
+    f.title = "Gmax - p' (DEM linear response vs target)";
+    plot::Panel p{"p' (kPa)", "Gmax (MPa)", {}, 1.0, true, {}};
     p.series.push_back({"target", pk, mpa(r.smooth.G_target_Pa), "linespoints lw 2 pt 6 lc rgb 'black'"});
     p.series.push_back({"smooth Hertz-Mindlin, fitted E (n " + fmt(r.smooth.n_sim, 3) + ")", pk, mpa(r.smooth.G_sim_Pa),
                         "linespoints pt 7 lc rgb '#3060c0'"});
@@ -438,8 +441,8 @@ void write_results(const PipelineResults& r) {
     if (!ls.empty() && hi > lo) {
       auto [xs, ys] = bin(ls);
       plot::Figure f;
-      f.title = "k_n of the contacts at p' " + fmt(mid.p_target_Pa / 1e3) + " kPa";
-      plot::Panel p{"k_n (N/m)", "contacts", {{"smooth Hertz", xs, ys, "histeps lw 2 lc rgb '#3060c0'"}}, 1.0, false, {}};
+      f.title = "kn of the contacts at p' " + fmt(mid.p_target_Pa / 1e3) + " kPa";
+      plot::Panel p{"kn (N/m)", "contacts", {{"smooth Hertz", xs, ys, "histeps lw 2 lc rgb '#3060c0'"}}, 1.0, false, {}};
       json hj = {{"p_Pa", mid.p_target_Pa}, {"kn_bin_centre_N_per_m", xs}, {"smooth_count", ys}};
       if (!lr.empty()) {
         auto [xr, yr] = bin(lr);
