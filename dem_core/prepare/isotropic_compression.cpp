@@ -113,7 +113,13 @@ struct Loop {
       held += s.check_every;
       const PackingMeasures pm = sys.packing_measures();
       if (held >= 10 * s.check_every && pm.unbalanced_force_ratio < 0.5 * s.unbalanced_tolerance) {
-        rep.Z_mechanical_change = std::abs(pm.mechanical_coordination - z0);
+        // Final, undamped part of the hold (the creep test's conditions): what relaxes when
+        // local damping goes (slow slip of near-limit contacts, the residual kinetic
+        // energy) relaxes here, and the caller corrects σ afterwards if it moved.
+        sys.set_local_damping(0.0);
+        chunk(std::max<long>(s.check_every, std::lround(s.creep_interval_s / sys.time_step())), stage);
+        sys.set_local_damping(s.local_damping);
+        rep.Z_mechanical_change = std::abs(sys.packing_measures().mechanical_coordination - z0);
         return true;
       }
     }

@@ -77,7 +77,8 @@ TEST(SamplePreparationCompression, QuartzStiffnessConvergesHoldsWithoutCreepAndC
   s.creep_interval_s = 2e-4;
   s.max_steps = 200000;
   const CompressionReport r = compress_isotropic(sys, s);
-  ASSERT_TRUE(r.converged) << r.failure << " p " << r.p_Pa << " steps " << r.steps;
+  ASSERT_TRUE(r.converged) << r.failure << " p " << r.p_Pa << " sigma " << r.sigma_Pa[0] << " " << r.sigma_Pa[1] << " "
+                           << r.sigma_Pa[2] << " creep " << r.creep_relative_change << " steps " << r.steps;
   for (double sk : r.sigma_Pa) EXPECT_NEAR(sk, 1.0e5, 0.005 * 1.0e5);
   EXPECT_LT(std::abs(r.creep_relative_change), 1e-3);
   EXPECT_NEAR(r.creep_interval_s, 2e-4, sys.time_step());
@@ -85,7 +86,7 @@ TEST(SamplePreparationCompression, QuartzStiffnessConvergesHoldsWithoutCreepAndC
   EXPECT_LT(r.Z_mechanical_change, 0.02);
   EXPECT_LT(r.max_inertial_number, 1e-3);
   // A jammed frictional packing: Z ≥ 4 (isostatic bound for μ > 0), random packing φ.
-  EXPECT_GE(r.Z_mechanical, 4.0);
+  EXPECT_GE(r.Z, 4.0) << "Z_mech " << r.Z_mechanical << " rattlers " << r.rattler_fraction;
   EXPECT_GT(r.solid_fraction, 0.55);
   EXPECT_LT(r.solid_fraction, 0.66);
 
