@@ -53,6 +53,10 @@ ContactNetwork contact_network(const System& sys) {
     const Eigen::Vector3d xi(c.xi_x, c.xi_y, c.xi_z);
     nc.ft = -nc.kt * (xi - xi.dot(nc.n) * nc.n);
     nc.mu = std::min(ma.friction, mb.friction);
+    // at rest the engine's next step caps k_t ξ at μ f_n (the stored ξ can exceed it by
+    // the viscous part η v_t of the last step, visible on barely touching pairs)
+    const double ft = nc.ft.norm();
+    if (ft > nc.mu * nc.fn && ft > 0) nc.ft *= nc.mu * nc.fn / ft;
     net.contacts.push_back(nc);
   }
   return net;

@@ -5,7 +5,8 @@
 //   k_n = 2 E* a   (lib/laws/hertz.hpp, a = √(R* δ))     k_t = 8 G* a  (lib/laws/mindlin.hpp)
 // and the elastic force of a on b, f = f_n n + f_t with f_n = (4/3)E*√R* δ^{3/2} and
 // f_t = −k_t ξ (ξ: the stored tangential spring of b relative to a; the engine's sign).
-// Viscous parts are left out: the state is at rest (the prepare no-creep check).
+// Viscous parts are left out: the state is at rest (the prepare no-creep check); f_t is
+// capped at μ f_n as the engine's next step would cap it.
 // Rattlers: mechanically stable particles are found by iterated removal of those with
 // fewer than `min_contacts` contacts (3 with tangential springs — two contacts leave a
 // rotation about the line through the contact points; 4 for frictionless spheres).

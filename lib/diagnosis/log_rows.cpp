@@ -191,6 +191,15 @@ PreparedLog prepare_tangential(const ApparatusLog& log, const std::string& base_
       }
     }
     info.origin_force_N = leg.origin_force_N;
+    if (leg.virgin && leg.begin >= 10) {
+      // A first leg from rest: the contact force at its origin is the load cell's reading
+      // while idle, whose mean over the rest rows is known to far better than the one
+      // reading at the leg's start (one 0.02 N step there offsets the whole rising branch).
+      const auto& T = log.tangential_force_N;
+      double lo = 1e300, hi = -1e300, sum = 0;
+      for (std::size_t i = leg.begin - 10; i < leg.begin; ++i) lo = std::min(lo, T[i]), hi = std::max(hi, T[i]), sum += T[i];
+      if (hi - lo <= 4 * settings.force_resolution_N + 6 * sT) info.origin_force_N = sum / 10.0;
+    }
     if (!leg.virgin && !data->legs.empty()) {
       // A reversal from full sliding: the force there is the previous leg's plateau, flat
       // over its last rows, so their mean is the origin force; one reading at the apex

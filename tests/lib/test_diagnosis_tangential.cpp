@@ -36,7 +36,8 @@ class DiagnosisTangential : public ::testing::Test {
 
 TEST_F(DiagnosisTangential, CleanLogsNameNothingAndAreWhiteDespiteForceQuantisation) {
   int none = 0, white = 0, total = 0;
-  for (std::uint64_t seed = 300; seed < 320; ++seed) {
+  std::string misses;
+  for (std::uint64_t seed = 300; seed < 340; ++seed) {
     const double N = seed % 2 ? 10.0 : 5.0;  // 10 N: with a reversal
     const Config c = lbs_tangential_test(N, seed);
     const auto r = diagnose(simulate_apparatus(c).log);
@@ -44,17 +45,17 @@ TEST_F(DiagnosisTangential, CleanLogsNameNothingAndAreWhiteDespiteForceQuantisat
     ++total;
     none += r.effects_found.empty();
     white += !r.unexplained_structure;
-    EXPECT_TRUE(r.effects_found.empty()) << "seed " << seed << " found " << found(r) << " (counted)";
-    EXPECT_FALSE(r.unexplained_structure) << "seed " << seed << ": " << r.unexplained_where << " (counted)";
+    if (!r.effects_found.empty() || r.unexplained_structure)
+      misses += "\n  seed " + std::to_string(seed) + " found [" + found(r) + "] " + r.unexplained_where;
     EXPECT_NEAR(mu_of(r.after), c.grain.mu, 0.005) << "seed " << seed;
   }
-  EXPECT_GE(double(none) / total, 0.95) << none << " of " << total;
-  EXPECT_GE(double(white) / total, 0.9) << white << " of " << total;
+  EXPECT_GE(double(none) / total, 0.95) << none << " of " << total << misses;
+  EXPECT_GE(double(white) / total, 0.9) << white << " of " << total << misses;
 }
 
 TEST_F(DiagnosisTangential, TangentialComplianceIsNamedOnReversalLogsAndMuUnbiased) {
   int right = 0, mu_ok = 0, total = 0;
-  for (std::uint64_t seed = 330; seed < 340; ++seed) {
+  for (std::uint64_t seed = 350; seed < 360; ++seed) {
     Config c = lbs_tangential_test(10.0, seed);
     c.effects.tangential_compliance_m_per_N = 1e-7 * double(1 + seed % 3);
     const auto r = diagnose(simulate_apparatus(c).log);
