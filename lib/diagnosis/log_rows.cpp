@@ -191,6 +191,26 @@ PreparedLog prepare_tangential(const ApparatusLog& log, const std::string& base_
       }
     }
     info.origin_force_N = leg.origin_force_N;
+    if (leg.virgin && leg.begin < 10 && leg.end > leg.begin + 12) {
+      // A log that starts with the sled already moving (LBS-T10: first reading 0.05 um,
+      // 0.02 N): T = To + f(d - do) from that reading puts To into the plateau and a
+      // constant offset on the whole rising branch. The contact left rest where the
+      // initial ramp, extrapolated in time, reads zero force: take the origin there.
+      const auto& T = log.tangential_force_N;
+      const auto& D = log.tangential_disp_m;
+      const auto& tt = log.time_s;
+      double f0, f1, d0, d1, c00, c01, c11, ss;
+      const std::size_t b = leg.begin, e = leg.begin + 10;
+      if (gsl_fit_linear(tt.data() + b, 1, T.data() + b, 1, e - b, &f0, &f1, &c00, &c01, &c11, &ss) == 0 &&
+          gsl_fit_linear(tt.data() + b, 1, D.data() + b, 1, e - b, &d0, &d1, &c00, &c01, &c11, &ss) == 0 &&
+          std::abs(f1) > 0) {
+        const double t_rest = -f0 / f1, dt = tt[b + 1] - tt[b];
+        if (t_rest <= tt[b] + 0.5 * dt && t_rest >= tt[b] - 3 * dt) {
+          info.origin_disp_m = d0 + d1 * t_rest;
+          info.origin_force_N = 0.0;
+        }
+      }
+    }
     if (leg.virgin && leg.begin >= 10) {
       // A first leg from rest: the contact force at its origin is the load cell's reading
       // while idle, whose mean over the rest rows is known to far better than the one
