@@ -90,7 +90,7 @@ struct StepMeasures {
 struct PackingMeasures {
   StepMeasures step;
   Eigen::Matrix3d kinetic_stress_Pa = Eigen::Matrix3d::Zero();  // (1/V) Σ m u ⊗ u
-  double mechanical_coordination = 0; // Z without rattlers (iteratively < 4 contacts removed)
+  double mechanical_coordination = 0; // Z without rattlers (iteratively < 2 contacts removed)
   double rattler_fraction = 0;
   double unbalanced_force_ratio = 0;  // mean |Σ F_i| / mean |f_c|
   double sliding_fraction = 0;        // sliding / contacts

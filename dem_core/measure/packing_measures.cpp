@@ -1,7 +1,9 @@
 // Packing measures that need a pass over contacts and particles (not every step):
-//   mechanical coordination: rattlers (< d+1 = 4 contacts) removed iteratively, the
-//     contacts of removed particles subtracted from their partners (Thornton 2000,
-//     Géotechnique 50, 43; Kruyt & Rothenburg 2014);
+//   mechanical coordination: rattlers removed iteratively, the contacts of removed
+//     particles subtracted from their partners (Thornton 2000, Géotechnique 50, 43:
+//     Z_m = (2C − N1)/(N − N0 − N1)). With friction a sphere can be held by 2 or 3
+//     contacts, so a rattler is one with fewer than 2; the frictionless d+1 = 4 rule
+//     would strip every sphere of a frictional packing at Z ≈ 4.3;
 //   unbalanced force ratio: mean_i |Σ_c f| / mean_c |f_c| (elastic contact forces);
 //   elastic energy: Hertz (2/5) F δ per contact plus ½ k_t |ξ|² of the tangential springs.
 #include <algorithm>
@@ -76,7 +78,7 @@ PackingMeasures System::packing_measures() const {
   }
   m.elastic_energy_J = energy;
 
-  // rattlers: iteratively remove particles with fewer than 4 contacts
+  constexpr int kMinContacts = 2;  // fewer cannot carry a force in equilibrium
   std::vector<char> gone(n, 0);
   std::vector<std::vector<std::uint32_t>> nb(n);
   for (const Touch& t : c) {
@@ -85,7 +87,7 @@ PackingMeasures System::packing_measures() const {
   }
   std::vector<std::uint32_t> stack;
   for (std::size_t i = 0; i < n; ++i)
-    if (count[i] < 4) {
+    if (count[i] < kMinContacts) {
       gone[i] = 1;
       stack.push_back(std::uint32_t(i));
     }
@@ -93,7 +95,7 @@ PackingMeasures System::packing_measures() const {
     const std::uint32_t i = stack.back();
     stack.pop_back();
     for (std::uint32_t j : nb[i])
-      if (!gone[j] && --count[j] < 4) {
+      if (!gone[j] && --count[j] < kMinContacts) {
         gone[j] = 1;
         stack.push_back(j);
       }
