@@ -1,5 +1,6 @@
 #include "data_formats/lammps/lammps_writer.hpp"
 
+#include "data_formats/text/text_output.hpp"
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
@@ -7,19 +8,6 @@
 
 namespace graincal::formats {
 namespace {
-
-// %.17g keeps every double exactly (round trip), which a comparison of engines needs.
-std::string g17(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
-
-std::ofstream open_out(const std::string& path) {
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error(path + ": cannot open for writing");
-  return out;
-}
 
 void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument("LAMMPS deck: " + what);
@@ -31,19 +19,19 @@ void write_lammps_data(const std::string& path, const DemState& s, bool zero_vel
                        const std::string& title) {
   s.check_shapes();
   const LammpsBox box = lammps_box_from_cell(s.cell_m);
-  auto out = open_out(path);
+  auto out = open_for_writing(path);
   const std::size_t n = s.particles();
   out << "LAMMPS data file: " << title << " (written by GrainCal, SI units)\n\n"
       << n << " atoms\n1 atom types\n\n"
-      << "0 " << g17(box.lx) << " xlo xhi\n"
-      << "0 " << g17(box.ly) << " ylo yhi\n"
-      << "0 " << g17(box.lz) << " zlo zhi\n";
-  if (box.triclinic()) out << g17(box.xy) << " " << g17(box.xz) << " " << g17(box.yz) << " xy xz yz\n";
+      << "0 " << exact_decimal(box.lx) << " xlo xhi\n"
+      << "0 " << exact_decimal(box.ly) << " ylo yhi\n"
+      << "0 " << exact_decimal(box.lz) << " zlo zhi\n";
+  if (box.triclinic()) out << exact_decimal(box.xy) << " " << exact_decimal(box.xz) << " " << exact_decimal(box.yz) << " xy xz yz\n";
   out << "\nAtoms # sphere\n\n";
   for (std::size_t i = 0; i < n; ++i) {
     const std::array<double, 3> x = box.wrap(box.rotate(&s.position_m[3 * i]));
-    out << i + 1 << " 1 " << g17(2 * s.radius_m[i]) << " " << g17(s.density_kg_m3[i]) << " "
-        << g17(x[0]) << " " << g17(x[1]) << " " << g17(x[2]) << "\n";
+    out << i + 1 << " 1 " << exact_decimal(2 * s.radius_m[i]) << " " << exact_decimal(s.density_kg_m3[i]) << " "
+        << exact_decimal(x[0]) << " " << exact_decimal(x[1]) << " " << exact_decimal(x[2]) << "\n";
   }
   out << "\nVelocities\n\n";
   const auto& L = s.strain_rate_1_s;
@@ -57,8 +45,8 @@ void write_lammps_data(const std::string& path, const DemState& s, bool zero_vel
       v = box.rotate(full);
       w = box.rotate(&s.spin_rad_s[3 * i]);
     }
-    out << i + 1 << " " << g17(v[0]) << " " << g17(v[1]) << " " << g17(v[2]) << " " << g17(w[0])
-        << " " << g17(w[1]) << " " << g17(w[2]) << "\n";
+    out << i + 1 << " " << exact_decimal(v[0]) << " " << exact_decimal(v[1]) << " " << exact_decimal(v[2]) << " " << exact_decimal(w[0])
+        << " " << exact_decimal(w[1]) << " " << exact_decimal(w[2]) << "\n";
   }
   if (!out) throw std::runtime_error(path + ": write failed");
 }
@@ -77,12 +65,12 @@ void write_lammps_dump_frame(std::ostream& out, const LammpsFrame& f) {
     const double xhi = box.lx + std::max({0.0, box.xy, box.xz, box.xy + box.xz});
     const double ylo = std::min(0.0, box.yz), yhi = box.ly + std::max(0.0, box.yz);
     out << "ITEM: BOX BOUNDS xy xz yz pp pp pp\n"
-        << g17(xlo) << " " << g17(xhi) << " " << g17(box.xy) << "\n"
-        << g17(ylo) << " " << g17(yhi) << " " << g17(box.xz) << "\n"
-        << "0 " << g17(box.lz) << " " << g17(box.yz) << "\n";
+        << exact_decimal(xlo) << " " << exact_decimal(xhi) << " " << exact_decimal(box.xy) << "\n"
+        << exact_decimal(ylo) << " " << exact_decimal(yhi) << " " << exact_decimal(box.xz) << "\n"
+        << "0 " << exact_decimal(box.lz) << " " << exact_decimal(box.yz) << "\n";
   } else {
-    out << "ITEM: BOX BOUNDS pp pp pp\n0 " << g17(box.lx) << "\n0 " << g17(box.ly) << "\n0 "
-        << g17(box.lz) << "\n";
+    out << "ITEM: BOX BOUNDS pp pp pp\n0 " << exact_decimal(box.lx) << "\n0 " << exact_decimal(box.ly) << "\n0 "
+        << exact_decimal(box.lz) << "\n";
   }
   out << "ITEM: ATOMS id radius x y z vx vy vz fx fy fz\n";
   const double zero[3] = {0, 0, 0};
@@ -90,9 +78,9 @@ void write_lammps_dump_frame(std::ostream& out, const LammpsFrame& f) {
     const auto x = box.wrap(box.rotate(&(*f.position_m)[3 * i]));
     const auto v = box.rotate(f.velocity_m_s ? &(*f.velocity_m_s)[3 * i] : zero);
     const auto F = box.rotate(f.force_N ? &(*f.force_N)[3 * i] : zero);
-    out << i + 1 << " " << g17((*f.radius_m)[i]);
+    out << i + 1 << " " << exact_decimal((*f.radius_m)[i]);
     for (const auto* a : {&x, &v, &F})
-      for (double c : *a) out << " " << g17(c);
+      for (double c : *a) out << " " << exact_decimal(c);
     out << "\n";
   }
 }
@@ -105,7 +93,7 @@ void write_lammps_input(const std::string& path, const LammpsDeck& d) {
   require(d.dt_s > 0, "dt_s must be > 0");
   require(d.skin_m > 0, "skin_m must be > 0");
   const std::uint64_t thermo = d.thermo_every ? d.thermo_every : std::max<std::uint64_t>(d.steps, 1);
-  auto out = open_out(path);
+  auto out = open_for_writing(path);
   out << "# Written by GrainCal (graincal dem export-lammps): the same contact law and time step\n"
       << "# as the GrainCal run, in a fixed periodic box. Run: lmp -in " << path.substr(path.find_last_of('/') + 1) << "\n"
       << "units           si\n"
@@ -117,11 +105,11 @@ void write_lammps_input(const std::string& path, const LammpsDeck& d) {
       << "box             tilt large\n"
       << "read_data       " << d.data_file << "\n"
       << "pair_style      granular\n"
-      << "pair_coeff      * * hertz/material " << g17(d.E_Pa) << " " << g17(d.restitution) << " "
-      << g17(d.poisson) << " tangential mindlin NULL 1.0 " << g17(d.mu) << " damping tsuji\n"
-      << "neighbor        " << g17(d.skin_m) << " bin\n"
+      << "pair_coeff      * * hertz/material " << exact_decimal(d.E_Pa) << " " << exact_decimal(d.restitution) << " "
+      << exact_decimal(d.poisson) << " tangential mindlin NULL 1.0 " << exact_decimal(d.mu) << " damping tsuji\n"
+      << "neighbor        " << exact_decimal(d.skin_m) << " bin\n"
       << "neigh_modify    delay 0 every 1 check yes\n"
-      << "timestep        " << g17(d.dt_s) << "\n"
+      << "timestep        " << exact_decimal(d.dt_s) << "\n"
       << "compute         cn all contact/atom\n"
       << "compute         zsum all reduce sum c_cn\n"
       << "variable        Z equal c_zsum/atoms\n"

@@ -1,5 +1,6 @@
 #include "data_formats/params/engine_decks.hpp"
 
+#include "data_formats/text/text_output.hpp"
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -8,18 +9,6 @@
 
 namespace graincal::formats {
 namespace {
-
-std::string g(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
-
-std::ofstream open_out(const std::string& path) {
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error(path + ": cannot open for writing");
-  return out;
-}
 
 void check(const EngineContactLaw& law) {
   const std::size_t k = law.type_E_Pa.size();
@@ -54,9 +43,9 @@ void lammps_pair_coeffs(std::ostream& o, const EngineContactLaw& law, const std:
     for (std::size_t j = i; j < k; ++j) {
       const double kt = law.pair_kt_Pa[i][j];
       o << "pair_coeff      " << (k == 1 ? std::string("* *") : std::to_string(i + 1) + " " + std::to_string(j + 1))
-        << " hertz/material " << g(law.pair_E_Pa[i][j]) << " " << g(law.restitution) << " " << g(law.poisson)
-        << " tangential mindlin " << (kt > 0 ? g(kt) : std::string("NULL")) << " "
-        << g(law.tangential_damping_ratio) << " " << mu << " damping tsuji\n";
+        << " hertz/material " << exact_decimal(law.pair_E_Pa[i][j]) << " " << exact_decimal(law.restitution) << " " << exact_decimal(law.poisson)
+        << " tangential mindlin " << (kt > 0 ? exact_decimal(kt) : std::string("NULL")) << " "
+        << exact_decimal(law.tangential_damping_ratio) << " " << mu << " damping tsuji\n";
     }
 }
 
@@ -71,8 +60,8 @@ void lammps_contact_print(std::ostream& o, double R1, double R2, double shear_m)
     << "variable        fty equal fy[2]-v_fn*v_dy/v_r\n"
     << "variable        ftz equal fz[2]-v_fn*v_dz/v_r\n"
     << "variable        ft equal sqrt(v_ftx^2+v_fty^2+v_ftz^2)\n"
-    << "variable        ov equal " << g(R1 + R2) << "-v_r\n"
-    << "variable        sh equal " << g(shear_m) << "\n"
+    << "variable        ov equal " << exact_decimal(R1 + R2) << "-v_r\n"
+    << "variable        sh equal " << exact_decimal(shear_m) << "\n"
     << "print           \"GRAINCAL_CONTACT Fn_N=${fn} Ft_N=${ft} overlap_m=${ov} shear_m=${sh}\"\n";
 }
 
@@ -91,28 +80,28 @@ void write_lammps_two_sphere(const std::string& path, const EngineContactLaw& la
   check_probe(p);
   const double z2 = p.R1_m + p.R2_m - p.overlap_m, L = 10 * (p.R1_m + p.R2_m);
   const double v = p.shear_m / (static_cast<double>(p.steps) * p.dt_s);
-  auto o = open_out(path);
+  auto o = open_for_writing(path);
   comment_block(o, law, "#", "lmp -in " + base_name(path));
   o << "# Two-sphere check: sphere 2 pressed onto sphere 1 to the overlap, then moved\n"
     << "# tangentially (fix move) by the shear displacement; the force is read with both at rest.\n"
     << "units           si\natom_style      sphere\natom_modify     map array\nboundary        f f f\n"
     << "comm_modify     vel yes\nnewton          off\n"
-    << "region          box block " << g(-L) << " " << g(L) << " " << g(-L) << " " << g(L) << " " << g(-L) << " "
-    << g(L) << " units box\n"
+    << "region          box block " << exact_decimal(-L) << " " << exact_decimal(L) << " " << exact_decimal(-L) << " " << exact_decimal(L) << " " << exact_decimal(-L) << " "
+    << exact_decimal(L) << " units box\n"
     << "create_box      1 box\n"
     << "create_atoms    1 single 0 0 0 units box\n"
-    << "create_atoms    1 single 0 0 " << g(z2) << " units box\n"
-    << "set             atom 1 diameter " << g(2 * p.R1_m) << "\n"
-    << "set             atom 2 diameter " << g(2 * p.R2_m) << "\n"
-    << "set             group all density " << g(law.density_kg_m3) << "\n"
+    << "create_atoms    1 single 0 0 " << exact_decimal(z2) << " units box\n"
+    << "set             atom 1 diameter " << exact_decimal(2 * p.R1_m) << "\n"
+    << "set             atom 2 diameter " << exact_decimal(2 * p.R2_m) << "\n"
+    << "set             group all density " << exact_decimal(law.density_kg_m3) << "\n"
     << "pair_style      granular\n";
-  lammps_pair_coeffs(o, law, g(law.mu));
-  o << "neighbor        " << g(0.1 * std::min(p.R1_m, p.R2_m)) << " bin\n"
-    << "timestep        " << g(p.dt_s) << "\n"
+  lammps_pair_coeffs(o, law, exact_decimal(law.mu));
+  o << "neighbor        " << exact_decimal(0.1 * std::min(p.R1_m, p.R2_m)) << " bin\n"
+    << "timestep        " << exact_decimal(p.dt_s) << "\n"
     << "group           g1 id 1\ngroup           g2 id 2\n"
     << "velocity        all set 0 0 0\n"
     << "fix             m1 g1 move linear 0 0 0 units box\n"
-    << "fix             m2 g2 move linear " << g(v) << " 0 0 units box\n"
+    << "fix             m2 g2 move linear " << exact_decimal(v) << " 0 0 units box\n"
     << "thermo          " << p.steps << "\n"
     << "run             " << p.steps << "\n"
     << "unfix           m1\nunfix           m2\n"
@@ -128,7 +117,7 @@ void write_liggghts_two_sphere(const std::string& path, const EngineContactLaw& 
   if (law.type_E_Pa.size() != 1) throw std::invalid_argument("LIGGGHTS two-sphere deck: one particle type only");
   const double z2 = p.R1_m + p.R2_m - p.overlap_m, L = 10 * (p.R1_m + p.R2_m);
   const double v = p.shear_m / (static_cast<double>(p.steps) * p.dt_s);
-  auto o = open_out(path);
+  auto o = open_for_writing(path);
   comment_block(o, law, "#", "liggghts -in " + base_name(path));
   o << "# Two-sphere check (see the LAMMPS deck): LIGGGHTS pair gran hertz + tangential history,\n"
     << "# k_n = 4/3 Y* sqrt(R* d), k_t = 8 G* sqrt(R* d) with LIGGGHTS' Y*, G* = GrainCal's E*, G*.\n"
@@ -136,27 +125,27 @@ void write_liggghts_two_sphere(const std::string& path, const EngineContactLaw& 
     << "hard_particles  yes\n"  // LIGGGHTS refuses Y > 1e9 Pa in SI without it
     << "atom_style      granular\natom_modify     map array\nboundary        f f f\nnewton          off\n"
     << "communicate     single vel yes\n"
-    << "region          box block " << g(-L) << " " << g(L) << " " << g(-L) << " " << g(L) << " " << g(-L) << " "
-    << g(L) << " units box\n"
+    << "region          box block " << exact_decimal(-L) << " " << exact_decimal(L) << " " << exact_decimal(-L) << " " << exact_decimal(L) << " " << exact_decimal(-L) << " "
+    << exact_decimal(L) << " units box\n"
     << "create_box      1 box\n"
-    << "neighbor        " << g(0.1 * std::min(p.R1_m, p.R2_m)) << " bin\n"
+    << "neighbor        " << exact_decimal(0.1 * std::min(p.R1_m, p.R2_m)) << " bin\n"
     << "neigh_modify    delay 0\n"
-    << "fix             m1 all property/global youngsModulus peratomtype " << g(law.type_E_Pa[0]) << "\n"
-    << "fix             m2 all property/global poissonsRatio peratomtype " << g(law.poisson) << "\n"
-    << "fix             m3 all property/global coefficientRestitution peratomtypepair 1 " << g(law.restitution) << "\n"
-    << "fix             m4 all property/global coefficientFriction peratomtypepair 1 " << g(law.mu) << "\n"
+    << "fix             m1 all property/global youngsModulus peratomtype " << exact_decimal(law.type_E_Pa[0]) << "\n"
+    << "fix             m2 all property/global poissonsRatio peratomtype " << exact_decimal(law.poisson) << "\n"
+    << "fix             m3 all property/global coefficientRestitution peratomtypepair 1 " << exact_decimal(law.restitution) << "\n"
+    << "fix             m4 all property/global coefficientFriction peratomtypepair 1 " << exact_decimal(law.mu) << "\n"
     << "pair_style      gran model hertz tangential history\n"
     << "pair_coeff      * *\n"
-    << "timestep        " << g(p.dt_s) << "\n"
+    << "timestep        " << exact_decimal(p.dt_s) << "\n"
     << "create_atoms    1 single 0 0 0 units box\n"
-    << "create_atoms    1 single 0 0 " << g(z2) << " units box\n"
-    << "set             atom 1 diameter " << g(2 * p.R1_m) << "\n"
-    << "set             atom 2 diameter " << g(2 * p.R2_m) << "\n"
-    << "set             group all density " << g(law.density_kg_m3) << "\n"
+    << "create_atoms    1 single 0 0 " << exact_decimal(z2) << " units box\n"
+    << "set             atom 1 diameter " << exact_decimal(2 * p.R1_m) << "\n"
+    << "set             atom 2 diameter " << exact_decimal(2 * p.R2_m) << "\n"
+    << "set             group all density " << exact_decimal(law.density_kg_m3) << "\n"
     << "group           g1 id 1\ngroup           g2 id 2\n"
     << "velocity        all set 0 0 0\n"
     << "fix             mv1 g1 move linear 0 0 0 units box\n"
-    << "fix             mv2 g2 move linear " << g(v) << " 0 0 units box\n"
+    << "fix             mv2 g2 move linear " << exact_decimal(v) << " 0 0 units box\n"
     << "thermo          " << p.steps << "\n"
     << "run             " << p.steps << "\n"
     << "unfix           mv1\nunfix           mv2\n"
@@ -172,23 +161,23 @@ void write_yade_two_sphere(const std::string& path, const EngineContactLaw& law,
   if (law.type_E_Pa.size() != 1) throw std::invalid_argument("YADE two-sphere script: one material only");
   const double z2 = p.R1_m + p.R2_m - p.overlap_m;
   const double v = p.shear_m / (static_cast<double>(p.steps) * p.dt_s);
-  auto o = open_out(path);
+  auto o = open_for_writing(path);
   comment_block(o, law, "#", "yade -n -x " + base_name(path) + "   (-n: no GUI, -x: exit when the script ends)");
   o << "# Two-sphere check: Hertz-Mindlin of YADE (Ip2_FrictMat_FrictMat_MindlinPhys,\n"
     << "# Law2_ScGeom_MindlinPhys_Mindlin): k_n from E* and R*, k_s = 4 a G/(2-nu) = 8 G* a.\n"
     << "# Both spheres are kinematic (fixed=True); sphere 2 moves along +x for `steps` steps.\n"
     << "import math\n"
-    << "mat = O.materials.append(FrictMat(young=" << g(law.type_E_Pa[0]) << ", poisson=" << g(law.poisson)
-    << ", density=" << g(law.density_kg_m3) << ", frictionAngle=math.atan(" << g(law.mu) << ")))\n"
-    << "b1 = O.bodies.append(sphere((0, 0, 0), " << g(p.R1_m) << ", material=mat, fixed=True))\n"
-    << "b2 = O.bodies.append(sphere((0, 0, " << g(z2) << "), " << g(p.R2_m) << ", material=mat, fixed=True))\n"
+    << "mat = O.materials.append(FrictMat(young=" << exact_decimal(law.type_E_Pa[0]) << ", poisson=" << exact_decimal(law.poisson)
+    << ", density=" << exact_decimal(law.density_kg_m3) << ", frictionAngle=math.atan(" << exact_decimal(law.mu) << ")))\n"
+    << "b1 = O.bodies.append(sphere((0, 0, 0), " << exact_decimal(p.R1_m) << ", material=mat, fixed=True))\n"
+    << "b2 = O.bodies.append(sphere((0, 0, " << exact_decimal(z2) << "), " << exact_decimal(p.R2_m) << ", material=mat, fixed=True))\n"
     << "O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb()]),\n"
     << "             InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [Ip2_FrictMat_FrictMat_MindlinPhys()],\n"
     << "                             [Law2_ScGeom_MindlinPhys_Mindlin()]),\n"
-    << "             NewtonIntegrator(damping=" << g(law.local_damping) << ")]\n"
-    << "O.dt = " << g(p.dt_s) << "\n"
+    << "             NewtonIntegrator(damping=" << exact_decimal(law.local_damping) << ")]\n"
+    << "O.dt = " << exact_decimal(p.dt_s) << "\n"
     << "O.run(2, True)  # the contact is made at rest\n"
-    << "O.bodies[b2].state.vel = Vector3(" << g(v) << ", 0, 0)\n"
+    << "O.bodies[b2].state.vel = Vector3(" << exact_decimal(v) << ", 0, 0)\n"
     << "O.run(" << p.steps << ", True)\n"
     << "O.bodies[b2].state.vel = Vector3(0, 0, 0)\n"
     << "O.run(1, True)  # read at rest\n"
@@ -205,7 +194,7 @@ void write_lammps_gmax(const std::string& path, const EngineContactLaw& law, con
   const bool generate = p.data_file.empty();
   const std::size_t K = law.type_E_Pa.size();
   if (generate && K != 1) throw std::invalid_argument("G_max deck: a generated packing has one particle type");
-  auto o = open_out(path);
+  auto o = open_for_writing(path);
   comment_block(o, law, "#",
                 "lmp -in " + base_name(path) + "   or   mpirun -np 64 lmp -in " + base_name(path) +
                     "   (steps: -var nA/nE/nF/nL N; probe strain: -var gam G; probe friction: -var mu_probe M)");
@@ -221,23 +210,23 @@ void write_lammps_gmax(const std::string& path, const EngineContactLaw& law, con
     << "variable        nE     index " << p.damped_steps << "\n"
     << "variable        nF     index " << p.relax_steps << "\n"
     << "variable        nL     index " << p.ramp_steps << "\n"
-    << "variable        gam    index " << g(p.gamma) << "\n"
-    << "variable        mu_probe index " << g(law.mu) << "\n"
-    << "variable        dt     equal " << g(p.dt_s) << "\n";
+    << "variable        gam    index " << exact_decimal(p.gamma) << "\n"
+    << "variable        mu_probe index " << exact_decimal(law.mu) << "\n"
+    << "variable        dt     equal " << exact_decimal(p.dt_s) << "\n";
   if (generate) {
     const double a = p.d_max_m * std::sqrt(2.0);  // fcc nearest-neighbour distance = d_max
-    o << "variable        ptgt   index " << g(p.pressure_Pa) << "\n"
-      << "variable        a      equal " << g(a) << "\n"
+    o << "variable        ptgt   index " << exact_decimal(p.pressure_Pa) << "\n"
+      << "variable        a      equal " << exact_decimal(a) << "\n"
       << "variable        nc     equal " << p.cells << "\n"
       << "variable        L      equal ${a}*${nc}\n"
       << "lattice         fcc ${a}\n"
       << "region          box block 0 ${L} 0 ${L} 0 ${L} units box\n"
       << "create_box      1 box\n"
       << "create_atoms    1 box\n"
-      << "variable        dd atom " << g(p.d_min_m) << "+" << g(p.d_max_m - p.d_min_m) << "*random(0,1," << p.seed
+      << "variable        dd atom " << exact_decimal(p.d_min_m) << "+" << exact_decimal(p.d_max_m - p.d_min_m) << "*random(0,1," << p.seed
       << ")\n"
       << "set             group all diameter v_dd\n"
-      << "set             group all density " << g(law.density_kg_m3) << "\n"
+      << "set             group all density " << exact_decimal(law.density_kg_m3) << "\n"
       << "velocity        all create 1.0 " << (p.seed % 900000000 + 1) << " loop geom\n";
   } else {
     if (p.data_is_triclinic) o << "box             tilt large\n";
@@ -265,8 +254,8 @@ void write_lammps_gmax(const std::string& path, const EngineContactLaw& law, con
     }
   }
   o << "pair_style      granular\n";
-  lammps_pair_coeffs(o, law, law.mu_prep ? g(*law.mu_prep) : g(law.mu));
-  o << "neighbor        " << g(p.skin_m) << " bin\n"
+  lammps_pair_coeffs(o, law, law.mu_prep ? exact_decimal(*law.mu_prep) : exact_decimal(law.mu));
+  o << "neighbor        " << exact_decimal(p.skin_m) << " bin\n"
     << "neigh_modify    delay 0 every 1 check yes\n"
     << "timestep        ${dt}\n"
     << "compute         cn all contact/atom\n"
@@ -282,19 +271,19 @@ void write_lammps_gmax(const std::string& path, const EngineContactLaw& law, con
     << "fix             1 all nve/sphere\n";
   const double visc = p.viscous_rate_1_s * p.mean_mass_kg;
   if (generate) {
-    o << "fix             2 all press/berendsen iso ${ptgt} ${ptgt} " << g(1000 * p.dt_s) << " modulus $(20.0*v_ptgt) dilate all\n"
+    o << "fix             2 all press/berendsen iso ${ptgt} ${ptgt} " << exact_decimal(1000 * p.dt_s) << " modulus $(20.0*v_ptgt) dilate all\n"
       << "run             ${nA}\n"
-      << "fix             3 all viscous " << g(visc) << "\n"
+      << "fix             3 all viscous " << exact_decimal(visc) << "\n"
       << "run             ${nE}\n"
       << "unfix           2\n"
       << "change_box      all triclinic\n";
   } else {
-    o << "fix             3 all viscous " << g(visc) << "\n";
+    o << "fix             3 all viscous " << exact_decimal(visc) << "\n";
     if (!p.data_is_triclinic) o << "change_box      all triclinic\n";
   }
   if (law.mu_prep) {
     o << "# preparation friction done: the file's friction from here on\n";
-    lammps_pair_coeffs(o, law, g(law.mu));
+    lammps_pair_coeffs(o, law, exact_decimal(law.mu));
   }
   o << "run             ${nF}\n"
     << "# ---- probe (viscous damping kept on: a constant-rate offset does not change the slopes) ----\n";

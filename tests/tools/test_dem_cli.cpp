@@ -2,6 +2,8 @@
 // and a restart read; bench prints one JSON line; SIGTERM writes a checkpoint, exit 143.
 #include <gtest/gtest.h>
 
+#include "tests/tools/run_command.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -21,13 +23,8 @@ struct CliRun {
 };
 
 CliRun run(const std::string& args) {
-  const std::string cmd = std::string(GRAINCAL_EXE) + " " + args + " 2>&1";
-  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
-  std::string out;
-  char buf[4096];
-  while (std::size_t n = std::fread(buf, 1, sizeof buf, pipe.get())) out.append(buf, n);
-  const int status = pclose(pipe.release());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+  auto r = graincal::testing::run_graincal(args);
+  return {r.exit_code, r.output};
 }
 
 class DemCli : public ::testing::Test {

@@ -10,6 +10,8 @@
 //    tangential spring of s γ/2 and G = k_t/(2 s) (+ a pre-stress term F_n/s² ~ 0.1 %).
 // Engines missing on the machine skip their tests (GTEST_SKIP says which).
 #include <gtest/gtest.h>
+
+#include "tests/tools/run_command.hpp"
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -39,14 +41,11 @@ struct ShellRun {
 };
 
 ShellRun shell(const std::string& cmd) {
-  ShellRun r;
-  FILE* p = ::popen((cmd + " 2>&1").c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  while (std::fgets(buf, sizeof buf, p)) r.output += buf;
-  const int status = ::pclose(p);
-  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
+  auto r = graincal::testing::run_shell(cmd);
+  ShellRun s;
+  s.rc = r.exit_code;
+  s.output = r.output;
+  return s;
 }
 
 bool have(const char* exe) { return shell(std::string("command -v ") + exe).rc == 0; }

@@ -7,6 +7,8 @@
 // the reported definition is printed, and bad options fail with a message.
 #include <gtest/gtest.h>
 
+#include "tests/tools/run_command.hpp"
+
 #include <array>
 #include <cstdio>
 #include <filesystem>
@@ -21,15 +23,8 @@ struct Result {
   std::string out;
 };
 Result run(const std::string& args) {
-  const std::string command = std::string("'") + GRAINCAL_EXE + "' " + args + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return {-1, ""};
-  std::string out;
-  std::array<char, 4096> buffer;
-  std::size_t n;
-  while ((n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0) out.append(buffer.data(), n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+  auto r = graincal::testing::run_graincal(args);
+  return {r.exit_code, r.output};
 }
 }  // namespace
 

@@ -2,6 +2,8 @@
 // its mapping, and a batch with one bad file (non-zero exit, one message, a count).
 #include <gtest/gtest.h>
 
+#include "tests/tools/run_command.hpp"
+
 #include <array>
 #include <cstdio>
 #include <filesystem>
@@ -18,15 +20,8 @@ struct Result {
 };
 
 Result run(const std::string& args) {
-  const std::string command = std::string("'") + GRAINCAL_EXE + "' " + args + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return {-1, ""};
-  std::string out;
-  std::array<char, 4096> buffer;
-  std::size_t n;
-  while ((n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0) out.append(buffer.data(), n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+  auto r = graincal::testing::run_graincal(args);
+  return {r.exit_code, r.output};
 }
 
 const std::string kBench = std::string(GRAINCAL_SHARED_DIR) + "/data/bench/";

@@ -3,6 +3,8 @@
 // only the new pressure), and a report that links only files inside DIR that exist.
 #include <gtest/gtest.h>
 
+#include "tests/tools/run_command.hpp"
+
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -18,13 +20,9 @@ namespace {
 const fs::path kLogs = fs::path(GRAINCAL_SOURCE_DIR) / "examples/pipeline/logs";
 
 std::string run(const std::string& cmd, int* rc) {
-  std::string out;
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  char buf[4096];
-  while (p && fgets(buf, sizeof buf, p)) out += buf;
-  const int status = p ? pclose(p) : -1;
-  *rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return out;
+  auto r = graincal::testing::run_shell(cmd);
+  *rc = r.exit_code;
+  return r.output;
 }
 
 fs::path write_config(const fs::path& dir, const std::string& pressures) {

@@ -1,6 +1,8 @@
 // graincal simulate-apparatus end to end: the example configs give logs the reader
 // reads and a truth.json whose declared values are the config's.
 #include <gtest/gtest.h>
+
+#include "tests/tools/run_command.hpp"
 #include <unistd.h>
 
 #include <cstdio>
@@ -23,13 +25,8 @@ struct Result {
 };
 
 Result run(const std::string& args) {
-  const std::string command = std::string(GRAINCAL_EXE) + " " + args + " 2>&1";
-  FILE* pipe = ::popen(command.c_str(), "r");
-  std::string output;
-  char buf[4096];
-  while (std::size_t n = std::fread(buf, 1, sizeof buf, pipe)) output.append(buf, n);
-  const int status = ::pclose(pipe);
-  return {WEXITSTATUS(status), output};
+  auto r = graincal::testing::run_graincal(args);
+  return {r.exit_code, r.output};
 }
 
 fs::path fresh_dir(const std::string& name) {
