@@ -268,7 +268,10 @@ void write_results(const PipelineResults& r) {
     for (const auto& l : r.logs) {
       const json& d = l.diagnosis.is_object() ? l.diagnosis : l.fit;
       std::string eff;
-      for (const auto& e : l.diagnosis.value("effects_found", json::array())) eff += (eff.empty() ? "" : "+") + e.get<std::string>();
+      for (const auto& e : l.diagnosis.value("effects_found", json::array())) {
+        if (!eff.empty()) eff += '+';
+        eff += e.get<std::string>();
+      }
       const auto rb = l.diagnosis.contains("error_before") ? l.diagnosis["error_before"].value("rmse_N", NAN) : NAN;
       const auto ra = l.diagnosis.contains("error_after") ? l.diagnosis["error_after"].value("rmse_N", NAN) : NAN;
       t.rows.push_back({l.name, l.test, fmt(pvalue(d, "E_Pa") / 1e9), fmt(pvalue(d, "plastic_offset_m") * 1e6),
