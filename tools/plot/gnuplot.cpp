@@ -19,7 +19,7 @@ std::string render_png(const Figure& figure, const std::filesystem::path& png_pa
   const std::filesystem::path script_path = png_path.string() + ".gp";
   std::ofstream gp(script_path);
   if (!gp) return "cannot write " + script_path.string();
-  gp << "set terminal pngcairo size " << figure.width_px << "," << figure.height_px << " font 'sans,9'\n";
+  gp << "set terminal pngcairo size " << figure.width_px << "," << figure.height_px << " font 'sans,9' noenhanced\n";
   gp << "set output " << quote(png_path.string()) << "\n";
   gp << "set grid\nset key top left\n";
   double total = 0;
