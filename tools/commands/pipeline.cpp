@@ -339,8 +339,11 @@ int run_pipeline(const PipelineOptions& o) {
   R.dem_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_dem).count();
   R.particles = particles;
   R.stages["dem"] = dem_ran ? "ran" : "skipped";
+  std::size_t not_ready = 0;
+  for (const auto& s : R.samples) not_ready += !s.report.value("converged", false);
   clock.done("dem", std::to_string(dem_ran) + " of " + std::to_string(R.samples.size()) + " pressures prepared, " +
-                        std::to_string(particles) + " spheres" + (dem_ran ? "" : " (unchanged: skipped)"));
+                        std::to_string(particles) + " spheres" + (dem_ran ? "" : " (unchanged: skipped)") +
+                        (not_ready ? ", " + std::to_string(not_ready) + " NOT READY (see pipeline.json)" : ""));
 
   // --- G_max–p′ of the smooth Hertz–Mindlin samples, compared with the target
   pipeline::GmaxTarget target;
