@@ -10,7 +10,7 @@ set -euo pipefail
 BUILD=${1:?usage: run_dem_vs_lammps.sh BUILD_DIR [WORK_DIR]}
 WORK=${2:-$BUILD/dem_vs_lammps}
 SHARED=$(cd "$(dirname "$0")/../../../shared" && pwd)
-BENCH=$BUILD/bench/bench_dem
+BENCH=$(cd "$BUILD" && pwd)/bench/bench_dem
 [ -x "$BENCH" ] || { echo "build bench_dem first: cmake --build $BUILD --target bench_dem" >&2; exit 1; }
 mkdir -p "$WORK" && cd "$WORK"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
