@@ -34,7 +34,8 @@ TEST(GmaxCli, PressureSeriesHardinFitAndStateRerun) {
   std::filesystem::create_directories(dir);
   {
     std::ofstream p(dir / "p.toml");
-    p << "E_Pa = 5.0e9\npoisson = 0.12\ndensity_kg_m3 = 2650.0\nmu = 0.23\n";
+    p << "format = \"graincal-dem-params\"\nversion = 1\n[material]\nE_Pa = 5.0e9\npoisson = 0.12\n"
+         "density_kg_m3 = 2650.0\n[friction]\nmu = 0.23\n";
   }
   const Result r = run("gmax --params '" + (dir / "p.toml").string() +
                        "' --pressures 50,100,200 --particles 250 --method linear --out '" +

@@ -22,7 +22,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "data_formats/state/dem_material_toml.hpp"
+#include "data_formats/params/dem_params.hpp"
 #include "data_formats/state/dem_state.hpp"
 #include "dem_core/gmax/contact_network.hpp"
 #include "dem_core/gmax/contact_statistics.hpp"
@@ -184,9 +184,10 @@ int run_gmax(const GmaxOptions& o) {
     for (const auto& path : o.states)
       points.push_back(measure(formats::read_dem_state(path), o, std::filesystem::path(path).stem().string()));
   } else {
-    const auto m = formats::read_dem_material_toml(o.params);
-    const double E = m.E_Pa.value_or(50e9), nu = m.poisson.value_or(0.12),
-                 rho = m.density_kg_m3.value_or(2650.0), mu = m.mu.value_or(0.23),
+    // One material for the sample: the mean of an E distribution (per-particle E is
+    // `graincal dem prepare --params`'s job; a gmax series here uses the mean).
+    const auto m = formats::read_dem_params(o.params);
+    const double E = m.E.mean_Pa, nu = m.poisson, rho = m.density_kg_m3, mu = m.mu,
                  mu_prep = m.mu_prep.value_or(mu);
     const auto d = dem::sample_diameters(dem::default_grading(), o.particles, o.seed);
     dem::LooseGas gas = dem::make_loose_gas(d, 0.3, o.seed);
