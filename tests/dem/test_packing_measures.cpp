@@ -97,3 +97,35 @@ TEST(DemPackingMeasures, LoveWeberStressIsTheStrainDerivativeOfTheEnergy) {
     }
   EXPECT_NEAR(sigma(0, 1), sigma(1, 0), 1e-12 * sigma.norm()) << "normal forces only: symmetric";
 }
+
+// The rattler rule of a frictional packing (Thornton 2000): a sphere held by 2 contacts can
+// carry load with friction, one with a single contact cannot. On the simple cubic lattice a
+// small sphere beside a face centre touches exactly the two nearest lattice spheres, another
+// near a corner touches exactly one. Z_mech keeps the first and drops the second:
+// Z_mech = 2 (3N + 2) / (N + 1). (The frictionless d+1 = 4 rule would drop both.)
+TEST(DemPackingMeasures, FrictionalRattlerRuleKeepsTwoContactSpheres) {
+  const int n = 4;
+  const double r = 0.5e-3, s = 0.99e-3, L = n * s, h = 0.2e-3, rs = 0.1e-3;
+  Particles p;
+  p.resize(n * n * n + 2);
+  std::size_t k = 0;
+  for (int a = 0; a < n; ++a)
+    for (int b = 0; b < n; ++b)
+      for (int c = 0; c < n; ++c, ++k) {
+        p.x[k] = (a + 0.5) * s; p.y[k] = (b + 0.5) * s; p.z[k] = (c + 0.5) * s; p.radius[k] = r;
+      }
+  // two contacts: near the face centre (s, s) of the z = s/2 layer, shifted by h towards y = s/2
+  p.x[k] = s; p.y[k] = s - h; p.z[k] = 0.5 * s; p.radius[k] = rs; ++k;
+  // one contact: on the body diagonal of the cell at (2s..3s)³, 0.55 mm from its lower corner
+  const double u = 0.55e-3 / std::sqrt(3.0);
+  p.x[k] = 2.5 * s + u; p.y[k] = 2.5 * s + u; p.z[k] = 2.5 * s + u; p.radius[k] = rs;
+  EngineSettings es;
+  es.threads = 1;
+  es.skin_m = 0.05e-3;
+  System sys(PeriodicCell::cuboid(L, L, L), p, {Material{50e9, 0.12, 0.23, 2650}}, es);
+  const double N = n * n * n;
+  ASSERT_EQ(sys.measures().contacts, std::size_t(3 * N + 3)) << "geometry: 2 + 1 extra contacts";
+  const PackingMeasures pm = sys.packing_measures();
+  EXPECT_DOUBLE_EQ(pm.mechanical_coordination, 2.0 * (3 * N + 2) / (N + 1));
+  EXPECT_DOUBLE_EQ(pm.rattler_fraction, 1.0 / (N + 2));
+}
