@@ -66,6 +66,7 @@ void System::Impl::setup() {
   if (!(settings.dt_safety > 0 && settings.dt_safety <= 1))
     throw std::invalid_argument("EngineSettings: dt_safety must lie in (0, 1]");
   alpha_n = damping_alpha(settings);
+  validate(settings.normal_law);
 
   const std::size_t n = p.radius.size();
   if (n < 2) throw std::invalid_argument("System: at least two particles are needed");
@@ -135,20 +136,37 @@ void System::Impl::setup() {
   list_valid = false;
 }
 
-void System::Impl::fill_pair_constants(std::size_t i, std::size_t j, PairState& s) const {
+PairMaterial System::Impl::pair_material_of(std::size_t i, std::size_t j) const {
   const Material& a = materials[p.material[i]];
   const Material& b = materials[p.material[j]];
-  s.R_star = effective_radius(p.radius[i], p.radius[j]);
-  s.m_star = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
+  PairMaterial m;
   if (p.material[i] == p.material[j]) {
-    s.E_star = effective_modulus(a.E_Pa, a.poisson);
-    s.G_star = effective_shear_modulus(a.E_Pa, a.poisson);
+    m.E_star = effective_modulus(a.E_Pa, a.poisson);
+    m.G_star = effective_shear_modulus(a.E_Pa, a.poisson);
   } else {
-    s.E_star = effective_modulus(a.E_Pa, a.poisson, b.E_Pa, b.poisson);
-    s.G_star = effective_shear_modulus(a.E_Pa, a.poisson, b.E_Pa, b.poisson);
+    m.E_star = effective_modulus(a.E_Pa, a.poisson, b.E_Pa, b.poisson);
+    m.G_star = effective_shear_modulus(a.E_Pa, a.poisson, b.E_Pa, b.poisson);
   }
-  s.mu = std::min(a.friction, b.friction);
-  s.damping_factor = alpha_n * std::sqrt(s.m_star * (4.0 / 3.0) * s.E_star);
+  m.mu = std::min(a.friction, b.friction);
+  m.damping_E = alpha_n * alpha_n * (4.0 / 3.0) * m.E_star;
+  return m;
+}
+
+void System::Impl::fill_pair_materials() {
+  if (uniform_material) {
+    uniform_pair = pair_material_of(0, 0);
+    pair_material.clear();
+    return;
+  }
+  pair_material.resize(list.size());
+  for (std::size_t i = 0; i + 1 < list.begin.size(); ++i)
+    for (std::uint32_t q = list.begin[i]; q < list.begin[i + 1]; ++q) pair_material[q] = pair_material_of(i, list.j[q]);
+}
+
+PairConstants System::Impl::pair_constants(std::size_t i, std::size_t j, std::size_t q) const {
+  const PairMaterial& m = uniform_material ? uniform_pair : pair_material[q];
+  const double m_star = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
+  return PairConstants{effective_radius(p.radius[i], p.radius[j]), m.E_star, m.G_star, m.mu, m.damping_E * m_star};
 }
 
 void System::Impl::permute(const std::vector<std::uint32_t>& order) {
@@ -233,19 +251,18 @@ void System::Impl::rebuild() {
   build_half_list(cell, grid, p.x.data(), p.y.data(), p.z.data(), p.radius.data(), n, skin, list);
 
   // 3. pair constants and history transfer
-  for (std::size_t i = 0; i < n; ++i)
-    for (std::uint32_t q = list.begin[i]; q < list.begin[i + 1]; ++q) {
-      const std::uint32_t j = list.j[q];
-      PairState& s = list.state[q];
-      fill_pair_constants(i, j, s);
-      if (old.empty()) continue;
-      const HistoryKey probe{pair_key(p.id[i], p.id[j]), {}};
-      auto it = std::lower_bound(old.begin(), old.end(), probe);
-      if (it == old.end() || it->key != probe.key) continue;
-      const double sg = p.id[i] < p.id[j] ? 1.0 : -1.0;
-      for (int k = 0; k < 3; ++k) s.xi[k] = sg * it->xi[k];
-      list.image[q] |= NeighbourList::kLive;
-    }
+  fill_pair_materials();
+  if (!old.empty())
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::uint32_t q = list.begin[i]; q < list.begin[i + 1]; ++q) {
+        const std::uint32_t j = list.j[q];
+        const HistoryKey probe{pair_key(p.id[i], p.id[j]), {}};
+        auto it = std::lower_bound(old.begin(), old.end(), probe);
+        if (it == old.end() || it->key != probe.key) continue;
+        const double sg = p.id[i] < p.id[j] ? 1.0 : -1.0;
+        for (int k = 0; k < 3; ++k) list.state[q].xi[k] = sg * it->xi[k];
+        list.image[q] |= NeighbourList::kLive;
+      }
 
   // 4. thread partition: contiguous rows with about equal pair counts
   const std::size_t T = threads.size(), P = list.size();
@@ -557,7 +574,8 @@ void System::restore(const PeriodicCell& cell, const Particles& particles,
   s.list.begin = rl.begin;
   s.list.j = rl.j;
   s.list.image = rl.image;
-  s.list.state.assign(rl.j.size(), PairState{});
+  s.list.state.assign(rl.j.size(), PairHistory{});
+  s.fill_pair_materials();
   std::vector<HistoryKey> old;
   old.reserve(contacts.size());
   for (const ContactRecord& r : contacts) {
@@ -569,8 +587,7 @@ void System::restore(const PeriodicCell& cell, const Particles& particles,
   for (std::size_t i = 0; i < n; ++i)
     for (std::uint32_t q = s.list.begin[i]; q < s.list.begin[i + 1]; ++q) {
       const std::uint32_t j = s.list.j[q];
-      PairState& st = s.list.state[q];
-      s.fill_pair_constants(i, j, st);
+      PairHistory& st = s.list.state[q];
       st.xi[0] = st.xi[1] = st.xi[2] = 0.0;
       const HistoryKey probe{pair_key(s.p.id[i], s.p.id[j]), {}};
       auto it = std::lower_bound(old.begin(), old.end(), probe);

@@ -25,6 +25,7 @@
 #include <Eigen/Core>
 
 #include "dem_core/cell/periodic_cell.hpp"
+#include "dem_core/contact/normal_law_settings.hpp"
 
 namespace graincal::dem {
 
@@ -49,6 +50,7 @@ struct EngineSettings {
   double local_damping = 0.0;      // PFC non-viscous α: F −= α|F| sign(v) per component
   double density_scale = 1.0;      // mass (and inertia) scaling for quasi-static runs
   int threads = 0;                 // OpenMP threads; 0: omp_get_max_threads()
+  NormalLawSettings normal_law;    // smooth Hertz (default) or rough Hertz, every pair
 };
 
 // Structure of arrays, one entry per sphere. Filled by the caller (positions, radius,
@@ -95,7 +97,7 @@ struct PackingMeasures {
   double unbalanced_force_ratio = 0;  // mean |Σ F_i| / mean |f_c|
   double sliding_fraction = 0;        // sliding / contacts
   double solid_fraction = 0;
-  double elastic_energy_J = 0;        // Hertz (2/5 F δ) + tangential springs (½ k_t ξ²)
+  double elastic_energy_J = 0;        // normal law ∫F dδ (Hertz: 2/5 F δ) + tangential springs (½ k_t ξ²)
 };
 
 class System {

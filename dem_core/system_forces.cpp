@@ -8,8 +8,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
 
 #include "dem_core/system_impl.hpp"
+#include "lib/laws/contact_geometry.hpp"
 
 namespace graincal::dem {
 
@@ -27,7 +29,7 @@ std::size_t find_touching(System::Impl& s, ThreadBuffer& b, const Eigen::Vector3
                *__restrict z = p.z.data(), *__restrict r = p.radius.data();
   const std::uint32_t* __restrict lj = list.j.data();
   std::uint32_t* __restrict img = list.image.data();
-  PairState* __restrict st = list.state.data();
+  PairHistory* __restrict st = list.state.data();
   Candidate* __restrict out = b.candidates.data();
   std::size_t k = 0;
   for (std::size_t i = b.lo; i < b.hi; ++i) {
@@ -52,94 +54,178 @@ std::size_t find_touching(System::Impl& s, ThreadBuffer& b, const Eigen::Vector3
   return k;
 }
 
-// Pass 2: the touching pairs. Commit = false evaluates the forces of the present state
-// without advancing or writing the tangential history (construction, restart).
-// Candidates come grouped by row i (pass 1 walks the rows in order), so the data of i and
-// its force and torque sums live in registers for the whole row: fx[i] already holds every
-// contribution of the earlier rows (partners j > i only), and adding the row's forces to it
-// in list order is the same sequence of additions as the plain pair loop (same bits).
-template <bool Affine, bool Commit>
-void contact_loop(System::Impl& s, ThreadBuffer& b, std::size_t count, double* __restrict fx,
-                  double* __restrict fy, double* __restrict fz, double* __restrict tx,
-                  double* __restrict ty, double* __restrict tz, const Eigen::Vector3d* shift,
-                  const ContactModel& model) {
-  const Particles& p = s.p;
-  NeighbourList& list = s.list;
-  const double *__restrict x = p.x.data(), *__restrict y = p.y.data(),
-               *__restrict z = p.z.data(), *__restrict r = p.radius.data();
-  const std::uint32_t* __restrict lj = list.j.data();
-  const double *__restrict vx = p.vx.data(), *__restrict vy = p.vy.data(),
-               *__restrict vz = p.vz.data();
-  const double *__restrict wx = p.wx.data(), *__restrict wy = p.wy.data(),
-               *__restrict wz = p.wz.data();
-  std::uint32_t* __restrict img = list.image.data();
-  PairState* __restrict st = list.state.data();
-  const Candidate* __restrict cand = b.candidates.data();
-  const Eigen::Matrix3d& L = s.cell.velocity_gradient;
-  const double L00 = L(0, 0), L01 = L(0, 1), L02 = L(0, 2), L10 = L(1, 0), L11 = L(1, 1),
-               L12 = L(1, 2), L20 = L(2, 0), L21 = L(2, 1), L22 = L(2, 2);
-  // Love–Weber sums in registers (an array indexed in the loop is kept in memory)
+// Pass 2: the touching pairs, in blocks of kBlock, in two stages.
+//   stage A (pair_forces): every pair of the block independently — geometry, relative
+//     velocity, pair constants from per-particle data (R*, m*) and the materials, the
+//     contact law — into contiguous per-pair outputs. No pair writes anything another pair
+//     reads, so with a vectorisable normal law (smooth Hertz) the loop runs SIMD (AVX2 when
+//     the CPU has it, chosen once at run time; SSE2 otherwise). No FMA contraction is
+//     enabled (ISO C++ mode), so the SIMD and scalar paths give the same bits per pair.
+//   stage B (scatter_block): the forces and torques added to both partners and the spring
+//     written back, in candidate order — the same sequence of additions per particle as
+//     the plain pair loop (deterministic for a thread count).
+// Commit = false evaluates the forces of the present state without advancing or writing
+// the tangential history (construction, restart).
+constexpr std::size_t kBlock = 256;
+
+struct BlockOut {
+  alignas(64) double f[3][kBlock];   // force on i
+  alignas(64) double ti[3][kBlock];  // torque on i: arm_i n × F_t
+  alignas(64) double tj[3][kBlock];  // torque on j: arm_j n × F_t
+  alignas(64) double xi[3][kBlock];  // the advanced spring
+};
+
+struct LoopInput {
+  const double *x, *y, *z, *r, *m, *vx, *vy, *vz, *wx, *wy, *wz;
+  const std::uint32_t *lj, *img;
+  const PairHistory* hist;
+  const PairMaterial* pm;           // per pair (non-uniform materials)
+  PairMaterial uniform;
+  const Candidate* cand;
+  double sh[3][32];                 // image shifts h n, by image code
+  double L[9];
+  ContactModel model;
+};
+
+struct PairOut {
+  double f[3], ti[3], tj[3], xi[3], dr[3];
+  bool sliding;
+};
+
+template <class Law, bool Affine, bool Uniform>
+[[gnu::always_inline]] inline PairOut pair_one(const LoopInput& in, const Law& law, std::size_t k) {
+  const std::uint32_t i = in.cand[k].i, q = in.cand[k].q, j = in.lj[q], code = in.img[q] & 31u;
+  PairOut o;
+  const double dx = in.x[j] + in.sh[0][code] - in.x[i], dy = in.y[j] + in.sh[1][code] - in.y[i],
+               dz = in.z[j] + in.sh[2][code] - in.z[i];
+  const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
+  const double inv_d = 1.0 / d;
+  const double n[3] = {dx * inv_d, dy * inv_d, dz * inv_d};
+  const double ri = in.r[i], rj = in.r[j];
+  const double delta = ri + rj - d;
+  const double arm_i = ri - 0.5 * delta, arm_j = rj - 0.5 * delta;
+  // velocity of j's contact point relative to i's: u_j − u_i + L dr − (a_i ω_i + a_j ω_j) × n
+  double vr[3] = {in.vx[j] - in.vx[i], in.vy[j] - in.vy[i], in.vz[j] - in.vz[i]};
+  if constexpr (Affine) {
+    const double* L = in.L;
+    vr[0] += L[0] * dx + L[1] * dy + L[2] * dz;
+    vr[1] += L[3] * dx + L[4] * dy + L[5] * dz;
+    vr[2] += L[6] * dx + L[7] * dy + L[8] * dz;
+  }
+  const double ox = arm_i * in.wx[i] + arm_j * in.wx[j], oy = arm_i * in.wy[i] + arm_j * in.wy[j],
+               oz = arm_i * in.wz[i] + arm_j * in.wz[j];
+  vr[0] -= oy * n[2] - oz * n[1];
+  vr[1] -= oz * n[0] - ox * n[2];
+  vr[2] -= ox * n[1] - oy * n[0];
+
+  const PairMaterial& pm = Uniform ? in.uniform : in.pm[q];
+  const double mi = in.m[i], mj = in.m[j];
+  const PairConstants pc{effective_radius(ri, rj), pm.E_star, pm.G_star, pm.mu, pm.damping_E * (mi * mj / (mi + mj))};
+  double xi[3] = {in.hist[q].xi[0], in.hist[q].xi[1], in.hist[q].xi[2]};
+  const ContactResult c = contact_force(law, n, delta, vr, pc, xi, in.model);
+  // torques of the tangential part about each centre: a_i n × F_t and a_j n × F_t
+  const double cx = n[1] * c.ft[2] - n[2] * c.ft[1], cy = n[2] * c.ft[0] - n[0] * c.ft[2],
+               cz = n[0] * c.ft[1] - n[1] * c.ft[0];
+  o.f[0] = c.f[0]; o.f[1] = c.f[1]; o.f[2] = c.f[2];
+  o.ti[0] = arm_i * cx; o.ti[1] = arm_i * cy; o.ti[2] = arm_i * cz;
+  o.tj[0] = arm_j * cx; o.tj[1] = arm_j * cy; o.tj[2] = arm_j * cz;
+  o.xi[0] = xi[0]; o.xi[1] = xi[1]; o.xi[2] = xi[2];
+  o.dr[0] = dx; o.dr[1] = dy; o.dr[2] = dz;
+  o.sliding = c.sliding;
+  return o;
+}
+
+// Love–Weber sums of the block in registers: force of i on j (= −f_i) ⊗ branch x_j − x_i.
+struct BlockSums {
+  double s[9];
+  std::size_t sliding;
+};
+
+template <class Law, bool Affine, bool Uniform>
+[[gnu::always_inline]] inline BlockSums pair_forces(const LoopInput& in, const Law& law, std::size_t k0,
+                                                    std::size_t cnt, BlockOut& out) {
   double s00 = 0, s01 = 0, s02 = 0, s10 = 0, s11 = 0, s12 = 0, s20 = 0, s21 = 0, s22 = 0;
   std::size_t sliding = 0;
-
-  std::size_t k = 0;
-  while (k < count) {
-    const std::uint32_t i = cand[k].i;
-    const double xi = x[i], yi = y[i], zi = z[i], ri = r[i];
-    const double vxi = vx[i], vyi = vy[i], vzi = vz[i], wxi = wx[i], wyi = wy[i], wzi = wz[i];
-    double fxi = fx[i], fyi = fy[i], fzi = fz[i], txi = tx[i], tyi = ty[i], tzi = tz[i];
-    do {
-      const std::uint32_t q = cand[k].q, j = lj[q];
-      const Eigen::Vector3d& sh = shift[img[q] & 31u];
-      const double dx = x[j] + sh[0] - xi, dy = y[j] + sh[1] - yi, dz = z[j] + sh[2] - zi;
-      const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
-      const double inv_d = 1.0 / d;
-      const double n[3] = {dx * inv_d, dy * inv_d, dz * inv_d};
-      const double rj = r[j];
-      const double delta = ri + rj - d;
-      const double arm_i = ri - 0.5 * delta, arm_j = rj - 0.5 * delta;
-      // velocity of j's contact point relative to i's: u_j − u_i + L dr − (a_i ω_i + a_j ω_j) × n
-      double vr[3] = {vx[j] - vxi, vy[j] - vyi, vz[j] - vzi};
-      if constexpr (Affine) {
-        vr[0] += L00 * dx + L01 * dy + L02 * dz;
-        vr[1] += L10 * dx + L11 * dy + L12 * dz;
-        vr[2] += L20 * dx + L21 * dy + L22 * dz;
-      }
-      const double ox = arm_i * wxi + arm_j * wx[j], oy = arm_i * wyi + arm_j * wy[j],
-                   oz = arm_i * wzi + arm_j * wz[j];
-      vr[0] -= oy * n[2] - oz * n[1];
-      vr[1] -= oz * n[0] - ox * n[2];
-      vr[2] -= ox * n[1] - oy * n[0];
-
-      ContactResult c;
-      if constexpr (Commit) {
-        c = hertz_mindlin_contact(n, delta, vr, st[q], model);
-        img[q] |= NeighbourList::kLive;
-      } else {
-        PairState copy = st[q];
-        c = hertz_mindlin_contact(n, delta, vr, copy, model);
-      }
-      sliding += c.sliding;
-      fxi += c.f[0]; fyi += c.f[1]; fzi += c.f[2];
-      fx[j] -= c.f[0]; fy[j] -= c.f[1]; fz[j] -= c.f[2];
-      // torques of the tangential part about each centre: a_i n × F_t and a_j n × F_t
-      const double cx = n[1] * c.ft[2] - n[2] * c.ft[1], cy = n[2] * c.ft[0] - n[0] * c.ft[2],
-                   cz = n[0] * c.ft[1] - n[1] * c.ft[0];
-      txi += arm_i * cx; tyi += arm_i * cy; tzi += arm_i * cz;
-      tx[j] += arm_j * cx; ty[j] += arm_j * cy; tz[j] += arm_j * cz;
-      // Love–Weber: force of i on j (= −f_i) ⊗ branch vector x_j − x_i
-      s00 -= c.f[0] * dx; s01 -= c.f[0] * dy; s02 -= c.f[0] * dz;
-      s10 -= c.f[1] * dx; s11 -= c.f[1] * dy; s12 -= c.f[1] * dz;
-      s20 -= c.f[2] * dx; s21 -= c.f[2] * dy; s22 -= c.f[2] * dz;
-      ++k;
-    } while (k < count && cand[k].i == i);
-    fx[i] = fxi; fy[i] = fyi; fz[i] = fzi;
-    tx[i] = txi; ty[i] = tyi; tz[i] = tzi;
+  auto body = [&](std::size_t t) __attribute__((always_inline)) {
+    const PairOut o = pair_one<Law, Affine, Uniform>(in, law, k0 + t);
+    for (int a = 0; a < 3; ++a) {
+      out.f[a][t] = o.f[a];
+      out.ti[a][t] = o.ti[a];
+      out.tj[a][t] = o.tj[a];
+      out.xi[a][t] = o.xi[a];
+    }
+    s00 -= o.f[0] * o.dr[0]; s01 -= o.f[0] * o.dr[1]; s02 -= o.f[0] * o.dr[2];
+    s10 -= o.f[1] * o.dr[0]; s11 -= o.f[1] * o.dr[1]; s12 -= o.f[1] * o.dr[2];
+    s20 -= o.f[2] * o.dr[0]; s21 -= o.f[2] * o.dr[1]; s22 -= o.f[2] * o.dr[2];
+    sliding += o.sliding;
+  };
+  if constexpr (Law::vectorizable) {
+#pragma omp simd reduction(+ : s00, s01, s02, s10, s11, s12, s20, s21, s22, sliding)
+    for (std::size_t t = 0; t < cnt; ++t) body(t);
+  } else {
+    for (std::size_t t = 0; t < cnt; ++t) body(t);
   }
-  const double sig[9] = {s00, s01, s02, s10, s11, s12, s20, s21, s22};
+  return BlockSums{{s00, s01, s02, s10, s11, s12, s20, s21, s22}, sliding};
+}
+
+template <class Law, bool Affine, bool Uniform>
+[[gnu::target("avx2")]] BlockSums pair_forces_avx2(const LoopInput& in, const Law& law, std::size_t k0,
+                                                   std::size_t cnt, BlockOut& out) {
+  return pair_forces<Law, Affine, Uniform>(in, law, k0, cnt, out);
+}
+template <class Law, bool Affine, bool Uniform>
+BlockSums pair_forces_base(const LoopInput& in, const Law& law, std::size_t k0, std::size_t cnt, BlockOut& out) {
+  return pair_forces<Law, Affine, Uniform>(in, law, k0, cnt, out);
+}
+
+bool cpu_has_avx2() {
+  static const bool yes = __builtin_cpu_supports("avx2");
+  return yes;
+}
+
+template <bool Commit>
+void scatter_block(const LoopInput& in, std::size_t k0, std::size_t cnt, const BlockOut& o,
+                   double* __restrict fx, double* __restrict fy, double* __restrict fz, double* __restrict tx,
+                   double* __restrict ty, double* __restrict tz, PairHistory* __restrict hist,
+                   std::uint32_t* __restrict img) {
+  for (std::size_t t = 0; t < cnt; ++t) {
+    const std::uint32_t i = in.cand[k0 + t].i, q = in.cand[k0 + t].q, j = in.lj[q];
+    fx[i] += o.f[0][t]; fy[i] += o.f[1][t]; fz[i] += o.f[2][t];
+    fx[j] -= o.f[0][t]; fy[j] -= o.f[1][t]; fz[j] -= o.f[2][t];
+    tx[i] += o.ti[0][t]; ty[i] += o.ti[1][t]; tz[i] += o.ti[2][t];
+    tx[j] += o.tj[0][t]; ty[j] += o.tj[1][t]; tz[j] += o.tj[2][t];
+    if constexpr (Commit) {
+      hist[q].xi[0] = o.xi[0][t]; hist[q].xi[1] = o.xi[1][t]; hist[q].xi[2] = o.xi[2][t];
+      img[q] |= NeighbourList::kLive;
+    }
+  }
+}
+
+template <class Law, bool Affine, bool Uniform, bool Commit>
+void contact_loop(System::Impl& s, ThreadBuffer& b, std::size_t count, double* fx, double* fy, double* fz,
+                  double* tx, double* ty, double* tz, const LoopInput& in, const Law& law) {
+  BlockOut out;
+  double sig[9] = {};
+  std::size_t sliding = 0;
+  const bool avx2 = cpu_has_avx2();
+  for (std::size_t k0 = 0; k0 < count; k0 += kBlock) {
+    const std::size_t cnt = std::min(kBlock, count - k0);
+    const BlockSums bs = avx2 ? pair_forces_avx2<Law, Affine, Uniform>(in, law, k0, cnt, out)
+                              : pair_forces_base<Law, Affine, Uniform>(in, law, k0, cnt, out);
+    for (int a = 0; a < 9; ++a) sig[a] += bs.s[a];
+    sliding += bs.sliding;
+    scatter_block<Commit>(in, k0, cnt, out, fx, fy, fz, tx, ty, tz, s.list.state.data(), s.list.image.data());
+  }
   std::copy(sig, sig + 9, b.stress);
   b.contacts = count;
   b.sliding = sliding;
+}
+
+template <class Law, bool Affine, bool Uniform>
+void contact_loop_commit(bool commit, System::Impl& s, ThreadBuffer& b, std::size_t count, double* fx, double* fy,
+                         double* fz, double* tx, double* ty, double* tz, const LoopInput& in, const Law& law) {
+  if (commit) contact_loop<Law, Affine, Uniform, true>(s, b, count, fx, fy, fz, tx, ty, tz, in, law);
+  else contact_loop<Law, Affine, Uniform, false>(s, b, count, fx, fy, fz, tx, ty, tz, in, law);
 }
 
 }  // namespace
@@ -150,7 +236,18 @@ void System::Impl::compute_forces(bool commit) {
   for (std::uint32_t c = 0; c < 27; ++c) shift[c] = cell.h * image_shift_multiplier(c);
   const ContactModel model{settings.tangential_damping_ratio, commit ? dt : 0.0};
   const int T = thread_count();
-  const bool aff = affine;
+  const bool aff = affine, uni = uniform_material;
+
+  LoopInput in{};
+  in.x = p.x.data(); in.y = p.y.data(); in.z = p.z.data(); in.r = p.radius.data(); in.m = p.mass.data();
+  in.vx = p.vx.data(); in.vy = p.vy.data(); in.vz = p.vz.data();
+  in.wx = p.wx.data(); in.wy = p.wy.data(); in.wz = p.wz.data();
+  in.lj = list.j.data(); in.img = list.image.data(); in.hist = list.state.data();
+  in.pm = pair_material.data(); in.uniform = uniform_pair;
+  for (std::uint32_t c = 0; c < 27; ++c)
+    for (int a = 0; a < 3; ++a) in.sh[a][c] = shift[c][a];
+  for (int a = 0; a < 9; ++a) in.L[a] = cell.velocity_gradient(a / 3, a % 3);
+  in.model = model;
 
   auto evaluate = [&](int t) {
     ThreadBuffer& b = threads[t];
@@ -170,13 +267,18 @@ void System::Impl::compute_forces(bool commit) {
       b.candidates.resize(list.begin[b.hi] - list.begin[b.lo] + 1);
     const std::size_t k = commit ? find_touching<true>(*this, b, shift)
                                  : find_touching<false>(*this, b, shift);
-    if (commit) {
-      if (aff) contact_loop<true, true>(*this, b, k, fx, fy, fz, tx, ty, tz, shift, model);
-      else contact_loop<false, true>(*this, b, k, fx, fy, fz, tx, ty, tz, shift, model);
-    } else {
-      if (aff) contact_loop<true, false>(*this, b, k, fx, fy, fz, tx, ty, tz, shift, model);
-      else contact_loop<false, false>(*this, b, k, fx, fy, fz, tx, ty, tz, shift, model);
-    }
+    LoopInput mine = in;
+    mine.cand = b.candidates.data();
+    with_normal_law(settings.normal_law, [&](const auto& law) {
+      using Law = std::decay_t<decltype(law)>;
+      if (aff) {
+        if (uni) contact_loop_commit<Law, true, true>(commit, *this, b, k, fx, fy, fz, tx, ty, tz, mine, law);
+        else contact_loop_commit<Law, true, false>(commit, *this, b, k, fx, fy, fz, tx, ty, tz, mine, law);
+      } else {
+        if (uni) contact_loop_commit<Law, false, true>(commit, *this, b, k, fx, fy, fz, tx, ty, tz, mine, law);
+        else contact_loop_commit<Law, false, false>(commit, *this, b, k, fx, fy, fz, tx, ty, tz, mine, law);
+      }
+    });
   };
   // ordered reduction of the private buffers into the particles' arrays
   auto reduce = [&](int t) {

@@ -8,6 +8,12 @@
 
 namespace graincal::dem {
 
+// Material constants of a pair: per pair (in list order) when the materials differ, one
+// value for all pairs otherwise. damping_E = α² (4/3) E*: η_n = √(damping_E m* a).
+struct PairMaterial {
+  double E_star, G_star, mu, damping_E;
+};
+
 // A touching pair found by the first pass of the force loop.
 struct Candidate {
   std::uint32_t i, q;
@@ -39,6 +45,8 @@ struct System::Impl {
   bool affine = false;              // L ≠ 0
 
   NeighbourList list;
+  PairMaterial uniform_pair{};               // uniform_material: every pair's constants
+  std::vector<PairMaterial> pair_material;   // !uniform_material: per list entry
   Eigen::Matrix3d h_at_rebuild = Eigen::Matrix3d::Identity();
   std::vector<double> dsx, dsy, dsz;  // non-affine displacement since the rebuild
   double max_disp2 = 0;
@@ -59,8 +67,10 @@ struct System::Impl {
   void measure_kinetic_energy();
   void step();
   void permute(const std::vector<std::uint32_t>& order);
-  double pair_mu(std::size_t i, std::size_t j) const;
-  void fill_pair_constants(std::size_t i, std::size_t j, PairState& s) const;
+  PairMaterial pair_material_of(std::size_t i, std::size_t j) const;
+  void fill_pair_materials();        // uniform_pair or pair_material (list order)
+  // The constants the kernel uses for list entry q = (i, j) (cold paths: measures).
+  PairConstants pair_constants(std::size_t i, std::size_t j, std::size_t q) const;
 };
 
 }  // namespace graincal::dem

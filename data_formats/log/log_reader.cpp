@@ -11,6 +11,7 @@
 #include <charconv>
 #include <limits>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <fstream>
 #include <iterator>
@@ -164,6 +165,36 @@ char detect_delimiter(std::string_view header) {
   if (header.find('\t') != std::string_view::npos) return '\t';
   if (header.find(';') != std::string_view::npos) return ';';
   return ',';
+}
+
+// Plain decimals such as "-12.345" or "7" (the bulk of every log): at most 19 digits, no
+// exponent. Their value is digits / 10^k, and when digits < 2^53 and k <= 22 both are exact
+// doubles, so the one IEEE division rounds correctly (Clinger's fast path) — the same double
+// fast_float returns, at a fraction of the work. Returns false for anything else (fast_float
+// then parses it, or reports what is wrong). `comma` also accepts ',' as the decimal mark.
+bool parse_plain_decimal(const char* first, const char* last, bool comma, double& out) {
+  static constexpr double kPow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
+                                      1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+  const bool negative = first < last && *first == '-';
+  const char* p = first + (negative ? 1 : 0);
+  std::uint64_t digits = 0;
+  int count = 0, fraction = -1;  // fraction: digits after the mark (-1: no mark yet)
+  for (; p < last; ++p) {
+    const char c = *p;
+    if (c >= '0' && c <= '9') {
+      digits = digits * 10 + static_cast<std::uint64_t>(c - '0');
+      if (++count > 19) return false;
+      if (fraction >= 0) ++fraction;
+    } else if ((c == '.' || (comma && c == ',')) && fraction < 0 && count > 0) {
+      fraction = 0;
+    } else {
+      return false;
+    }
+  }
+  if (count == 0 || fraction == 0 || digits > (std::uint64_t(1) << 53)) return false;
+  const double value = static_cast<double>(digits) / kPow10[fraction < 0 ? 0 : fraction];
+  out = negative ? -value : value;
+  return true;
 }
 
 struct FieldRef {
@@ -492,24 +523,26 @@ ApparatusLog parse_log(std::string_view raw, const std::string& file, const Read
                                "field of column '" + c.header + "' is empty; expected a number");
           const char* number_begin = (*first == '+' && last - first > 1) ? first + 1 : first;
           double value = 0.0;
-          auto result = fast_float::from_chars_advanced(number_begin, last, value, dot_options);
-          if (decimal_comma_allowed && result.ec == std::errc() && result.ptr != last && *result.ptr == ',')
-            result = fast_float::from_chars_advanced(number_begin, last, value, comma_options);
-          if (result.ec != std::errc() || result.ptr != last) {
-            // fast_float reports overflow as an error with the whole field consumed.
-            if (result.ptr == last && result.ec == std::errc::result_out_of_range)
+          if (!parse_plain_decimal(number_begin, last, decimal_comma_allowed, value)) {
+            auto result = fast_float::from_chars_advanced(number_begin, last, value, dot_options);
+            if (decimal_comma_allowed && result.ec == std::errc() && result.ptr != last && *result.ptr == ',')
+              result = fast_float::from_chars_advanced(number_begin, last, value, comma_options);
+            if (result.ec != std::errc() || result.ptr != last) {
+              // fast_float reports overflow as an error with the whole field consumed.
+              if (result.ptr == last && result.ec == std::errc::result_out_of_range)
+                throw LogReadError(file, cursor.number(), column,
+                                   "field '" + std::string(first, last) + "' of column '" + c.header +
+                                       "' is out of range; expected a finite number");
+              throw LogReadError(file, cursor.number(), column,
+                                 "field '" + std::string(first, std::min(last, first + 40)) + "' of column '" +
+                                     c.header + "' is not a number; expected a number such as 0.052" +
+                                     (delimiter == ';' ? " or 0,052" : ""));
+            }
+            if (!std::isfinite(value))
               throw LogReadError(file, cursor.number(), column,
                                  "field '" + std::string(first, last) + "' of column '" + c.header +
-                                     "' is out of range; expected a finite number");
-            throw LogReadError(file, cursor.number(), column,
-                               "field '" + std::string(first, std::min(last, first + 40)) + "' of column '" +
-                                   c.header + "' is not a number; expected a number such as 0.052" +
-                                   (delimiter == ';' ? " or 0,052" : ""));
+                                     "' is " + (std::isnan(value) ? "NaN" : "infinite") + "; expected a finite number");
           }
-          if (!std::isfinite(value))
-            throw LogReadError(file, cursor.number(), column,
-                               "field '" + std::string(first, last) + "' of column '" + c.header +
-                                   "' is " + (std::isnan(value) ? "NaN" : "infinite") + "; expected a finite number");
           value *= c.to_si;
           if (target == static_cast<int>(slot(LogQuantity::time))) {
             if (value < previous_time)

@@ -24,12 +24,15 @@ double metadata_number(const ApparatusLog& log, const char* key, double fallback
   return (end != it->second.c_str() && std::isfinite(value) && value > 0.0) ? value : fallback;
 }
 
-double quantile(std::vector<double> values, double q) {
+// The q-quantile of values (reordered).
+double quantile_in_place(std::vector<double>& values, double q) {
   if (values.empty()) return 0.0;
   const auto k = static_cast<std::size_t>(q * static_cast<double>(values.size() - 1));
   std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(k), values.end());
   return values[k];
 }
+
+double quantile(std::vector<double> values, double q) { return quantile_in_place(values, q); }
 
 // Per-sample noise from second differences (blind to steady motion), never below
 // half the resolution (a quantised, still signal has second differences of zero).
@@ -43,17 +46,25 @@ double sample_noise(const std::vector<double>& x, double resolution) {
   return std::max(sigma, 0.5 * resolution);
 }
 
-// Least-squares slope (per row) of x over [i-w, i+w] clipped to the log, from prefix sums.
-std::vector<double> window_slope(const std::vector<double>& x, std::size_t w) {
-  const std::size_t n = x.size();
-  std::vector<long double> s0(n + 1, 0.0L), s1(n + 1, 0.0L);
-  const long double origin = n ? x[0] : 0.0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const long double v = x[i] - origin;
-    s0[i + 1] = s0[i] + v;
-    s1[i + 1] = s1[i] + v * static_cast<long double>(i);
+// Prefix sums of x (measured from x[0]) and of x·i, in long double: the window slopes
+// below are differences of these sums. Computed once per arm, shared by every window size.
+struct SlopeSums {
+  std::vector<long double> s0, s1;
+  explicit SlopeSums(const std::vector<double>& x) : s0(x.size() + 1, 0.0L), s1(x.size() + 1, 0.0L) {
+    const long double origin = x.empty() ? 0.0L : x[0];
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      const long double v = x[i] - origin;
+      s0[i + 1] = s0[i] + v;
+      s1[i + 1] = s1[i] + v * static_cast<long double>(i);
+    }
   }
-  std::vector<double> slope(n, 0.0);
+};
+
+// Least-squares slope (per row) of x over [i-w, i+w] clipped to the log, from prefix sums.
+void window_slope(const SlopeSums& sums, std::size_t n, std::size_t w, std::vector<double>& slope) {
+  slope.assign(n, 0.0);
+  const std::vector<long double>& s0 = sums.s0;
+  const std::vector<long double>& s1 = sums.s1;
   for (std::size_t i = 0; i < n; ++i) {
     const std::size_t a = i > w ? i - w : 0;
     const std::size_t b = std::min(n - 1, i + w);
@@ -65,7 +76,6 @@ std::vector<double> window_slope(const std::vector<double>& x, std::size_t w) {
     const long double sxx = m * (m * m - 1.0L) / 12.0L;
     slope[i] = static_cast<double>((sum_ix - mean_index * sum) / sxx);
   }
-  return slope;
 }
 
 struct ArmMotion {
@@ -85,16 +95,16 @@ ArmMotion arm_motion(const std::vector<double>& x, double resolution) {
   const double noise = sample_noise(x, resolution);
   const std::size_t stride = std::max<std::size_t>(1, n / 100000);  // typical speed from a sample
   const std::size_t cap = std::max<std::size_t>(4, std::min<std::size_t>(64, n / 20));
-  std::vector<double> slope;
+  const SlopeSums sums(x);
+  std::vector<double> slope, speed;
   double threshold = 0.0;
   for (std::size_t w = 4;; w = std::min(cap, w + w / 2)) {
-    slope = window_slope(x, w);
+    window_slope(sums, n, w, slope);
     const double m = static_cast<double>(2 * w + 1);
     const double slope_noise = noise / std::sqrt(m * (m * m - 1.0) / 12.0);
-    std::vector<double> speed;
-    speed.reserve(slope.size() / stride + 1);
+    speed.clear();
     for (std::size_t i = 0; i < slope.size(); i += stride) speed.push_back(std::abs(slope[i]));
-    const double typical = quantile(std::move(speed), 0.9);
+    const double typical = quantile_in_place(speed, 0.9);
     const double noise_threshold = 5.0 * slope_noise;
     out.window = w;
     out.moves = typical > 2.0 * noise_threshold;

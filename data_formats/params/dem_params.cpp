@@ -330,7 +330,8 @@ DemParams parse_dem_params(std::string_view text, const std::string& src) {
   const Reader rd(src);
   rd.check_keys(root, "", {{"format", nullptr, nullptr}, {"version", nullptr, nullptr}, {"material", nullptr, nullptr},
                            {"friction", nullptr, nullptr}, {"tangential", nullptr, nullptr},
-                           {"roughness", nullptr, nullptr}, {"damping", nullptr, nullptr},
+                           {"normal", nullptr, nullptr}, {"roughness", nullptr, nullptr},
+                           {"damping", nullptr, nullptr},
                            {"ranges", nullptr, nullptr}, {"provenance", nullptr, nullptr}});
   rd.string(root, "format", "", {kDemParamsFormat}, true);
   const toml::node* version = root.get("version");
@@ -350,6 +351,20 @@ DemParams parse_dem_params(std::string_view text, const std::string& src) {
     rd.check_keys(*t, "tangential", {{"law", nullptr, nullptr}, {"kt_ratio", nullptr, nullptr}});
     p.tangential.law = rd.string(*t, "law", "tangential", {"mindlin"}, false).value_or("mindlin");
     p.tangential.kt_ratio = rd.number(*t, "kt_ratio", "tangential", kRatio, false).value_or(1.0);
+  }
+  if (const toml::table* t = rd.table(root, "normal", "", false, &root)) {
+    rd.check_keys(*t, "normal", {{"law", nullptr, nullptr}, {"roughness_m", "roughness", "m"},
+                                 {"roughness_force_N", "roughness_force", "N"}});
+    p.normal.law = rd.string(*t, "law", "normal", {"hertz", "rough_hertz"}, false).value_or("hertz");
+    const bool rough = p.normal.law == "rough_hertz";
+    if (!rough) {
+      for (const char* k : {"roughness_m", "roughness_force_N"})
+        if (const toml::node* n = t->get(k))
+          rd.fail(n, std::string("normal.") + k, "is a rough_hertz parameter; set law = \"rough_hertz\" or remove it");
+    } else {
+      p.normal.roughness_m = *rd.number(*t, "roughness_m", "normal", kOffset, true);
+      p.normal.roughness_force_N = *rd.number(*t, "roughness_force_N", "normal", kForce, true);
+    }
   }
   if (const toml::table* t = rd.table(root, "roughness", "", false, &root)) {
     rd.check_keys(*t, "roughness", {{"model", nullptr, nullptr}, {"plastic_offset_m", "plastic_offset", "m"},
@@ -407,6 +422,13 @@ std::string format_dem_params(const DemParams& p) {
   o << "\n[tangential]\n"
     << "law = " << quoted(p.tangential.law) << "\n"
     << "kt_ratio = " << g17(p.tangential.kt_ratio) << "  # k_t0 / (8 G* a); 1 = Mindlin's no-slip stiffness\n";
+  if (p.normal.law != "hertz") {
+    o << "\n[normal]\n"
+      << "law = " << quoted(p.normal.law) << "  # the DEM core's normal contact law\n";
+    if (p.normal.law == "rough_hertz")
+      o << "roughness_m = " << g17(p.normal.roughness_m) << "  # delta_r: asperity-layer compliance in full\n"
+        << "roughness_force_N = " << g17(p.normal.roughness_force_N) << "  # F_r: force that flattens it\n";
+  }
   if (p.roughness) {
     o << "\n[roughness]\n"
       << "model = " << quoted(p.roughness->model) << "\n"

@@ -16,7 +16,12 @@
 //                    (normal/lognormal: mean and std of E itself; min/max truncate, optional)
 //   [friction]   mu, mu_prep (optional: friction while a sample is prepared)
 //   [tangential] law = "mindlin", kt_ratio (k_t0 / Mindlin's 8 G* a; 1 = Mindlin as is)
+//   [normal]     optional: law = "hertz" (default) | "rough_hertz" — the normal contact law the
+//                DEM core evaluates; rough_hertz needs roughness_m (δ_r, m, ≥ 0) and
+//                roughness_force_N (F_r, N, > 0): δ = δ_r(1 − e^{−F/F_r}) + δ_Hertz(F)
+//                (lib/laws/rough_hertz.hpp); both keys are refused with law = "hertz"
 //   [roughness]  optional: model = "asperity_layer", plastic_offset_m, soft_start_force_N (opt.)
+//                (what the diagnosis found in the grain tests; informational for the engine)
 //   [damping]    restitution (Tsuji, (0,1]), local (PFC non-viscous α, [0,1)),
 //                tangential_ratio (η_t/η_n)
 //   [ranges.<name>]  optional, informational: n, mean, std, std_measurement, min, q1,
@@ -79,6 +84,13 @@ struct RoughnessParams {
   std::optional<double> soft_start_force_N;
 };
 
+// The engine's normal contact law ([normal]).
+struct NormalLawParams {
+  std::string law = "hertz";  // "hertz" | "rough_hertz"
+  double roughness_m = 0;        // δ_r (rough_hertz)
+  double roughness_force_N = 0;  // F_r (rough_hertz)
+};
+
 struct DampingParams {
   double restitution = 0.5;
   double local = 0.0;
@@ -117,6 +129,7 @@ struct DemParams {
   double mu = 0;
   std::optional<double> mu_prep;
   TangentialParams tangential;
+  NormalLawParams normal;
   std::optional<RoughnessParams> roughness;
   DampingParams damping;
   std::map<std::string, RangeSummary> ranges;

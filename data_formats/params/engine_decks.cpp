@@ -285,8 +285,11 @@ void write_lammps_gmax(const std::string& path, const EngineContactLaw& law, con
     o << "# preparation friction done: the file's friction from here on\n";
     lammps_pair_coeffs(o, law, exact_decimal(law.mu));
   }
-  o << "run             ${nF}\n"
-    << "# ---- probe (viscous damping kept on: a constant-rate offset does not change the slopes) ----\n";
+  o << "run             ${nF}\n";
+  if (!p.relaxed_data_file.empty())
+    o << "# the packing the probe starts from (a data file holds no contact history)\n"
+      << "write_data      " << p.relaxed_data_file << " nocoeff\n";
+  o << "# ---- probe (viscous damping kept on: a constant-rate offset does not change the slopes) ----\n";
   lammps_pair_coeffs(o, law, "${mu_probe}");
   o << "variable        nH     equal floor(${nL}/2)\n"
     << "variable        rate   equal ${gam}/(${nL}*${dt})\n"
@@ -324,7 +327,249 @@ void write_lammps_gmax(const std::string& path, const EngineContactLaw& law, con
     << "variable        Gunload equal -(${s4}-${s3})/(${g4}-${g3})\n"
     << "variable        Gmean   equal 0.5*(${Gload}+${Gunload})\n"
     << "print           \"GRAINCAL_GMAX G_Pa=${Gmean} G_load_Pa=${Gload} G_unload_Pa=${Gunload} p_Pa=${p0} phi=${phi0} "
-       "Z=${Z0} gamma=${gam} atoms=$(atoms)\"\n";
+       "Z=${Z0} gamma=${gam} atoms=$(atoms)\"\n"
+    << "print           \"GRAINCAL_GMAX_MODE simple_shear_xy\"\n";
+  if (!o) throw std::runtime_error(path + ": write failed");
+}
+
+namespace {
+
+void check_gmax_from_data(const EngineContactLaw& law, const GmaxProbe& p, const char* engine) {
+  check(law);
+  if (p.data_file.empty())
+    throw std::invalid_argument(std::string(engine) + " G_max deck: it reads a packing (graincal export --state STATE.h5); "
+                                "a packing generated in the deck is written for LAMMPS only");
+  if (law.type_E_Pa.size() != 1)
+    throw std::invalid_argument(std::string(engine) + " G_max deck: one particle type (one material) only");
+  if (!(p.dt_s > 0) || !(p.skin_m > 0)) throw std::invalid_argument("G_max deck: dt and skin must be > 0");
+  if (!(p.gamma > 0)) throw std::invalid_argument("G_max deck: the probe strain must be > 0");
+  if (p.ramp_steps < 2) throw std::invalid_argument("G_max deck: at least 2 steps per probe leg");
+}
+
+}  // namespace
+
+void write_liggghts_gmax(const std::string& path, const EngineContactLaw& law, const GmaxProbe& p) {
+  check_gmax_from_data(law, p, "LIGGGHTS");
+  if (p.data_is_triclinic)
+    throw std::invalid_argument(
+        "LIGGGHTS G_max deck: the state's cell is sheared (triclinic), and LIGGGHTS loses its periodic ghost atoms "
+        "in a triclinic box; nothing near can be written — export this state to LAMMPS (--engine lammps)");
+  const double visc = p.viscous_rate_1_s * p.mean_mass_kg;
+  const std::uint64_t thermo_every = p.ramp_steps / 10 + 1;
+  auto o = open_for_writing(path);
+  comment_block(o, law, "#",
+                "liggghts -in " + base_name(path) + "   or   mpirun -np 64 liggghts -in " + base_name(path) +
+                    "   (steps: -var nF/nL N; probe strain: -var gam G; probe friction: -var mu_probe M)");
+  o << "# G_max probe: the packing of a GrainCal DEM state (its tangential springs are not in a data\n"
+    << "# file: every contact starts with a zero spring), relaxed at fixed volume, written to\n"
+    << "# " << p.relaxed_data_file << ", then a strain-controlled PURE SHEAR in x-y (eps_xx = +gam/2,\n"
+    << "# eps_yy = -gam/2) and back, fix deform x/y erate with remap v and the matching streaming\n"
+    << "# velocity, so the tangential springs load. LIGGGHTS cannot express simple shear here: its\n"
+    << "# periodic ghost atoms are lost in a triclinic box; pure shear is the nearest and gives the\n"
+    << "# same G for an isotropic sample. G = -d(pxx-pyy)/(2 d(eps_xx-eps_yy)) over the second half\n"
+    << "# of each leg; the mean of the load and unload slopes cancels a steady drift.\n"
+    << "units           si\n"
+    << "hard_particles  yes\n"
+    << "atom_style      granular\natom_modify     map array\nboundary        p p p\nnewton          off\n"
+    << "communicate     single vel yes\n"
+    << "variable        nF     index " << p.relax_steps << "\n"
+    << "variable        nL     index " << p.ramp_steps << "\n"
+    << "variable        gam    index " << exact_decimal(p.gamma) << "\n"
+    << "variable        mu_probe index " << exact_decimal(law.mu) << "\n"
+    << "variable        dt     equal " << exact_decimal(p.dt_s) << "\n"
+    << "read_data       " << p.data_file << "\n"
+    << "neighbor        " << exact_decimal(p.skin_m) << " bin\n"
+    << "neigh_modify    delay 0\n"
+    << "fix             m1 all property/global youngsModulus peratomtype " << exact_decimal(law.type_E_Pa[0]) << "\n"
+    << "fix             m2 all property/global poissonsRatio peratomtype " << exact_decimal(law.poisson) << "\n"
+    << "fix             m3 all property/global coefficientRestitution peratomtypepair 1 " << exact_decimal(law.restitution) << "\n"
+    << "fix             m4 all property/global coefficientFriction peratomtypepair 1 "
+    << exact_decimal(law.mu_prep ? *law.mu_prep : law.mu) << "\n"
+    << "pair_style      gran model hertz tangential history\n"
+    << "pair_coeff      * *\n"
+    << "timestep        ${dt}\n"
+    << "compute         cn all contact/atom\n"
+    << "compute         zsum all reduce sum c_cn\n"
+    << "variable        Z equal c_zsum/atoms\n"
+    << "compute         rad all property/atom radius\n"
+    << "variable        vs atom 4.0/3.0*PI*c_rad^3\n"
+    << "compute         vsum all reduce sum v_vs\n"
+    << "variable        phi equal c_vsum/vol\n"
+    << "# LIGGGHTS has no thermo pressure compute: the virial pressure of the contacts\n"
+    << "compute         tt all temp\n"
+    << "compute         pr all pressure tt virial\n"
+    << "variable        press equal c_pr\n"
+    << "variable        pxx equal c_pr[1]\nvariable        pyy equal c_pr[2]\nvariable        pzz equal c_pr[3]\n"
+    << "variable        pxy equal c_pr[4]\n"
+    << "thermo_style    custom step atoms v_press v_pxx v_pyy v_pzz v_pxy v_phi v_Z ke\n"
+    << "thermo_modify   norm no lost error\n"
+    << "thermo          1000\n"
+    << "fix             1 all nve/sphere\n"
+    << "fix             3 all viscous " << exact_decimal(visc) << "\n";
+  if (law.mu_prep) {
+    o << "# preparation friction done: the file's friction from here on\n"
+      << "fix             m4 all property/global coefficientFriction peratomtypepair 1 " << exact_decimal(law.mu) << "\n";
+  }
+  o << "run             ${nF}\n";
+  if (!p.relaxed_data_file.empty())
+    o << "# the packing the probe starts from (a data file holds no contact history)\n"
+      << "write_data      " << p.relaxed_data_file << "\n";
+  o << "# ---- probe (viscous damping kept on: a constant-rate offset does not change the slopes) ----\n"
+    << "fix             m4 all property/global coefficientFriction peratomtypepair 1 ${mu_probe}\n"
+    << "variable        nH     equal floor(${nL}/2)\n"
+    << "variable        rate   equal 0.5*${gam}/(${nL}*${dt})\n"
+    << "variable        mrate  equal -1.0*${rate}\n"
+    << "variable        lxnow  equal lx\nvariable        lynow  equal ly\n"
+    << "variable        lx0    equal ${lxnow}\nvariable        ly0    equal ${lynow}\n"
+    << "variable        xlo    equal xlo\nvariable        xhi    equal xhi\n"
+    << "variable        ylo    equal ylo\nvariable        yhi    equal yhi\n"
+    << "variable        vxa    equal -0.5*${rate}*${lx0}\nvariable        vxb    equal 0.5*${rate}*${lx0}\n"
+    << "variable        vya    equal 0.5*${rate}*${ly0}\nvariable        vyb    equal -0.5*${rate}*${ly0}\n"
+    << "variable        m2vxa  equal -2.0*${vxa}\nvariable        m2vxb  equal -2.0*${vxb}\n"
+    << "variable        m2vya  equal -2.0*${vya}\nvariable        m2vyb  equal -2.0*${vyb}\n"
+    << "variable        ednow  equal lx/${lx0}-ly/${ly0}\n"
+    << "variable        sdnow  equal c_pr[1]-c_pr[2]\n"
+    << "variable        prnow  equal c_pr\n"
+    << "thermo_style    custom step time v_ednow v_sdnow v_press v_phi v_Z ke\n"
+    << "thermo_modify   norm no lost error\n"
+    << "thermo          " << thermo_every << "\n"
+    << "run             0\n"
+    << "variable        p0     equal ${prnow}\n"
+    << "variable        Z0     equal ${Z}\n"
+    << "variable        phi0   equal ${phi}\n"
+    << "variable        natoms equal atoms\n"
+    << "variable        N0     equal ${natoms}\n"
+    << "velocity        all ramp vx ${vxa} ${vxb} x ${xlo} ${xhi} sum yes units box\n"
+    << "velocity        all ramp vy ${vya} ${vyb} y ${ylo} ${yhi} sum yes units box\n"
+    << "fix             4 all deform 1 x erate ${rate} y erate ${mrate} remap v\n"
+    << "run             ${nH}\n"
+    << "variable        g1 equal ${ednow}\nvariable        s1 equal ${sdnow}\n"
+    << "run             ${nH}\n"
+    << "variable        g2 equal ${ednow}\nvariable        s2 equal ${sdnow}\n"
+    << "unfix           4\n"
+    << "velocity        all ramp vx ${m2vxa} ${m2vxb} x ${xlo} ${xhi} sum yes units box\n"
+    << "velocity        all ramp vy ${m2vya} ${m2vyb} y ${ylo} ${yhi} sum yes units box\n"
+    << "fix             4 all deform 1 x erate ${mrate} y erate ${rate} remap v\n"
+    << "run             ${nH}\n"
+    << "variable        g3 equal ${ednow}\nvariable        s3 equal ${sdnow}\n"
+    << "run             ${nH}\n"
+    << "variable        g4 equal ${ednow}\nvariable        s4 equal ${sdnow}\n"
+    << "unfix           4\n"
+    << "variable        Gload   equal -0.5*(${s2}-${s1})/(${g2}-${g1})\n"
+    << "variable        Gunload equal -0.5*(${s4}-${s3})/(${g4}-${g3})\n"
+    << "variable        Gmean   equal 0.5*(${Gload}+${Gunload})\n"
+    << "print           \"GRAINCAL_GMAX G_Pa=${Gmean} G_load_Pa=${Gload} G_unload_Pa=${Gunload} p_Pa=${p0} phi=${phi0} "
+       "Z=${Z0} gamma=${gam} atoms=${N0}\"\n"
+    << "print           \"GRAINCAL_GMAX_MODE pure_shear_xy\"\n";
+  if (!o) throw std::runtime_error(path + ": write failed");
+}
+
+void write_yade_gmax(const std::string& path, const EngineContactLaw& law, const GmaxProbe& p) {
+  check_gmax_from_data(law, p, "YADE");
+  auto o = open_for_writing(path);
+  comment_block(o, law, "#",
+                "yade -n -x " + base_name(path) + "   (-n: no GUI, -x: exit at the end; -j N: N threads; steps and " +
+                    "strain from the environment: GRAINCAL_NF, GRAINCAL_NL, GRAINCAL_GAM, GRAINCAL_MU_PROBE)");
+  o << "# G_max probe: the packing of a GrainCal DEM state (read from the LAMMPS data file " << p.data_file << ";\n"
+    << "# its tangential springs are not in it: every contact starts with a zero spring), relaxed at\n"
+    << "# fixed volume (NewtonIntegrator local damping), written to " << p.relaxed_data_file << " (LAMMPS layout),\n"
+    << "# then a strain-controlled simple shear xy to +gam and back by the periodic Cell's velGrad\n"
+    << "# (homoDeform gives every body the affine velocity, so the tangential springs load).\n"
+    << "# G = d(sigma_xy)/d(gamma) (utils.getStress, Love-Weber) over the second half of each leg; the\n"
+    << "# mean of the load and unload slopes cancels a steady drift.\n"
+    << "# Contact law: Ip2_FrictMat_FrictMat_MindlinPhys + Law2_ScGeom_MindlinPhys_Mindlin (Hertz, k_s =\n"
+    << "# 8 G* a); its shear force is incremental (no d(k_s) x history term), which is zero on a\n"
+    << "# state without history and small after the relaxation.\n"
+    << "import math, os\n"
+    << "nF = int(os.environ.get('GRAINCAL_NF', '" << p.relax_steps << "'))\n"
+    << "nL = int(os.environ.get('GRAINCAL_NL', '" << p.ramp_steps << "'))\n"
+    << "gam = float(os.environ.get('GRAINCAL_GAM', '" << exact_decimal(p.gamma) << "'))\n"
+    << "mu_probe = float(os.environ.get('GRAINCAL_MU_PROBE', '" << exact_decimal(law.mu) << "'))\n"
+    << "mu = " << exact_decimal(law.mu) << "\n"
+    << "mu_prep = " << exact_decimal(law.mu_prep ? *law.mu_prep : law.mu) << "\n"
+    << "dt = " << exact_decimal(p.dt_s) << "\n"
+    << "\n"
+    << "def is_number(w):\n"
+    << "    return w[0].isdigit() or w[0] in '+-.'\n"
+    << "\n"
+    << "def read_lammps_data(name):\n"
+    << "    lo, hi, tilt, atoms, section = [0.0] * 3, [0.0] * 3, [0.0] * 3, [], None\n"
+    << "    for line in open(name).read().split('\\n')[1:]:\n"
+    << "        w = line.split('#')[0].split()\n"
+    << "        if not w:\n"
+    << "            continue\n"
+    << "        if not is_number(w):\n"
+    << "            section = w[0]\n"
+    << "        elif section is None and w[-1] in ('xhi', 'yhi', 'zhi'):\n"
+    << "            k = 'xyz'.index(w[-1][0])\n"
+    << "            lo[k], hi[k] = float(w[0]), float(w[1])\n"
+    << "        elif section is None and w[-3:] == ['xy', 'xz', 'yz']:\n"
+    << "            tilt = [float(v) for v in w[:3]]\n"
+    << "        elif section == 'Atoms':\n"
+    << "            atoms.append((int(w[0]), 0.5 * float(w[2]), float(w[4]), float(w[5]), float(w[6])))\n"
+    << "    return lo, hi, tilt, sorted(atoms)\n"
+    << "\n"
+    << "def write_lammps_data(name):\n"
+    << "    h = O.cell.hSize\n"
+    << "    with open(name, 'w') as f:\n"
+    << "        f.write('LAMMPS data file: YADE relaxed packing (written by the GrainCal script)\\n\\n')\n"
+    << "        f.write('%d atoms\\n1 atom types\\n\\n' % len(O.bodies))\n"
+    << "        f.write('0 %.17g xlo xhi\\n0 %.17g ylo yhi\\n0 %.17g zlo zhi\\n' % (h[0, 0], h[1, 1], h[2, 2]))\n"
+    << "        f.write('%.17g %.17g %.17g xy xz yz\\n\\nAtoms # sphere\\n\\n' % (h[0, 1], h[0, 2], h[1, 2]))\n"
+    << "        for b in O.bodies:\n"
+    << "            x = O.cell.wrap(b.state.pos)\n"
+    << "            f.write('%d 1 %.17g %.17g %.17g %.17g %.17g\\n' % (b.id + 1, 2 * b.shape.radius, b.material.density, x[0], x[1], x[2]))\n"
+    << "\n"
+    << "lo, hi, tilt, atoms = read_lammps_data('" << p.data_file << "')\n"
+    << "O.periodic = True\n"
+    << "O.cell.hSize = Matrix3(hi[0] - lo[0], tilt[0], tilt[1], 0, hi[1] - lo[1], tilt[2], 0, 0, hi[2] - lo[2])\n"
+    << "mat = O.materials.append(FrictMat(young=" << exact_decimal(law.type_E_Pa[0]) << ", poisson=" << exact_decimal(law.poisson)
+    << ", density=" << exact_decimal(law.density_kg_m3) << ", frictionAngle=math.atan(mu_prep)))\n"
+    << "for (i, r, x, y, z) in atoms:\n"
+    << "    O.bodies.append(sphere((x - lo[0], y - lo[1], z - lo[2]), r, material=mat))\n"
+    << "O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb()], allowBiggerThanPeriod=True),\n"
+    << "             InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [Ip2_FrictMat_FrictMat_MindlinPhys()],\n"
+    << "                             [Law2_ScGeom_MindlinPhys_Mindlin()]),\n"
+    << "             NewtonIntegrator(damping=" << exact_decimal(p.yade_local_damping) << ")]\n"
+    << "O.dt = dt\n"
+    << "\n"
+    << "def set_friction(m):\n"
+    << "    O.materials[mat].frictionAngle = math.atan(m)\n"
+    << "    for i in O.interactions:\n"
+    << "        if i.isReal:\n"
+    << "            i.phys.tangensOfFrictionAngle = m\n"
+    << "\n"
+    << "def measures():\n"
+    << "    s = utils.getStress()  # tension positive\n"
+    << "    n_real = sum(1 for i in O.interactions if i.isReal)\n"
+    << "    vs = sum(4.0 / 3.0 * math.pi * b.shape.radius ** 3 for b in O.bodies)\n"
+    << "    return s, -(s[0, 0] + s[1, 1] + s[2, 2]) / 3.0, vs / O.cell.volume, 2.0 * n_real / len(O.bodies)\n"
+    << "\n"
+    << "def gamma():\n"
+    << "    h = O.cell.hSize\n"
+    << "    return h[0, 1] / h[1, 1]\n"
+    << "\n"
+    << "O.run(1, True)\n"
+    << "if mu_prep != mu:  # preparation friction done: the file's friction from here on\n"
+    << "    set_friction(mu)\n"
+    << "O.run(nF, True)\n";
+  if (!p.relaxed_data_file.empty()) o << "write_lammps_data('" << p.relaxed_data_file << "')\n";
+  o << "# ---- probe ----\n"
+    << "set_friction(mu_probe)\n"
+    << "s, p0, phi0, Z0 = measures()\n"
+    << "rate, nH = gam / (nL * dt), nL // 2\n"
+    << "points = []\n"
+    << "for sign in (1.0, -1.0):\n"
+    << "    O.cell.velGrad = Matrix3(0, sign * rate, 0, 0, 0, 0, 0, 0, 0)\n"
+    << "    for half in range(2):\n"
+    << "        O.run(nH, True)\n"
+    << "        points.append((gamma(), utils.getStress()[0, 1]))\n"
+    << "O.cell.velGrad = Matrix3.Zero\n"
+    << "G_load = (points[1][1] - points[0][1]) / (points[1][0] - points[0][0])\n"
+    << "G_unload = (points[3][1] - points[2][1]) / (points[3][0] - points[2][0])\n"
+    << "print('GRAINCAL_GMAX G_Pa=%.17g G_load_Pa=%.17g G_unload_Pa=%.17g p_Pa=%.17g phi=%.17g Z=%.17g gamma=%.17g atoms=%d'\n"
+    << "      % (0.5 * (G_load + G_unload), G_load, G_unload, p0, phi0, Z0, gam, len(O.bodies)))\n"
+    << "print('GRAINCAL_GMAX_MODE simple_shear_xy')\n";
   if (!o) throw std::runtime_error(path + ": write failed");
 }
 

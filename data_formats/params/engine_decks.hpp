@@ -9,6 +9,13 @@
 // Probes print one parseable line:
 //   GRAINCAL_CONTACT Fn_N=… Ft_N=… overlap_m=… shear_m=…           (two-sphere probe)
 //   GRAINCAL_GMAX G_Pa=… G_load_Pa=… G_unload_Pa=… p_Pa=… phi=… Z=… gamma=… atoms=…
+// and the G_max decks a second line naming the strain path the G belongs to:
+//   GRAINCAL_GMAX_MODE simple_shear_xy   G = dσ_xy/dγ_xy      (LAMMPS, YADE)
+//   GRAINCAL_GMAX_MODE pure_shear_xy     G = Δ(σ_xx−σ_yy)/(2Δ(ε_xx−ε_yy))   (LIGGGHTS)
+// For a state read from a data file the contact history is lost (an engine's data file has
+// none): the decks relax the packing at fixed volume first and write the relaxed packing
+// (relaxed_data_file, LAMMPS data layout) — the exact state the probe measures, for a
+// comparison with GrainCal's linear response on the same state.
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -58,11 +65,22 @@ struct GmaxProbe {
   double mean_mass_kg = 0;
   std::uint64_t compress_steps = 30000, damped_steps = 20000, relax_steps = 10000, ramp_steps = 10000;
   double gamma = 1e-6;                    // engineering shear strain of each ramp
+  std::string relaxed_data_file = "relaxed.data";  // the relaxed packing, written before the probe
+  double yade_local_damping = 0.2;        // YADE: NewtonIntegrator damping of relaxation and probe
 };
 
 void write_lammps_two_sphere(const std::string& path, const EngineContactLaw& law, const TwoSphereProbe& probe);
 void write_liggghts_two_sphere(const std::string& path, const EngineContactLaw& law, const TwoSphereProbe& probe);
 void write_yade_two_sphere(const std::string& path, const EngineContactLaw& law, const TwoSphereProbe& probe);
+// LAMMPS: simple shear xy (fix deform xy erate, remap v), data file or generated packing.
 void write_lammps_gmax(const std::string& path, const EngineContactLaw& law, const GmaxProbe& probe);
+// LIGGGHTS: a data file only, orthogonal box only — its periodic ghosts are lost in a
+// triclinic box, so simple shear cannot be written; pure shear in x–y (fix deform x, y
+// erate, remap v) is the nearest (the same G for an isotropic sample; a GrainCal
+// comparison takes the same combination of its stiffness tensor). Throws otherwise.
+void write_liggghts_gmax(const std::string& path, const EngineContactLaw& law, const GmaxProbe& probe);
+// YADE: the script reads the data file itself (Python), a periodic Cell of the box,
+// simple shear xy by Cell.velGrad (homoDeform moves the particles affinely). One material.
+void write_yade_gmax(const std::string& path, const EngineContactLaw& law, const GmaxProbe& probe);
 
 }  // namespace graincal::formats

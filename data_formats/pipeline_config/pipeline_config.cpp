@@ -147,7 +147,7 @@ PipelineConfig parse_pipeline_config(const std::string& text, const std::filesys
   if (!dem) r.fail(root.source(), "dem", "missing table [dem] (pressures_kPa = [...])");
   const auto& dt = r.table(*dem, "dem");
   r.known(dt, "dem.", {"pressures_kPa", "particles", "particles_full", "seed", "threads", "density_kg_m3", "psd",
-                       "inertial_number", "max_steps", "gas_strain_per_step"});
+                       "inertial_number", "max_steps", "attempts", "gas_strain_per_step"});
   if (!dt.get("pressures_kPa")) r.fail(dt.source(), "dem.pressures_kPa", "missing (at least 2 pressures, kPa)");
   c.dem.pressures_kPa = r.numbers(*dt.get("pressures_kPa"), "dem.pressures_kPa");
   increasing_positive(r, *dt.get("pressures_kPa"), "dem.pressures_kPa", c.dem.pressures_kPa, 2);
@@ -183,6 +183,11 @@ PipelineConfig parse_pipeline_config(const std::string& text, const std::filesys
     c.dem.max_steps = long(r.integer(*n, "dem.max_steps"));
     if (c.dem.max_steps < 1000) r.fail(n->source(), "dem.max_steps", "must be at least 1000");
   }
+  if (auto* n = dt.get("attempts")) {
+    const auto a = r.integer(*n, "dem.attempts");
+    if (a < 1 || a > 20) r.fail(n->source(), "dem.attempts", "must lie in 1..20");
+    c.dem.attempts = int(a);
+  }
 
   if (auto* n = dt.get("gas_strain_per_step")) {
     c.dem.gas_strain_per_step = r.number(*n, "dem.gas_strain_per_step");
@@ -191,10 +196,14 @@ PipelineConfig parse_pipeline_config(const std::string& text, const std::filesys
   }
   if (auto* n = root.get("calibration")) {
     const auto& ct = r.table(*n, "calibration");
-    r.known(ct, "calibration.", {"max_evaluations", "roughness_upper_factor"});
+    r.known(ct, "calibration.", {"max_evaluations", "roughness_upper_factor", "rough_dem"});
     if (auto* m = ct.get("max_evaluations")) {
       c.max_evaluations = int(r.integer(*m, "calibration.max_evaluations"));
       if (c.max_evaluations < 3) r.fail(m->source(), "calibration.max_evaluations", "must be at least 3");
+    }
+    if (auto* m = ct.get("rough_dem")) {
+      if (!m->is_boolean()) r.fail(m->source(), "calibration.rough_dem", "expected true or false");
+      c.rough_dem = m->as_boolean()->get();
     }
     if (auto* m = ct.get("roughness_upper_factor")) {
       c.roughness_upper_factor = r.number(*m, "calibration.roughness_upper_factor");

@@ -13,10 +13,15 @@
 //               particles_full (default 13000: used with --full), seed (default 1),
 //               threads (0: all), density_kg_m3 (default 2650), psd (optional grading
 //               table, relative to CONFIG), inertial_number (default 8e-4),
-//               max_steps (per stage, default 3e6), gas_strain_per_step (default 1e-5:
-//               strain per step while the loose gas is compressed to 5 % of p′)
+//               max_steps (per stage and attempt, default 3e6), attempts (default 3:
+//               a sample that misses the stop criteria is servoed and checked again from
+//               where it stands, up to this many times), gas_strain_per_step (default
+//               1e-5: strain per step while the loose gas is compressed to 5 % of p′)
 //   [calibration]  max_evaluations (default 40), roughness_upper_factor (default 4:
-//               roughness bound = factor × the asperity offset the normal tests show)
+//               roughness bound = factor × the asperity offset the normal tests show),
+//               rough_dem (default true: rerun the DEM with the calibrated rough law as the
+//               engine's normal law; false keeps the frozen-packing evaluation only — the
+//               rough law costs ~8× smooth Hertz per contact-step)
 //   [uncertainty]  draws (default 8; 0 = no band), mode = "per_particle" | "per_sample"
 //
 // Errors: PipelineConfigError naming file:line:column, the dotted key and what was expected
@@ -53,6 +58,7 @@ struct PipelineDemConfig {
   std::filesystem::path psd;  // empty: the default grading
   double inertial_number = 8e-4;
   long max_steps = 3'000'000;
+  int attempts = 3;
   double gas_strain_per_step = 1e-5;  // compression of the loose gas before it jams
 };
 
@@ -63,6 +69,7 @@ struct PipelineConfig {
   PipelineDemConfig dem;
   int max_evaluations = 40;
   double roughness_upper_factor = 4.0;
+  bool rough_dem = true;
   int uncertainty_draws = 8;
   std::string uncertainty_mode = "per_sample";
 };

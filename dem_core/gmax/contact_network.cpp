@@ -6,6 +6,7 @@
 
 #include <Eigen/Dense>
 
+#include "dem_core/contact/normal_law_policy.hpp"
 #include "lib/laws/contact_geometry.hpp"
 #include "lib/laws/hertz.hpp"
 #include "lib/laws/mindlin.hpp"
@@ -46,10 +47,13 @@ ContactNetwork contact_network(const System& sys) {
     const double E_star = effective_modulus(ma.E_Pa, ma.poisson, mb.E_Pa, mb.poisson);
     const double G_star = effective_shear_modulus(ma.E_Pa, ma.poisson, mb.E_Pa, mb.poisson);
     const double R_star = effective_radius(p.radius[nc.a], p.radius[nc.b]);
-    const double a = laws::hertz_contact_radius(nc.delta, R_star);
-    nc.kn = laws::hertz_tangent_stiffness(nc.delta, E_star, R_star);
+    // the System's normal law (smooth or rough Hertz): f_n, k_n, a = k_n/(2E*), dk_n/dδ
+    const NormalLawPoint law = normal_law_point(sys.settings().normal_law, nc.delta, E_star, R_star);
+    const double a = law.response.contact_radius_m;
+    nc.kn = law.response.stiffness_N_per_m;
     nc.kt = laws::mindlin_no_slip_stiffness(G_star, a);
-    nc.fn = laws::hertz_force(nc.delta, E_star, R_star);
+    nc.fn = law.response.force_N;
+    nc.kt_log_slope = nc.kn > 0 ? law.stiffness_slope_N_per_m2 / nc.kn : 0.0;  // Hertz: 1/(2δ)
     const Eigen::Vector3d xi(c.xi_x, c.xi_y, c.xi_z);
     nc.ft = -nc.kt * (xi - xi.dot(nc.n) * nc.n);
     nc.mu = std::min(ma.friction, mb.friction);

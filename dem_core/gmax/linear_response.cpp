@@ -3,7 +3,9 @@
 #include <chrono>
 #include <cmath>
 
+#include <Eigen/CholmodSupport>
 #include <Eigen/Dense>
+#include <Eigen/IterativeLinearSolvers>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseLU>
@@ -76,9 +78,10 @@ ContactOperator contact_operator(const NetworkContact& c, bool sliding, const Li
       const Eigen::Vector3d t = c.ft / ft;
       op.Kc += c.kt * (P - t * t.transpose()) + c.mu * c.kn * t * c.n.transpose();
     } else {
-      // sticking: Δξ = P Δ, and k_t = 8G*a grows with the overlap (Δk_t/k_t = Δδ/2δ)
+      // sticking: Δξ = P Δ, and k_t = 8G*a grows with the overlap (Δk_t/k_t = Δa/a =
+      // kt_log_slope Δδ, from the normal law; Hertz: Δδ/2δ)
       op.Kc += c.kt * P;
-      if (s.engine_tangential_terms) op.Kc += c.ft * c.n.transpose() / (2.0 * c.delta);
+      if (s.engine_tangential_terms) op.Kc += c.ft * c.n.transpose() * c.kt_log_slope;
     }
   }
   op.Gm = Eigen::Matrix3d::Zero();
@@ -95,6 +98,7 @@ struct Solution {
   Eigen::MatrixXd q;            // dofs × 6 relaxed responses to the unit strains
   std::size_t zero_modes = 0;
   bool factored = true;
+  SolveTimings timings;
 };
 
 // Stress increment and contact force increments for dof vector q under strain E.
@@ -132,7 +136,9 @@ Eigen::Matrix3d stress_increment(const Problem& pb, const std::vector<ContactOpe
   return ds;
 }
 
-Solution solve(const Problem& pb, const std::vector<ContactOperator>& ops) {
+// The former path, kept as the fallback when the preconditioned iteration does not converge:
+// zero modes on the LDLᵀ pivots of the symmetric part, SparseLU on K (regularised).
+Solution solve_lu(const Problem& pb, const std::vector<ContactOperator>& ops) {
   using Trip = Eigen::Triplet<double>;
   std::vector<Trip> trips;
   trips.reserve(pb.contacts.size() * 144);
@@ -191,6 +197,200 @@ Solution solve(const Problem& pb, const std::vector<ContactOperator>& ops) {
   sol.q = lu.solve(rhs);
   for (int k = 0; k < 6; ++k)
     sol.C.col(k) = to_voigt(stress_increment(pb, ops, sol.q.col(k), unit_strain(k)));
+  return sol;
+}
+
+using SpMat = Eigen::SparseMatrix<double>;
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+// CHOLMOD's supernodal LLᵀ with its pivots L_jj² readable (the LDLᵀ pivots of the same
+// elimination order): the tiny ones are the zero modes.
+class SupernodalLLT : public Eigen::CholmodSupernodalLLT<SpMat, Eigen::Lower> {
+ public:
+  SupernodalLLT() { cholmod().print = 0; }  // "not positive definite" is handled, not printed
+  bool positive_definite() const { return m_cholmodFactor && m_cholmodFactor->minor == m_cholmodFactor->n; }
+  std::size_t factor_entries() const { return m_cholmodFactor ? m_cholmodFactor->xsize : 0; }
+  Eigen::VectorXd pivots() const {
+    const cholmod_factor* L = m_cholmodFactor;
+    Eigen::VectorXd d = Eigen::VectorXd::Zero(Eigen::Index(L->n));
+    const double* x = static_cast<const double*>(L->x);
+    const int* super = static_cast<const int*>(L->super);
+    const int* pi = static_cast<const int*>(L->pi);
+    const int* px = static_cast<const int*>(L->px);
+    for (std::size_t k = 0; k < L->nsuper; ++k) {
+      const int ncols = super[k + 1] - super[k], nrows = pi[k + 1] - pi[k];
+      for (int j = 0; j < ncols; ++j) {
+        const double l = x[px[k] + j * (nrows + 1)];
+        d[super[k] + j] = l * l;
+      }
+    }
+    return d;
+  }
+};
+
+// S⁻¹ from the factorisation, as Eigen's iterative solvers take a preconditioner.
+struct FactorPreconditioner {
+  const SupernodalLLT* llt = nullptr;
+  FactorPreconditioner() = default;
+  template <class M> explicit FactorPreconditioner(const M&) {}
+  template <class M> FactorPreconditioner& analyzePattern(const M&) { return *this; }
+  template <class M> FactorPreconditioner& factorize(const M&) { return *this; }
+  template <class M> FactorPreconditioner& compute(const M&) { return *this; }
+  template <class R> Eigen::VectorXd solve(const Eigen::MatrixBase<R>& b) const {
+    const Eigen::VectorXd rhs = b;
+    Eigen::VectorXd y = llt->solve(rhs);
+    return y;
+  }
+  Eigen::ComputationInfo info() const { return Eigen::Success; }
+};
+
+// The symmetric spring part of a contact: sticking k_n n nᵀ + k_t P; sliding k_t across t only.
+Eigen::Matrix3d spring_part(const NetworkContact& c, bool sliding, bool frictionless) {
+  const Eigen::Matrix3d nn = c.n * c.n.transpose();
+  Eigen::Matrix3d S = c.kn * nn;
+  if (frictionless) return S;
+  const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - nn;
+  const double ft = c.ft.norm();
+  if (sliding && ft > 0) {
+    const Eigen::Vector3d t = c.ft / ft;
+    S += c.kt * (P - t * t.transpose());
+  } else {
+    S += c.kt * P;
+  }
+  return S;
+}
+
+struct Assembled {
+  SpMat K, S;              // full stiffness and its symmetric spring part (same pattern)
+  Eigen::MatrixXd rhs;     // dofs × 6: −K_qE E for the unit strains
+  Eigen::VectorXd scale;   // 1/√S_ii: translations (N/m) and rotations (N·m) on one footing
+};
+
+// Every 12×12 block entry is stored (zeros included) so that the pattern is the same for
+// every active set and CHOLMOD's symbolic analysis is done once.
+Assembled assemble(const Problem& pb, const std::vector<ContactOperator>& ops, const std::vector<bool>& sliding,
+                   bool frictionless) {
+  using Trip = Eigen::Triplet<double, int>;
+  std::vector<Trip> tk, ts;
+  tk.reserve(pb.contacts.size() * 144);
+  ts.reserve(pb.contacts.size() * 144);
+  Assembled a;
+  a.rhs = Eigen::MatrixXd::Zero(pb.dofs, 6);
+  for (std::size_t m = 0; m < pb.contacts.size(); ++m) {
+    const NetworkContact& c = *pb.contacts[m];
+    const ContactOperator& op = ops[m];
+    const Eigen::Matrix3d Sc = spring_part(c, sliding[m], frictionless);
+    const Eigen::Matrix<double, 12, 3> BtK = op.B.transpose() * op.Kc, BctG = op.Bc.transpose() * op.Gm;
+    const Eigen::Matrix<double, 12, 12> Kl = BtK * op.B + BctG * op.Bc;
+    const Eigen::Matrix<double, 12, 12> Sl = op.B.transpose() * Sc * op.B;
+    int g[12];
+    const long ka = pb.slot[c.a], kb = pb.slot[c.b];
+    for (int d = 0; d < 6; ++d) {
+      g[d] = d < pb.nd ? int(pb.dof(ka, d)) : -1;
+      g[6 + d] = d < pb.nd ? int(pb.dof(kb, d)) : -1;
+    }
+    for (int k = 0; k < 12; ++k) {
+      if (g[k] < 0) continue;
+      for (int r = 0; r < 12; ++r)
+        if (g[r] >= 0) {
+          tk.emplace_back(g[r], g[k], Kl(r, k));
+          ts.emplace_back(g[r], g[k], Sl(r, k));
+        }
+    }
+    for (int k = 0; k < 6; ++k) {
+      const Eigen::Vector3d e = unit_strain(k) * c.l;
+      const Eigen::Matrix<double, 12, 1> f = -(BtK * e + BctG * e);
+      for (int r = 0; r < 12; ++r)
+        if (g[r] >= 0) a.rhs(g[r], k) += f[r];
+    }
+  }
+  a.K.resize(pb.dofs, pb.dofs);
+  a.S.resize(pb.dofs, pb.dofs);
+  a.K.setFromTriplets(tk.begin(), tk.end());
+  a.S.setFromTriplets(ts.begin(), ts.end());
+  // symmetric diagonal scaling: unit diagonal of S, so that the shift and the zero-mode
+  // threshold are relative to each dof's own stiffness
+  a.scale = a.S.diagonal().cwiseAbs().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  a.S = a.scale.asDiagonal() * a.S * a.scale.asDiagonal();
+  a.K = a.scale.asDiagonal() * a.K * a.scale.asDiagonal();
+  a.rhs = a.scale.asDiagonal() * a.rhs;
+  return a;
+}
+
+// Kept across the active-set iterations: the symbolic analysis of the (fixed) pattern.
+struct CholmodState {
+  SupernodalLLT llt;
+  Eigen::Index pattern_nonzeros = -1;
+};
+
+Solution solve(const Problem& pb, const std::vector<ContactOperator>& ops, const std::vector<bool>& sliding,
+               const LinearResponseSettings& s, CholmodState& cs) {
+  if (s.sparse_lu) {
+    const auto t0 = Clock::now();
+    Solution lu = solve_lu(pb, ops);
+    lu.timings.solve_s = since(t0);
+    lu.timings.factorisations = 1;
+    lu.timings.solver = "Eigen SimplicialLDLT pivots + SparseLU (COLAMD)";
+    return lu;
+  }
+  Solution sol;
+  auto t0 = Clock::now();
+  Assembled a = assemble(pb, ops, sliding, s.frictionless);
+  sol.timings.assembly_s = since(t0);
+  t0 = Clock::now();
+  if (cs.pattern_nonzeros != a.S.nonZeros()) {
+    cs.llt.analyzePattern(a.S);
+    cs.pattern_nonzeros = a.S.nonZeros();
+  }
+  double shift = 0;
+  cs.llt.setShift(0.0);
+  cs.llt.factorize(a.S);
+  sol.timings.factorisations = 1;
+  if (!cs.llt.positive_definite()) {
+    // zero modes (local floppy modes, or a mechanism): regularise both S and K by the shift
+    shift = 1e-10;
+    cs.llt.setShift(shift);
+    cs.llt.factorize(a.S);
+    ++sol.timings.factorisations;
+  }
+  sol.timings.factorisation_s = since(t0);
+  sol.timings.factor_entries = cs.llt.factor_entries();
+  const auto fall_back = [&](const char* why) {
+    const auto t1 = Clock::now();
+    Solution lu = solve_lu(pb, ops);
+    lu.timings = sol.timings;
+    lu.timings.solve_s = since(t1);
+    lu.timings.solver = std::string("SparseLU fallback (") + why + ")";
+    return lu;
+  };
+  if (!cs.llt.positive_definite()) return fall_back("spring part not factorisable");
+  const Eigen::VectorXd d = cs.llt.pivots();
+  for (Eigen::Index i = 0; i < d.size(); ++i) sol.zero_modes += d[i] <= 1e-6;  // of the dof's stiffness
+
+  t0 = Clock::now();
+  if (shift > 0)
+    for (Eigen::Index k = 0; k < a.K.outerSize(); ++k) a.K.coeffRef(k, k) += shift;
+  a.K.makeCompressed();
+  Eigen::BiCGSTAB<SpMat, FactorPreconditioner> it;
+  it.preconditioner().llt = &cs.llt;
+  it.setTolerance(1e-12);
+  it.setMaxIterations(300);
+  it.compute(a.K);
+  sol.q.resize(pb.dofs, 6);
+  for (int k = 0; k < 6; ++k) {
+    const Eigen::VectorXd b = a.rhs.col(k);
+    const Eigen::VectorXd guess = cs.llt.solve(b);
+    Eigen::VectorXd x = it.solveWithGuess(b, guess);
+    sol.timings.iterations += it.iterations();
+    // converged, or stalled at round-off (BiCGSTAB's own error estimate)
+    if (it.info() != Eigen::Success && !(it.error() < 1e-9)) return fall_back("BiCGSTAB did not converge");
+    sol.q.col(k) = a.scale.cwiseProduct(x);
+  }
+  for (int k = 0; k < 6; ++k)
+    sol.C.col(k) = to_voigt(stress_increment(pb, ops, sol.q.col(k), unit_strain(k)));
+  sol.timings.solve_s = since(t0);
+  sol.timings.solver = "CHOLMOD supernodal LLT of the spring part + BiCGSTAB";
   return sol;
 }
 
@@ -296,7 +496,10 @@ LinearResponseResult linear_response(const ContactNetwork& net, const LinearResp
     for (int j = 0; j < 6; ++j) C.col(j) = to_voigt(stress_increment(pb, ops, none, unit_strain(j)));
     res.affine = moduli_from_tensor(C, s.axial);
   }
-  Solution stick = solve(pb, ops);
+  CholmodState chol;
+  std::vector<bool> none_sliding(pb.contacts.size(), false);
+  Solution stick = solve(pb, ops, none_sliding, s, chol);
+  res.stick_timings = stick.timings;
   res.zero_modes_stick = stick.zero_modes;
   if (!stick.factored) {
     res.stick.note = "stiffness matrix could not be factorised (mechanism)";
@@ -343,7 +546,14 @@ LinearResponseResult linear_response(const ContactNetwork& net, const LinearResp
         }
       }
       if (!changed) break;
-      cur = solve(pb, ops);
+      cur = solve(pb, ops, sliding, s, chol);
+      res.active_timings.assembly_s += cur.timings.assembly_s;
+      res.active_timings.factorisation_s += cur.timings.factorisation_s;
+      res.active_timings.solve_s += cur.timings.solve_s;
+      res.active_timings.iterations += cur.timings.iterations;
+      res.active_timings.factorisations += cur.timings.factorisations;
+      res.active_timings.factor_entries = cur.timings.factor_entries;
+      res.active_timings.solver = cur.timings.solver;
       if (!cur.factored) break;
     }
     res.sliding_contacts = std::size_t(std::count(sliding.begin(), sliding.end(), true));
@@ -352,11 +562,13 @@ LinearResponseResult linear_response(const ContactNetwork& net, const LinearResp
       res.active.note = "mechanism: the stiffness matrix with the sliding contacts is singular";
     } else {
       res.active = moduli_from_tensor(cur.C, s.axial);
-      if (res.active.valid && res.stick.valid &&
-          res.active.G_triaxial_Pa < s.mechanism_ratio * res.stick.G_triaxial_Pa) {
+      // G ≈ 0 (or below zero: the pre-stress destabilises what the sliding contacts freed)
+      if (res.stick.valid && !(res.active.G_triaxial_Pa >= s.mechanism_ratio * res.stick.G_triaxial_Pa)) {
         res.active.valid = false;
-        res.active.note = "mechanism: G collapses once the " + std::to_string(res.sliding_contacts) +
-                          " contacts at the Coulomb limit slide";
+        res.active.note = "mechanism: G collapses (" + std::to_string(res.active.G_triaxial_Pa / 1e6) +
+                          " MPa) once the " + std::to_string(res.sliding_contacts) +
+                          " contacts at the Coulomb limit slide; zero modes " + std::to_string(cur.zero_modes) +
+                          " (sticking: " + std::to_string(res.zero_modes_stick) + ")";
       }
     }
   }

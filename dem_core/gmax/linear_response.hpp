@@ -17,8 +17,15 @@
 // symmetric part); the stress increment is
 //   Δσ = (1/V) Σ_c [Δf ⊗ l + f ⊗ Δl] − σ tr E     (Love–Weber, compression positive)
 // so it measures what the engine's Love–Weber stress would read after the increment.
-// One factorisation, six right-hand sides (Eigen SparseLU, COLAMD). A
-// mechanism (zero modes, or G collapsing once contacts slide) is reported, not hidden.
+// Solver: the symmetric spring part S = Σ Bᵀ K_s B (K_s = k_n n nᵀ + k_t P, or k_t (P − t tᵀ)
+// at a sliding contact) is positive semi-definite; CHOLMOD's supernodal LLᵀ factorises it
+// once, scaled to a unit diagonal (its pivots count the zero modes: < 1e-6 of the dof's own
+// stiffness; S is shifted by 1e-10 when singular, and K by the same), and S⁻¹ preconditions BiCGSTAB on the full
+// non-symmetric K for the six unit strains (the difference, geometric and engine tangential
+// terms and the sliding coupling μ k_n t nᵀ, is small against S). The active set reuses the
+// symbolic analysis. If the iteration fails, the former path (SparseLU) solves it.
+// The periodic translation null space is removed by pinning the first stable particle.
+// A mechanism (zero modes, or G collapsing once contacts slide) is reported, not hidden.
 // References: Agnolin & Roux (2007) Phys. Rev. E 76, 061304 (stiffness matrix of
 // frictional packings, rattlers, geometric terms); Makse, Gland, Johnson & Schwartz
 // (2004) Phys. Rev. E 70, 061302 (why the affine effective medium fails);
@@ -34,6 +41,15 @@ namespace graincal::dem {
 
 using Voigt6 = Eigen::Matrix<double, 6, 6>;  // order xx yy zz yz xz xy, engineering shear
 
+// Where a solve's time went (seconds), and how it was solved.
+struct SolveTimings {
+  double assembly_s = 0, factorisation_s = 0, solve_s = 0;
+  long iterations = 0;             // preconditioned BiCGSTAB iterations over the six strains
+  long factorisations = 0;         // numeric factorisations (the active set adds some)
+  std::size_t factor_entries = 0;  // stored entries of the Cholesky factor L
+  std::string solver;              // which path solved it
+};
+
 struct LinearResponseSettings {
   bool frictionless = false;       // normal springs only (3 dof, rotations dropped)
   bool geometric_terms = true;     // the pre-stress terms: G_c in K, f ⊗ Δl − σ tr E in Δσ
@@ -44,6 +60,8 @@ struct LinearResponseSettings {
   int max_active_iterations = 40;
   double mechanism_ratio = 1e-3;   // G_active < ratio × G_stick: a mechanism
   int axial = 2;                   // the triaxial axis (z)
+  bool sparse_lu = false;          // the former solver (Eigen SimplicialLDLT pivots + SparseLU),
+                                   // for comparison; default: CHOLMOD supernodal LLᵀ (below)
 };
 
 // Moduli derived from one stiffness tensor C (Δσ = C Δε, compression positive).
@@ -67,6 +85,8 @@ struct LinearResponseResult {
   int active_iterations = 0;
   std::size_t zero_modes_stick = 0, zero_modes_active = 0;
   double seconds = 0;
+  SolveTimings stick_timings;      // the sticking solve
+  SolveTimings active_timings;     // the active-set iterations, summed
 };
 
 LinearResponseResult linear_response(const System& system, const LinearResponseSettings& s = {});

@@ -5,13 +5,14 @@
 //     contacts, so a rattler is one with fewer than 2; the frictionless d+1 = 4 rule
 //     would strip every sphere of a frictional packing at Z ≈ 4.3;
 //   unbalanced force ratio: mean_i |Σ_c f| / mean_c |f_c| (elastic contact forces);
-//   elastic energy: Hertz (2/5) F δ per contact plus ½ k_t |ξ|² of the tangential springs.
+//   elastic energy: ∫₀^δ F dδ of the System's normal law per contact (Hertz: (2/5) F δ;
+//     rough Hertz: dem_core/contact/normal_law_policy.hpp) plus ½ k_t |ξ|² of the springs.
 #include <algorithm>
 #include <cmath>
 #include <numbers>
 
 #include "dem_core/system_impl.hpp"
-#include "lib/laws/hertz.hpp"
+#include "dem_core/contact/normal_law_policy.hpp"
 #include "lib/laws/mindlin.hpp"
 
 namespace graincal::dem {
@@ -20,7 +21,7 @@ namespace {
 
 struct Touch {
   std::uint32_t i, j, q;
-  double fn, ft, delta;
+  double fn, ft, delta, energy_n;  // elastic normal force, k_t|ξ|, overlap, ∫F dδ
 };
 
 std::vector<Touch> live_contacts(const System::Impl& s) {
@@ -36,12 +37,12 @@ std::vector<Touch> live_contacts(const System::Impl& s) {
                                p.z[j] + sh[2] - p.z[i]);
       const double delta = p.radius[i] + p.radius[j] - dr.norm();
       if (!(delta > 0)) continue;
-      const PairState& st = s.list.state[q];
-      const double fn = laws::hertz_force(delta, st.E_star, st.R_star);
-      const double kt = laws::mindlin_no_slip_stiffness(
-          st.G_star, laws::hertz_contact_radius(delta, st.R_star));
+      const PairHistory& st = s.list.state[q];
+      const PairConstants pc = s.pair_constants(i, j, q);
+      const NormalLawPoint law = normal_law_point(s.settings.normal_law, delta, pc.E_star, pc.R_star);
+      const double kt = laws::mindlin_no_slip_stiffness(pc.G_star, law.response.contact_radius_m);
       const double xi = std::sqrt(st.xi[0] * st.xi[0] + st.xi[1] * st.xi[1] + st.xi[2] * st.xi[2]);
-      out.push_back({std::uint32_t(i), j, q, fn, kt * xi, delta});
+      out.push_back({std::uint32_t(i), j, q, law.response.force_N, kt * xi, delta, law.elastic_energy_J});
     }
   return out;
 }
@@ -72,9 +73,9 @@ PackingMeasures System::packing_measures() const {
     ++count[t.i];
     ++count[t.j];
     fsum += std::hypot(t.fn, t.ft);
-    const PairState& st = s.list.state[t.q];
+    const PairHistory& st = s.list.state[t.q];
     const double xi = std::sqrt(st.xi[0] * st.xi[0] + st.xi[1] * st.xi[1] + st.xi[2] * st.xi[2]);
-    energy += 0.4 * t.fn * t.delta + 0.5 * t.ft * xi;  // ft = k_t |ξ|
+    energy += t.energy_n + 0.5 * t.ft * xi;  // ft = k_t |ξ|
   }
   m.elastic_energy_J = energy;
 

@@ -97,7 +97,7 @@ void build_half_list(const PeriodicCell& cell, const BinGrid& grid, const double
     }
   }
   list.begin[n] = std::uint32_t(list.j.size());
-  list.state.assign(list.j.size(), PairState{});
+  list.state.assign(list.j.size(), PairHistory{});
 }
 
 }  // namespace graincal::dem

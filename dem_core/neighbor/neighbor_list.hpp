@@ -15,17 +15,12 @@
 
 namespace graincal::dem {
 
-// Per-pair state read only when the pair touches: the tangential spring xi (displacement
-// of j relative to i at the contact, kept with the pair so the hot loop never looks
-// anything up) and the pair constants fixed at the rebuild (materials, radii, masses).
-struct PairState {
+// Per-pair state: only the tangential spring ξ (displacement of j relative to i at the
+// contact, m), kept with the pair so the hot loop never looks anything up. The pair constants
+// (R*, m*, E*, G*, μ, damping) are derived in the loop from per-particle data and the
+// materials (24 B per pair instead of 72: the list of a 50k-sphere packing stays in cache).
+struct PairHistory {
   double xi[3];
-  double R_star;      // m
-  double m_star;      // kg, m_i m_j / (m_i + m_j)
-  double E_star;      // Pa
-  double G_star;      // Pa
-  double mu;
-  double damping_factor;  // α(e) √(m* (4/3) E*), kg^½ Pa^½: η_n = damping_factor √a
 };
 
 // Hot part: partner and image code; bit 31 of `image` flags a live tangential history.
@@ -34,7 +29,7 @@ struct NeighbourList {
   std::vector<std::uint32_t> begin;  // CSR by i, size n+1
   std::vector<std::uint32_t> j;
   std::vector<std::uint32_t> image;  // (n0+1) + 3 (n1+1) + 9 (n2+1)  | kLive
-  std::vector<PairState> state;
+  std::vector<PairHistory> state;
   std::size_t size() const { return j.size(); }
 };
 

@@ -9,6 +9,7 @@
 
 #include <Eigen/Dense>
 
+#include "dem_core/contact/normal_law_policy.hpp"
 #include "lib/laws/contact_geometry.hpp"
 #include "lib/laws/hertz.hpp"
 #include "lib/laws/mindlin.hpp"
@@ -163,7 +164,7 @@ void for_each_contact(const System& sys, F&& f) {
 double affine_bulk_modulus(const System& sys) {
   double sum = 0;
   for_each_contact(sys, [&](const ContactGeometry& g) {
-    sum += laws::hertz_tangent_stiffness(g.delta, g.E_star, g.R_star) * g.branch * g.branch;
+    sum += normal_response(sys.settings().normal_law, g.delta, g.E_star, g.R_star).stiffness_N_per_m * g.branch * g.branch;
   });
   return sum / (9.0 * sys.cell().volume());
 }
@@ -171,8 +172,9 @@ double affine_bulk_modulus(const System& sys) {
 double near_coulomb_fraction(const System& sys, double tol) {
   std::size_t touching = 0, near = 0;
   for_each_contact(sys, [&](const ContactGeometry& g) {
-    const double fn = laws::hertz_force(g.delta, g.E_star, g.R_star);
-    const double ft = laws::mindlin_no_slip_stiffness(g.G_star, laws::hertz_contact_radius(g.delta, g.R_star)) * g.xi;
+    const NormalResponse law = normal_response(sys.settings().normal_law, g.delta, g.E_star, g.R_star);
+    const double fn = law.force_N;
+    const double ft = laws::mindlin_no_slip_stiffness(g.G_star, law.contact_radius_m) * g.xi;
     ++touching;
     if (g.mu > 0 && ft >= (1.0 - tol) * g.mu * fn) ++near;
   });

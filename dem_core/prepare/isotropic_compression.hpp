@@ -76,7 +76,7 @@ struct CompressionReport {
 // Runs on `system` (which keeps the compressed state, servo off, local damping off).
 CompressionReport compress_isotropic(System& system, const CompressionSettings& settings);
 
-// Affine bulk modulus of the contact network, K = Σ_c k_n l_c² / (9V), k_n = 2E*a the Hertz
+// Affine bulk modulus of the contact network, K = Σ_c k_n l_c² / (9V), k_n the normal law's (Hertz: 2E*a)
 // tangent stiffness, l_c the branch length (isotropic strain moves contacts only normally,
 // so the tangential springs do not enter). Upper bound of the relaxed K (Voigt-like).
 double affine_bulk_modulus(const System& system);

@@ -83,6 +83,12 @@ formats::DemState to_state(const System& sys, std::uint64_t base_step, double ba
   s.run["local_damping"] = e.local_damping;
   s.run["density_scale"] = e.density_scale;
   s.run["threads"] = e.threads;
+  // the normal law (absent in older states: smooth Hertz)
+  s.text["normal_law"] = to_string(e.normal_law.kind);
+  if (e.normal_law.kind == NormalLawSettings::Kind::rough_hertz) {
+    s.run["roughness_m"] = e.normal_law.roughness_m;
+    s.run["roughness_force_N"] = e.normal_law.roughness_force_N;
+  }
   if (!several) {
     s.run["E_Pa"] = mats.at(0).E_Pa;
     s.run["poisson"] = mats.at(0).poisson;
@@ -154,6 +160,13 @@ System system_from_state(const formats::DemState& s, int threads) {
   e.local_damping = need(s, "local_damping");
   e.density_scale = need(s, "density_scale");
   e.threads = threads > 0 ? threads : static_cast<int>(need(s, "threads"));
+  if (auto it = s.text.find("normal_law"); it != s.text.end()) {
+    e.normal_law.kind = normal_law_kind(it->second);
+    if (e.normal_law.kind == NormalLawSettings::Kind::rough_hertz) {
+      e.normal_law.roughness_m = need(s, "roughness_m");
+      e.normal_law.roughness_force_N = need(s, "roughness_force_N");
+    }
+  }
   std::vector<ContactRecord> records(s.contacts());
   for (std::size_t c = 0; c < records.size(); ++c)
     records[c] = ContactRecord{static_cast<std::uint32_t>(s.contact_i[c]),

@@ -99,6 +99,11 @@ GmaxCalibrationResult calibrate_to_gmax(std::vector<CalibratedParameter> paramet
     for (unsigned k = 0; k < n; ++k) parameters[k].value = x[k];
     result.final_error = best;
   }
+  for (auto& p : parameters) {
+    const double xs_k = (p.value - p.lower) / (p.upper - p.lower);
+    p.at_lower_bound = xs_k <= settings.bound_tolerance;
+    p.at_upper_bound = xs_k >= 1.0 - settings.bound_tolerance;
+  }
   result.parameters = std::move(parameters);
   return result;
 }

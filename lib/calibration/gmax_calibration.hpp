@@ -23,12 +23,17 @@ struct CalibratedParameter {
   double lower = 0, upper = 0, start = 0;
   double value = 0;  // result
   std::string source;  // where the bounds came from (stated in the report)
+  // The result sits on a bound (within `bound_tolerance` of the range): the target wants
+  // the parameter beyond what the grain tests allow, and its value says only "at least /
+  // at most this" — not a calibrated value.
+  bool at_lower_bound = false, at_upper_bound = false;
 };
 
 struct GmaxCalibrationSettings {
   double relative_tolerance = 1e-4;  // on the objective
   double x_tolerance = 1e-4;         // on the scaled parameters
   int max_evaluations = 60;
+  double bound_tolerance = 1e-3;     // of the scaled range: closer than this is "on the bound"
 };
 
 struct CalibrationStep {

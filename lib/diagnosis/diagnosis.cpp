@@ -10,6 +10,7 @@
 #include <gsl/gsl_cdf.h>
 
 #include "lib/diagnosis/log_rows.hpp"
+#include "lib/diagnosis/stack_fit.hpp"
 #include "lib/effects/registry.hpp"
 
 namespace graincal::diagnosis {
@@ -17,7 +18,6 @@ namespace graincal::diagnosis {
 namespace {
 
 using effects::ErasedLayer;
-using effects::ErasedModel;
 using effects::kMaxParameters;
 using effects::Layer;
 using effects::Row;
@@ -41,19 +41,10 @@ struct Evaluated {
   std::vector<double> values;  // used parameters, physical
 };
 
-Evaluated solve(const Stack& stack, const PreparedLog& prep, const fit::FitOptions& options) {
-  std::vector<fit::FitParameterSpec> specs = stack.specs;
-  const std::size_t used = specs.size();
-  for (std::size_t i = used; i < std::size_t(kMaxParameters); ++i)
-    specs.push_back({"unused_" + std::to_string(i), "", 0.0, -1.0, 1.0, 1.0, true});
-  ErasedModel model{ErasedLayer{stack.layer}, prep.data};
-  fit::FitProblem<ErasedModel> problem(model, specs, prep.samples);
-  Evaluated e;
-  e.summary = problem.solve(options);
-  e.summary.parameters.resize(used);
-  for (const auto& p : e.summary.parameters) e.values.push_back(p.value);
-  // Drop the padding from the message ("at a bound" can only name used ones: they are fixed).
-  return e;
+Evaluated solve(const Stack& stack, const PreparedLog& prep, const StackFitOptions& options,
+               const std::vector<fit::Sample>* samples = nullptr) {
+  StackFit f = fit_stack(*stack.layer, stack.specs, *prep.data, samples ? *samples : prep.samples, options);
+  return {std::move(f.summary), std::move(f.values)};
 }
 
 // Model prediction at row k with values p (double).
@@ -220,8 +211,24 @@ DiagnosisResult diagnose(const ApparatusLog& log, const DiagnosisSettings& setti
   PreparedLog prep = prep0;
   Stack stack{prep.base_layer, prep.base_specs, {}};
 
+  // Every stride-th sample: where candidates are screened (and the first, provisional
+  // base fit that only sets the weights).
+  const std::size_t stride = std::max<std::size_t>(1, settings.screen_stride);
+  const auto subset = [&](const std::vector<fit::Sample>& all) {
+    std::vector<fit::Sample> out;
+    for (std::size_t i = 0; i < all.size(); i += stride) out.push_back(all[i]);
+    return out;
+  };
+  StackFitOptions provisional = settings.fit;
+  provisional.compute_covariance = false;
+  // A screen only ranks: chi2 to a part in 1e-5 is plenty; a parameter crawling to its
+  // bound (an absent compliance at 0) need not be followed for 50 iterations.
+  provisional.max_iterations = std::min(provisional.max_iterations, 25);
+  provisional.function_tolerance = std::max(provisional.function_tolerance, 1e-6);
+
   // Base fit, reweight with its slopes, refit: the weights are then held for every model.
-  Evaluated current = solve(stack, prep, settings.fit);
+  const std::vector<fit::Sample> first_weights = subset(prep.samples);
+  Evaluated current = solve(stack, prep, provisional, &first_weights);
   for (std::size_t i = 0; i < stack.specs.size(); ++i) stack.specs[i].initial = current.values[i];
   for (std::size_t j = 0; j < prep.samples.size(); ++j) {
     const Row& r = prep.data->rows[j];
@@ -273,31 +280,81 @@ DiagnosisResult diagnose(const ApparatusLog& log, const DiagnosisSettings& setti
       double delta_bic = -1e300;
       bool found = false;
     } best;
-    std::vector<CandidateTrial> trials;
+    std::vector<CandidateTrial> trials(pool.size());
+    std::vector<effects::EffectInstance> instances(pool.size());
+    std::vector<std::size_t> full;  // candidates that earn a fit on every row
+    // Screening: each candidate fitted on every stride-th sample against the current stack
+    // refitted on the same samples; its full-data delta BIC predicted as
+    //   N ln(chi2_stack / chi2_candidate) - p_own ln N   (the log-likelihood gain scales with N).
+    // Only those predicted above half the threshold are fitted on every row and judged.
+    const std::vector<fit::Sample> screen = stride > 1 ? subset(prep.samples) : std::vector<fit::Sample>{};
+    double chi2_screen_stack = 0;
+    if (stride > 1) chi2_screen_stack = solve(stack, prep, provisional, &screen).summary.goodness.rss_weighted;
+    const double N = double(prep.samples.size());
+    std::vector<Stack> candidate_stacks(pool.size());
+    std::vector<double> predicted_dbic(pool.size(), 0.0);
+    std::vector<bool> screen_converged(pool.size(), false);
+    const auto predicted_of = [&](std::size_t c) { return predicted_dbic[c]; };
     for (std::size_t c = 0; c < pool.size(); ++c) {
-      CandidateTrial trial;
+      CandidateTrial& trial = trials[c];
       trial.effect = pool[c]->name;
-      effects::EffectInstance inst = pool[c]->factory(stack.layer, *prep.data);
+      instances[c] = pool[c]->factory(stack.layer, *prep.data);
+      const effects::EffectInstance& inst = instances[c];
       if (!inst.not_applicable.empty()) {
         trial.rejected_because = "not applicable: " + inst.not_applicable;
-        trials.push_back(trial);
         continue;
       }
       if (int(stack.specs.size() + inst.parameters.size()) > kMaxParameters) {
         trial.rejected_because = "stack would exceed " + std::to_string(kMaxParameters) + " parameters";
-        trials.push_back(trial);
         continue;
       }
       Stack cand{inst.layer, stack.specs, stack.effects};
       for (const auto& ep : inst.parameters)
         cand.specs.push_back({ep.name, ep.unit, ep.initial, ep.lower, ep.upper, ep.scale, false});
       cand.effects.push_back(pool[c]->name);
+      if (stride > 1) {
+        const Evaluated sc = solve(cand, prep, provisional, &screen);  // warm: the current stack's values
+        const double predicted = N * std::log(chi2_screen_stack / sc.summary.goodness.rss_weighted) -
+                                 double(inst.parameters.size()) * std::log(N);
+        predicted_dbic[c] = predicted;
+        screen_converged[c] = sc.summary.converged;
+        if (!(predicted > settings.screen_fraction * settings.delta_bic_threshold)) {
+          trial.delta_bic = predicted;
+          trial.bic = current.summary.goodness.bic - predicted;
+          for (std::size_t i = stack.specs.size(); i < cand.specs.size(); ++i)
+            trial.own_parameters.push_back(sc.summary.parameters[i]);
+          trial.rejected_because = "screened on every " + std::to_string(stride) + "th row: predicted delta BIC " +
+                                   fmt(predicted) + " <= " + fmt(settings.screen_fraction * settings.delta_bic_threshold);
+          continue;
+        }
+        for (std::size_t i = 0; i < cand.specs.size(); ++i) cand.specs[i].initial = sc.values[i];  // warm start
+      }
+      candidate_stacks[c] = cand;
+      trial.delta_bic = stride > 1 ? predicted_of(c) : 0.0;
+      full.push_back(c);
+    }
+    // Most promising first; once an admissible one beats what the rest are predicted to
+    // reach by a wide margin (2x + 10), the rest need no fit on every row. A screen that
+    // did not converge predicts a lower bound only: always fitted on every row.
+    std::stable_sort(full.begin(), full.end(), [&](std::size_t a, std::size_t b) { return trials[a].delta_bic > trials[b].delta_bic; });
+    for (std::size_t c : full) {
+      if (stride > 1 && screen_converged[c] && best.found &&
+          best.delta_bic > 2 * trials[c].delta_bic + settings.delta_bic_threshold) {
+        trials[c].rejected_because = "screened on every " + std::to_string(stride) + "th row: predicted delta BIC " +
+                                     fmt(trials[c].delta_bic) + ", far below the best candidate's " + fmt(best.delta_bic);
+        continue;
+      }
+      CandidateTrial& trial = trials[c];
+      const effects::EffectInstance& inst = instances[c];
+      Stack cand = candidate_stacks[c];
       Evaluated e = solve(cand, prep, settings.fit);
       if (!e.summary.converged || e.summary.correlation.size() == 0) {
         // Warm start failed (a degenerate corner of the previous fit): start the inner
         // parameters again from the data-driven values of the base.
         Stack fresh = cand;
         for (std::size_t i = 0; i < prep0.base_specs.size(); ++i) fresh.specs[i].initial = prep0.base_specs[i].initial;
+        for (std::size_t i = stack.specs.size(); i < fresh.specs.size(); ++i)
+          fresh.specs[i].initial = inst.parameters[i - stack.specs.size()].initial;
         Evaluated e2 = solve(fresh, prep, settings.fit);
         if (e2.summary.correlation.size() > 0 && (e.summary.correlation.size() == 0 || e2.summary.goodness.bic < e.summary.goodness.bic))
           e = e2, cand = fresh;
@@ -346,7 +403,6 @@ DiagnosisResult diagnose(const ApparatusLog& log, const DiagnosisSettings& setti
         best.eval = e;
         best.delta_bic = trial.delta_bic;
       }
-      trials.push_back(trial);
     }
     result.steps.back().trials = trials;
     if (!best.found) break;

@@ -10,6 +10,13 @@
 //        - identifiable: |correlation| of its parameters with every existing one < 0.999
 //        - plausible: |value| within the magnitude a real bench could have (effect header)
 //        - ΔBIC = BIC(stack) − BIC(stack+effect) > 10 (Kass & Raftery 1995: "very strong")
+//      Screening (speed, screen_stride = k > 1): each candidate is first fitted on every
+//      k-th row, warm-started from the current stack, against the stack refitted on the
+//      same rows; its full-data ΔBIC is predicted as N ln(χ²_stack/χ²_cand) − p ln N. Only
+//      candidates predicted above screen_fraction × the threshold are fitted on every row
+//      and judged as above, most promising first; once one is admissible, those whose
+//      (converged) screen predicts less than half its ΔBIC minus 5 are not refitted. The
+//      trials say "screened ..." with the predicted ΔBIC for those not refitted.
 //   3. accept the admissible one with the largest ΔBIC; repeat from 2 until none is.
 //      The search does not stop at a white residual: an effect absorbed by correlated
 //      parameters can leave the residual white and the parameters biased; ΔBIC > 10
@@ -28,6 +35,7 @@
 
 #include "data_formats/log/apparatus_log.hpp"
 #include "lib/diagnosis/residual_tests.hpp"
+#include "lib/diagnosis/stack_fit.hpp"
 #include "lib/fit/fit_problem.hpp"
 #include "lib/fit/fit_summary.hpp"
 
@@ -39,9 +47,14 @@ struct DiagnosisSettings {
   double max_correlation = 0.999;  // |rho| of an effect's parameter with an existing one
   double min_share_of_excess = 0.5;  // of the excess chi2 left before the step (structure left at the end)
   int max_effects = 4;
+  // Candidates are screened on every screen_stride-th row (1: no screening); only those
+  // whose predicted full-data delta BIC exceeds screen_fraction x the threshold are
+  // fitted on every row and judged (see the note in diagnosis.cpp).
+  std::size_t screen_stride = 4;
+  double screen_fraction = 0.5;
   std::vector<std::string> candidates;  // empty: every registered effect of the log's kind
   ResidualTestSettings tests;
-  fit::FitOptions fit;
+  StackFitOptions fit;  // the solver of every stack fit (lib/diagnosis/stack_fit.hpp)
 };
 
 struct CandidateTrial {

@@ -196,6 +196,10 @@ PreparedLog prepare_tangential(const ApparatusLog& log, const std::string& base_
       // 0.02 N): T = To + f(d - do) from that reading puts To into the plateau and a
       // constant offset on the whole rising branch. The contact left rest where the
       // initial ramp, extrapolated in time, reads zero force: take the origin there.
+      // (A line through the first 10 rows of the concave Mindlin start puts that zero
+      // ~7 nm early at delta_slip = 2 um; a parabola through 20 rows removes that but was
+      // worse for logs with a tangential compliance, whose ramp is not Mindlin's: kept
+      // linear, see the diagnosis README on LBS-T02.)
       const auto& T = log.tangential_force_N;
       const auto& D = log.tangential_disp_m;
       const auto& tt = log.time_s;
@@ -205,9 +209,10 @@ PreparedLog prepare_tangential(const ApparatusLog& log, const std::string& base_
           gsl_fit_linear(tt.data() + b, 1, D.data() + b, 1, e - b, &d0, &d1, &c00, &c01, &c11, &ss) == 0 &&
           std::abs(f1) > 0) {
         const double t_rest = -f0 / f1, dt = tt[b + 1] - tt[b];
-        if (t_rest <= tt[b] + 0.5 * dt && t_rest >= tt[b] - 3 * dt) {
+        if (t_rest <= tt[b] + 0.5 * dt && t_rest >= tt[b] - 3 * dt && std::abs(d1) > 0) {
           info.origin_disp_m = d0 + d1 * t_rest;
           info.origin_force_N = 0.0;
+          info.origin_ramp_N_per_m = f1 / d1;  // sled friction moves this origin (effect_model.hpp)
         }
       }
     }

@@ -107,10 +107,27 @@ ResidualTest binned_means_test(const std::vector<double>& z, const std::vector<d
   return t;
 }
 
+namespace {
+// The largest m <= n whose prime factors are 2, 3 and 5: GSL's mixed-radix FFT falls back
+// to an O(n^2) step for any other prime factor (a prime n of 2,000 cost ~5e6 operations).
+std::size_t smooth_length(std::size_t n) {
+  for (std::size_t m = n; m > 1; --m) {
+    std::size_t r = m;
+    for (std::size_t f : {2u, 3u, 5u})
+      while (r % f == 0) r /= f;
+    if (r == 1) return m;
+  }
+  return n;
+}
+}  // namespace
+
 ResidualTest fisher_g_test(const std::vector<double>& z, double dt, double* peak_period) {
   ResidualTest t{"spectral", 0, 1, ""};
-  const std::size_t n = z.size();
-  const double mean = std::accumulate(z.begin(), z.end(), 0.0) / double(n);
+  // The first n points with n 5-smooth: at most a few per cent of the tail dropped
+  // (consecutive 5-smooth numbers near 10^3 differ by < 3 %), which a periodicity test
+  // over the record does not miss.
+  const std::size_t n = smooth_length(z.size());
+  const double mean = std::accumulate(z.begin(), z.begin() + std::ptrdiff_t(n), 0.0) / double(n);
   std::vector<double> x(n);
   for (std::size_t i = 0; i < n; ++i) x[i] = z[i] - mean;
   gsl_fft_real_wavetable* wt = gsl_fft_real_wavetable_alloc(n);

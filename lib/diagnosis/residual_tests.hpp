@@ -8,7 +8,9 @@
 //   ljung_box    Q = n(n+2) Σ_{k≤h} ρ_k²/(n−k), χ²_h; h = min(20, n/5). Ljung & Box (1978).
 //   trend_force  one-way ANOVA F-test of the means of z in K equal-count bins of force.
 //   trend_time   the same in bins of time. K = clamp(n/60, 4, 20).
-//   spectral     Fisher's g = max periodogram ordinate / their sum (mean removed, FFT);
+//   spectral     Fisher's g = max periodogram ordinate / their sum (mean removed, FFT over
+//                the first n' points, n' the largest 2^a 3^b 5^c <= n: an FFT of any other
+//                length is O(n^2) in GSL);
 //                p = min(1, m(1−g)^{m−1}), the first term of Fisher's (1929) exact series
 //                (an upper bound, accurate where p is small).
 // Verdict: "white" iff every test's p > α/5 (Bonferroni over the five tests), α = 0.01 by

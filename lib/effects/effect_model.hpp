@@ -17,7 +17,9 @@
 // the inner layer returns (normal_compliance: δ += C·F). Own parameters sit after the
 // inner ones. Static stacks (Compliance<Drift<HertzBase>>) work with FitProblem through
 // LayerModel; the diagnosis search composes at run time through ErasedLayer, which
-// instantiates each effect template once over a type-erased inner layer.
+// instantiates each effect template over a type-erased inner layer, for double and for
+// every Jet width 1..kMaxParameters (lib/diagnosis/stack_fit.hpp fits with the width of
+// the stack).
 #include <ceres/jet.h>
 
 #include <memory>
@@ -28,10 +30,13 @@
 
 namespace graincal::effects {
 
-// The largest stack the run-time search builds (base 4 + effects): FitProblem needs a
-// static parameter count; unused trailing parameters are held fixed at 0.
+// The largest stack the run-time search builds (base 4 + effects). The run-time layers
+// evaluate Jets of exactly the stack's parameter count (JetN<N>, N = 1..kMaxParameters):
+// a residual of a 5-parameter stack carries 5 derivative lanes, not kMaxParameters.
 inline constexpr int kMaxParameters = 10;
-using Jet = ceres::Jet<double, kMaxParameters>;
+template <int N>
+using JetN = ceres::Jet<double, N>;
+using Jet = JetN<kMaxParameters>;
 
 enum class RowKind { contact, free, shear };
 
@@ -48,6 +53,11 @@ struct LegInfo {
   bool virgin = true;         // first leg from rest; later legs follow Masing's rule
   double travel_m = 0;        // |end − origin| of the leg (slip-distance bookkeeping)
   bool origin_moving = true;  // the origin reading was taken with the sled moving
+  // A first leg whose record starts with the sled already moving: the origin is where the
+  // initial ramp, extrapolated back, reads origin_force_N (0); origin_ramp_N_per_m is that
+  // ramp's measured dT/dδ (0: origin not extrapolated). A layer that shifts the readings by
+  // s (sled friction) moves the extrapolated origin by s/origin_ramp_N_per_m.
+  double origin_ramp_N_per_m = 0;
 };
 
 struct Row {
@@ -84,31 +94,41 @@ struct Point {
   const Data* data;
 };
 
-// Type-erased layer: what the run-time search composes.
+// Type-erased layer: what the run-time search composes. One virtual eval per Jet width
+// (GRAINCAL_FOR_EACH_JET_WIDTH), so a fit differentiates in as many lanes as it has
+// parameters.
+#define GRAINCAL_FOR_EACH_JET_WIDTH(X) X(1) X(2) X(3) X(4) X(5) X(6) X(7) X(8) X(9) X(10)
+static_assert(kMaxParameters == 10, "GRAINCAL_FOR_EACH_JET_WIDTH lists widths 1..kMaxParameters");
+
 class Layer {
  public:
   virtual ~Layer() = default;
   virtual int parameter_count() const = 0;
   virtual double eval(const double* p, const Point<double>& q) const = 0;
-  virtual Jet eval(const Jet* p, const Point<Jet>& q) const = 0;
+#define GRAINCAL_LAYER_EVAL(N) virtual JetN<N> eval(const JetN<N>* p, const Point<JetN<N>>& q) const = 0;
+  GRAINCAL_FOR_EACH_JET_WIDTH(GRAINCAL_LAYER_EVAL)
+#undef GRAINCAL_LAYER_EVAL
 };
 
 // Lets an effect template wrap a type-erased inner layer.
 struct ErasedLayer {
   std::shared_ptr<const Layer> layer;
   int parameter_count() const { return layer->parameter_count(); }
-  double eval(const double* p, const Point<double>& q) const { return layer->eval(p, q); }
-  Jet eval(const Jet* p, const Point<Jet>& q) const { return layer->eval(p, q); }
+  template <class T>
+  T eval(const T* p, const Point<T>& q) const { return layer->eval(p, q); }
 };
 
-// Any static layer as a Layer (both scalar types).
+// Any static layer as a Layer (every scalar type).
 template <class Model>
 class LayerOf final : public Layer {
  public:
   explicit LayerOf(Model m) : model_(std::move(m)) {}
   int parameter_count() const override { return model_.parameter_count(); }
   double eval(const double* p, const Point<double>& q) const override { return model_.eval(p, q); }
-  Jet eval(const Jet* p, const Point<Jet>& q) const override { return model_.eval(p, q); }
+#define GRAINCAL_LAYER_OF_EVAL(N) \
+  JetN<N> eval(const JetN<N>* p, const Point<JetN<N>>& q) const override { return model_.eval(p, q); }
+  GRAINCAL_FOR_EACH_JET_WIDTH(GRAINCAL_LAYER_OF_EVAL)
+#undef GRAINCAL_LAYER_OF_EVAL
 
  private:
   Model model_;
@@ -133,7 +153,8 @@ struct LayerModel {
   }
 };
 
-// Run-time stacks: Jet<double, kMaxParameters> exactly.
-using ErasedModel = LayerModel<ErasedLayer, kMaxParameters>;
+// A run-time stack of P parameters as a FitProblem Model (Jets of width P).
+template <int P>
+using ErasedModel = LayerModel<ErasedLayer, P>;
 
 }  // namespace graincal::effects

@@ -61,7 +61,7 @@ namespace graincal::fit {
 bool covariance_from_jacobian(const Eigen::MatrixXd& jacobian, double min_reciprocal_condition_number,
                               Eigen::MatrixXd* covariance) {
   if (jacobian.cols() == 0 || jacobian.rows() < jacobian.cols() || !jacobian.allFinite()) return false;
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(jacobian, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(jacobian, Eigen::ComputeThinV);
   const Eigen::VectorXd& singular = svd.singularValues();  // descending
   const double largest = singular(0);
   if (!(largest > 0)) return false;

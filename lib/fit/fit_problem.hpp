@@ -1,6 +1,6 @@
 #pragma once
-// A bounded, weighted least-squares fit of a model to samples with Ceres (autodiff), and
-// its uncertainty from ceres::Covariance rescaled by s² = 2·cost/(N − p).
+// A bounded, weighted least-squares fit of a model to samples with Ceres, and its
+// uncertainty from the final Jacobian rescaled by s² = 2·cost/(N − p).
 //
 // A Model is a small functor, templated on the scalar so Ceres' Jets flow through the
 // same lib/laws kernels the DEM core uses:
@@ -13,13 +13,22 @@
 // Residual of a sample: (y − model(p, s)) / σ_s. A diagnosis "effect" wraps a base model
 // in another Model with more parameters and reuses FitProblem unchanged.
 //
+// Analytic fast path (optional). A model may also name a batch evaluator
+//   using AnalyticBatch = B;   with
+//   B(const MyModel&, const std::vector<Sample>&);     // per-sample constants, once per solve
+//   void B::evaluate(const double* p, double* value, double* dvalue_dp) const;
+//        // value[k] = model(p, sample k); dvalue_dp: N × kP row-major, or null
+// FitProblem then evaluates through it (FitOptions::analytic_jacobian, on by default)
+// instead of autodiff; the templated operator() stays the reference, and
+// tests/lib/test_fit_analytic_jacobian.cpp checks both agree to rounding.
+//
 // Speed: without a robust loss all N residuals are ONE Ceres residual block (autodiff with
-// a dynamic residual count), so Ceres' per-block bookkeeping (one block, one evaluation
-// call, one allocation per sample) is paid once; the covariance then comes straight from
-// the Jacobian at the solution, C = V diag(1/s_i²) Vᵀ from the SVD J = U S Vᵀ, which is
-// what ceres::Covariance (DENSE_SVD) computes for such a problem (tests/lib/
-// test_fit_covariance.cpp checks both agree). A robust loss acts per sample, so with one
-// the samples stay one block each and ceres::Covariance is used.
+// a dynamic residual count, or the analytic batch), so Ceres' per-block bookkeeping is
+// paid once; the covariance then comes straight from the Jacobian at the solution,
+// C = V diag(1/s_i²) Vᵀ from the SVD J = U S Vᵀ, which is what ceres::Covariance
+// (DENSE_SVD) computes for such a problem (tests/lib/test_fit_covariance.cpp checks both
+// agree). A robust loss acts per sample, so with one the samples stay one block each and
+// ceres::Covariance is used.
 #include <ceres/ceres.h>
 #include <gsl/gsl_cdf.h>
 
@@ -28,6 +37,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "lib/fit/fit_summary.hpp"
@@ -66,7 +76,35 @@ struct FitOptions {
   // ceres::Covariance under a robust loss.
   enum class CovarianceMethod { jacobian_svd, ceres_covariance };
   CovarianceMethod covariance_method = CovarianceMethod::jacobian_svd;
+  // Evaluate through the model's AnalyticBatch when it has one (no Jets); off: autodiff.
+  bool analytic_jacobian = true;
+  // Solver settings; the defaults are Ceres' own (lib/diagnosis uses them). The contact-law
+  // fits use lean_pass_options() below.
+  // Projected Armijo line search after every trust-region step of a bounded problem: extra
+  // full evaluations per step; a fit whose minimum lies inside its bounds reaches the same
+  // point without it (the trust-region step is still projected onto the bounds).
+  bool bounds_line_search = true;
+  // Ceres' Jacobian column scaling; FitProblem already solves for p/scale.
+  bool jacobi_scaling = true;
+  double function_tolerance = 1e-12;  // |Δcost|/cost at which the solver stops
 };
+
+// The contact-law fits' settings for one pass of a re-weighted fit: no line search, no
+// column scaling, and for an intermediate pass (its solution only sets the next pass's
+// weights, no covariance) a function tolerance of 1e-6 instead of 1e-12. The final pass
+// converges as tightly as before; tests/lib/test_fit_analytic_jacobian.cpp checks the
+// result against Ceres' default settings with autodiff.
+inline FitOptions lean_pass_options(FitOptions options, bool final_pass) {
+  options.bounds_line_search = false;
+  options.jacobi_scaling = false;
+  options.compute_covariance = final_pass;
+  if (!final_pass) options.function_tolerance = std::max(options.function_tolerance, 1e-6);
+  return options;
+}
+
+// A model with an analytic batch evaluator (see the header comment).
+template <class Model>
+concept HasAnalyticBatch = requires { typename Model::AnalyticBatch; };
 
 // Covariance of z from the Jacobian J (rows = residuals, columns = free parameters) as
 // ceres::Covariance DENSE_SVD with null_space_rank 0 does it: (JᵀJ)⁻¹ = V S⁻² Vᵀ, refused
@@ -116,8 +154,12 @@ class FitProblem {
     // Owned by the problem; kept to evaluate the final Jacobian for the covariance.
     ceres::CostFunction* batch_cost = nullptr;
     if (batched) {
-      batch_cost = new ceres::AutoDiffCostFunction<BatchResidual, ceres::DYNAMIC, kP>(
-          new BatchResidual(this), static_cast<int>(samples_.size()));
+      if constexpr (HasAnalyticBatch<Model>) {
+        if (options.analytic_jacobian) batch_cost = new AnalyticBatchCost(this);
+      }
+      if (!batch_cost)
+        batch_cost = new ceres::AutoDiffCostFunction<BatchResidual, ceres::DYNAMIC, kP>(
+            new BatchResidual(this), static_cast<int>(samples_.size()));
       problem.AddResidualBlock(batch_cost, nullptr, z.data());
     } else {
       for (const Sample& s : samples_) {
@@ -140,10 +182,12 @@ class FitProblem {
     ceres::Solver::Options solver_options;
     solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;  // p is tiny, N ~ 10³
     solver_options.max_num_iterations = options.max_iterations;
-    solver_options.function_tolerance = 1e-12;
+    solver_options.function_tolerance = options.function_tolerance;
+    solver_options.jacobi_scaling = options.jacobi_scaling;
     solver_options.gradient_tolerance = 1e-14;
     solver_options.parameter_tolerance = 1e-12;
     solver_options.num_threads = 1;
+    if (!options.bounds_line_search) solver_options.max_num_line_search_step_size_iterations = 0;
     ceres::Solver::Summary solver_summary;
     ceres::Solve(solver_options, &problem, &solver_summary);
 
@@ -157,8 +201,25 @@ class FitProblem {
     summary.residuals.reserve(n);
     std::array<double, kP> phys{};
     for (int i = 0; i < kP; ++i) phys[i] = z[i] * specs_[i].scale;
-    for (const Sample& s : samples_) {
-      const double r = s.y - model_(phys.data(), s);
+    // One evaluation of the batch at the solution gives the residuals and, when the
+    // covariance is wanted, ∂r/∂z (N × kP row-major) for it.
+    const bool from_jacobian = batched && options.covariance_method == FitOptions::CovarianceMethod::jacobian_svd;
+    const bool want_jacobian = from_jacobian && options.compute_covariance;
+    std::vector<double> weighted_residuals, jacobian_values;
+    bool have_jacobian = false;
+    if (batched) {
+      weighted_residuals.resize(n);
+      if (want_jacobian) jacobian_values.resize(n * kP);
+      const double* parameter_blocks[] = {z.data()};
+      double* jacobian_blocks[] = {jacobian_values.data()};
+      if (batch_cost->Evaluate(parameter_blocks, weighted_residuals.data(), want_jacobian ? jacobian_blocks : nullptr))
+        have_jacobian = want_jacobian;
+      else
+        weighted_residuals.clear();
+    }
+    for (std::size_t k = 0; k < n; ++k) {
+      const Sample& s = samples_[k];
+      const double r = weighted_residuals.empty() ? s.y - model_(phys.data(), s) : weighted_residuals[k] * s.sigma;
       summary.residuals.push_back(r);
       ss += r * r;
       chi2 += (r / s.sigma) * (r / s.sigma);
@@ -201,16 +262,11 @@ class FitProblem {
     Eigen::MatrixXd cov = Eigen::MatrixXd::Constant(p, p, std::nan(""));
     bool have_cov = false;
     constexpr double kMinReciprocalCondition = 1e-14;
-    const bool from_jacobian =
-        batched && options.covariance_method == FitOptions::CovarianceMethod::jacobian_svd;
     if (dof > 0 && p > 0 && options.compute_covariance && from_jacobian) {
-      // ∂r/∂z at the solution, N × kP row-major, then its free columns.
+      // The free columns of ∂r/∂z at the solution.
       const int rows = static_cast<int>(n);
-      std::vector<double> residual_values(n), jacobian_values(n * kP);
-      const double* parameter_blocks[] = {z.data()};
-      double* jacobian_blocks[] = {jacobian_values.data()};
       Eigen::MatrixXd c;
-      if (batch_cost->Evaluate(parameter_blocks, residual_values.data(), jacobian_blocks)) {
+      if (have_jacobian) {
         using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
         const Eigen::Map<const RowMajorMatrix> J(jacobian_values.data(), rows, kP);
         Eigen::MatrixXd J_free(rows, static_cast<Eigen::Index>(p));
@@ -267,6 +323,38 @@ class FitProblem {
   }
 
  private:
+  // All samples' residuals and their Jacobian from the model's analytic batch evaluator.
+  class AnalyticBatchCost final : public ceres::CostFunction {
+   public:
+    explicit AnalyticBatchCost(const FitProblem* owner) : owner_(owner), batch_(owner->model_, owner->samples_) {
+      set_num_residuals(static_cast<int>(owner->samples_.size()));
+      mutable_parameter_block_sizes()->push_back(kP);
+      values_.resize(owner->samples_.size());
+    }
+    bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+      double p[kP];
+      for (int i = 0; i < kP; ++i) p[i] = parameters[0][i] * owner_->specs_[i].scale;
+      double* jacobian = jacobians ? jacobians[0] : nullptr;
+      // The model's dvalue/dp goes straight into Ceres' row-major Jacobian and is then
+      // turned into dr/dz = −dvalue/dp · scale / σ in place.
+      batch_.evaluate(p, values_.data(), jacobian);
+      const std::vector<Sample>& samples = owner_->samples_;
+      const std::size_t n = samples.size();
+      for (std::size_t k = 0; k < n; ++k) {
+        const double inv_sigma = 1.0 / samples[k].sigma;
+        residuals[k] = (samples[k].y - values_[k]) * inv_sigma;
+        if (jacobian)
+          for (int i = 0; i < kP; ++i) jacobian[k * kP + i] *= -owner_->specs_[i].scale * inv_sigma;
+      }
+      return true;
+    }
+
+   private:
+    const FitProblem* owner_;
+    typename Model::AnalyticBatch batch_;
+    mutable std::vector<double> values_;
+  };
+
   // All samples' residuals in one evaluation (Jets of kP derivatives through the model).
   struct BatchResidual {
     explicit BatchResidual(const FitProblem* owner) : owner(owner) {}

@@ -39,6 +39,44 @@ void set_weights(std::vector<Sample>& samples, const HertzPlasticOffsetModel& mo
 
 }  // namespace
 
+HertzPlasticOffsetBatch::HertzPlasticOffsetBatch(const HertzPlasticOffsetModel& model,
+                                                 const std::vector<Sample>& samples) {
+  // h = (3F/(4E*√R*))^{2/3} with E* = E/(2(1−ν²)): h = (k F)^{2/3} E^{−2/3}.
+  const double k = 3.0 * 2.0 * (1.0 - model.poisson * model.poisson) / (4.0 * std::sqrt(model.R_star_m));
+  force_N_.reserve(samples.size());
+  hertz_factor_.reserve(samples.size());
+  for (const Sample& s : samples) {
+    force_N_.push_back(s.x);
+    const double x = k * s.x;
+    hertz_factor_.push_back(s.x > 0 ? std::cbrt(x * x) : 0.0);
+  }
+}
+
+void HertzPlasticOffsetBatch::evaluate(const double* p, double* value, double* dvalue_dp) const {
+  const double E = p[0], delta0 = p[1], contact = p[2], Fy = p[3];
+  const double E_factor = 1.0 / std::cbrt(E * E);  // E^{−2/3}
+  const double inv_Fy = 1.0 / Fy;
+  const std::size_t n = force_N_.size();
+  for (std::size_t k = 0; k < n; ++k) {
+    const double F = force_N_[k];
+    double* g = dvalue_dp ? dvalue_dp + 4 * k : nullptr;
+    if (!(F > 0)) {
+      value[k] = contact;
+      if (g) g[0] = 0, g[1] = 0, g[2] = 1, g[3] = 0;
+      continue;
+    }
+    const double e = std::exp(-F * inv_Fy);
+    const double h = hertz_factor_[k] * E_factor;
+    value[k] = contact + delta0 * (1.0 - e) + h;
+    if (g) {
+      g[0] = -2.0 / 3.0 * h / E;
+      g[1] = 1.0 - e;
+      g[2] = 1.0;
+      g[3] = -delta0 * e * F * inv_Fy * inv_Fy;
+    }
+  }
+}
+
 NormalFitResult fit_normal_test(const ApparatusLog& log, const NormalFitSettings& settings_in) {
   NormalFitResult result;
   NormalFitSettings settings = settings_in;
@@ -166,9 +204,7 @@ NormalFitResult fit_normal_test(const ApparatusLog& log, const NormalFitSettings
     for (int i = 0; i < 4; ++i) p[i] = specs[i].initial;
     set_weights(samples, model, p, noise);
     FitProblem<HertzPlasticOffsetModel> problem(model, specs, samples);
-    FitOptions pass_options = settings.options;
-    pass_options.compute_covariance = pass == 1;
-    summary = problem.solve(pass_options);
+    summary = problem.solve(lean_pass_options(settings.options, pass == 1));
     for (int i = 0; i < 4; ++i) specs[i].initial = summary.parameters[i].value;
   }
   // No plastic offset in these data: δ0 sits at 0 and F_y means nothing; hold both.
@@ -176,7 +212,7 @@ NormalFitResult fit_normal_test(const ApparatusLog& log, const NormalFitSettings
     specs[1].initial = 0, specs[1].fixed = true;
     specs[3].fixed = true;
     FitProblem<HertzPlasticOffsetModel> problem(model, specs, samples);
-    summary = problem.solve(settings.options);
+    summary = problem.solve(lean_pass_options(settings.options, true));
     summary.message += std::string(summary.message.empty() ? "" : "; ") +
                        "no plastic offset detected: plastic_offset_m held at 0, pure Hertz from the contact point";
   }

@@ -48,11 +48,28 @@ NormalFitResult fit_normal_test(const ApparatusLog& log, const NormalFitSettings
 
 // The model, public so effects can wrap it. p = {E_Pa, plastic_offset_m, contact_disp_m,
 // soft_start_force_N}; Sample.x = force above baseline (N); returns δ (m).
+// operator() is the reference kernel (Jets); AnalyticBatch is the same curve with its
+// derivatives written out, for the fit's speed (lib/fit/fit_problem.hpp):
+//   δ = δc + δ0 (1 − e) + h,  e = exp(−F/F_y),  h = c_F · E^{−2/3}, c_F = (3F·2(1−ν²)/(4√R*))^{2/3}
+//   ∂δ/∂E = −(2/3) h/E,  ∂δ/∂δ0 = 1 − e,  ∂δ/∂δc = 1,  ∂δ/∂F_y = −δ0 e F/F_y²
+// c_F depends only on the data, so it is computed once per fit (one cbrt per sample).
+class HertzPlasticOffsetBatch;
 struct HertzPlasticOffsetModel {
   static constexpr int kParameters = 4;
+  using AnalyticBatch = HertzPlasticOffsetBatch;
   double poisson = 0.12, R_star_m = 1e-3;
   template <class T>
   T operator()(const T* p, const Sample& s) const;
+};
+
+class HertzPlasticOffsetBatch {
+ public:
+  HertzPlasticOffsetBatch(const HertzPlasticOffsetModel& model, const std::vector<Sample>& samples);
+  void evaluate(const double* p, double* value, double* dvalue_dp) const;
+
+ private:
+  std::vector<double> force_N_;       // F (≤ 0: the contact point, δ = δc)
+  std::vector<double> hertz_factor_;  // c_F: Hertz overlap h = c_F E^{−2/3}
 };
 
 }  // namespace graincal::fit

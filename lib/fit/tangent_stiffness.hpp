@@ -1,8 +1,8 @@
 #pragma once
 // The normal TANGENT stiffness dF/dδ, from the data and from the fitted law.
 // Data: slope of a local straight-line least-squares fit of F on δ over a moving window
-// of ±half_width samples of the loading branch (GSL gsl_fit_linear), i.e. a smoothed
-// derivative. Law: 1/(dδ/dF) of the fitted curve, which is 2E*a once the asperity
+// of ±half_width samples of the loading branch, i.e. a smoothed derivative (the slope
+// gsl_fit_linear gives per window, here from running sums in O(n)). Law: 1/(dδ/dF) of the fitted curve, which is 2E*a once the asperity
 // offset has given way (lib/laws/hertz.hpp).
 #include <cstddef>
 #include <vector>

@@ -117,9 +117,7 @@ FitSummary fit_legs(const std::vector<ShearLeg>& legs, double N, double N_stderr
       for (std::size_t i = 0; i < samples.size(); ++i) samples[i].sigma = sigma[region[i]];
     }
     FitProblem<MindlinLegModel> problem(model, specs, samples);
-    FitOptions pass_options = settings.options;
-    pass_options.compute_covariance = pass == 2;
-    summary = problem.solve(pass_options, &cov, &free_index);
+    summary = problem.solve(lean_pass_options(settings.options, pass == 2), &cov, &free_index);
     for (int k = 0; k < 3; ++k) specs[k].initial = summary.parameters[k].value;
   }
   // Goodness against the a-priori noise (not the re-estimated region σ's, which make χ² ≈ N−p
@@ -168,6 +166,50 @@ std::size_t plateau_points(const ShearLeg& leg, double delta_slip) {
 }
 
 }  // namespace
+
+MindlinLegBatch::MindlinLegBatch(const MindlinLegModel& model, const std::vector<Sample>& samples) {
+  points_.reserve(samples.size());
+  for (const Sample& s : samples) {
+    const ShearLeg& leg = model.legs[static_cast<std::size_t>(s.group)];
+    points_.push_back({s.x, leg.origin_disp_m, leg.origin_force_N, leg.normal_force_N, leg.virgin});
+  }
+}
+
+void MindlinLegBatch::evaluate(const double* p, double* value, double* dvalue_dp) const {
+  const double mu = p[0], delta_slip = p[1], shift = p[2];
+  const double inv_slip = 1.0 / delta_slip;
+  for (std::size_t k = 0; k < points_.size(); ++k) {
+    const Point& pt = points_[k];
+    const double muN = mu * pt.normal_force_N;
+    // u: the virgin curve's argument; the leg force is T = base + gain · f(u).
+    const double u = pt.virgin ? pt.disp_m - (pt.origin_disp_m + shift) : 0.5 * (pt.origin_disp_m - pt.disp_m);
+    const double gain = pt.virgin ? 1.0 : -2.0;
+    const double s = u < 0 ? -1.0 : 1.0;
+    const double x = s * u * inv_slip;
+    double f, df_dmu, df_dslip, df_du;
+    if (x < 1.0) {
+      const double r = 1.0 - x, root = std::sqrt(r);
+      f = s * muN * (1.0 - r * root);
+      df_dmu = s * pt.normal_force_N * (1.0 - r * root);
+      df_dslip = -1.5 * s * muN * root * x * inv_slip;
+      df_du = 1.5 * muN * root * inv_slip;
+    } else {
+      f = s * muN;
+      df_dmu = s * pt.normal_force_N;
+      df_dslip = 0.0;
+      df_du = 0.0;
+    }
+    double T = pt.origin_force_N + gain * f;
+    double dT[3] = {gain * df_dmu, gain * df_dslip, pt.virgin ? -df_du : 0.0};
+    if (T > muN || T < -muN) {  // Coulomb
+      const double side = T > muN ? 1.0 : -1.0;
+      T = side * muN;
+      dT[0] = side * pt.normal_force_N, dT[1] = 0.0, dT[2] = 0.0;
+    }
+    value[k] = T;
+    if (dvalue_dp) dvalue_dp[3 * k] = dT[0], dvalue_dp[3 * k + 1] = dT[1], dvalue_dp[3 * k + 2] = dT[2];
+  }
+}
 
 std::vector<ShearLeg> extract_shear_legs(const ApparatusLog& log, const TangentialFitSettings& settings,
                                          double* force_sigma_N, double* disp_sigma_m) {

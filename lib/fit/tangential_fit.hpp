@@ -64,8 +64,16 @@ TangentialFitResult fit_tangential_test(const ApparatusLog& log, const Tangentia
 // Sample.group. origin_shift_m moves the virgin leg's rest origin (estimated from the first
 // rows, so uncertain by about a sensor step) and is fitted, so its uncertainty reaches
 // δ_slip; reversal points are read from the data.
+// operator() is the reference kernel (Jets); AnalyticBatch is the same curve with its
+// derivatives written out (lib/fit/fit_problem.hpp). With f(u) = s μN (1 − r^{3/2}),
+// s = sign u, r = 1 − |u|/δ_slip (|u| < δ_slip; s μN beyond):
+//   ∂f/∂μ = s N (1 − r^{3/2}),  ∂f/∂δ_slip = −(3/2) s μN √r |u|/δ_slip²,  ∂f/∂u = (3/2) μN √r/δ_slip
+// virgin leg T = T_o + f(δ − δ_o − shift); Masing leg T = T_r − 2 f((δ_r − δ)/2);
+// clamped to ±μN (then ∂T/∂μ = ±N and nothing else).
+class MindlinLegBatch;
 struct MindlinLegModel {
   static constexpr int kParameters = 3;
+  using AnalyticBatch = MindlinLegBatch;
   std::vector<ShearLeg> legs;  // indexed by Sample.group (samples not needed here)
   template <class T>
   T operator()(const T* p, const Sample& s) const {
@@ -74,6 +82,19 @@ struct MindlinLegModel {
     return laws::mindlin_leg_force(T(s.x), origin, T(leg.origin_force_N), leg.virgin, p[0], T(leg.normal_force_N),
                                    p[1]);
   }
+};
+
+class MindlinLegBatch {
+ public:
+  MindlinLegBatch(const MindlinLegModel& model, const std::vector<Sample>& samples);
+  void evaluate(const double* p, double* value, double* dvalue_dp) const;
+
+ private:
+  struct Point {
+    double disp_m, origin_disp_m, origin_force_N, normal_force_N;
+    bool virgin;
+  };
+  std::vector<Point> points_;
 };
 
 }  // namespace graincal::fit

@@ -4,8 +4,10 @@
 //
 //   bench_dem --lammps-data FILE [--threads T] [--steps S] [--repeat R]
 //       the state LAMMPS wrote (write_data, atom_style sphere) — the same packing
-//   bench_dem --lammps-data FILE --replicate K ...
+//   bench_dem --lammps-data FILE --replicate K ...   (or --replicate KXxKYxKZ, e.g. 1x1x2)
 //       the same state tiled K×K×K (an exact periodic packing, K³ times as many spheres)
+//   bench_dem ... --normal-law rough_hertz --roughness-m D --roughness-force-N F
+//       the same segment with the rough-Hertz normal law (its iterative F(δ) per contact)
 //   bench_dem --generate N [--threads T] ...
 //       its own dense packing: fcc sites (d_max spacing), d uniform 1–2 mm from a seed,
 //       compressed by shrinking the cell with damping to ~100 kPa (bench-only helper, not
@@ -158,15 +160,15 @@ State generate_dense(std::size_t n_target, double p_target, unsigned seed) {
   return out;
 }
 
-State replicate(const State& s, int k) {
+State replicate(const State& s, const int k[3]) {
   State out;
-  out.cell.h = s.cell.h * double(k);
+  out.cell.h = s.cell.h * Eigen::Vector3d(k[0], k[1], k[2]).asDiagonal();
   const std::size_t n = s.p.size();
-  out.p.resize(n * k * k * k);
+  out.p.resize(n * k[0] * k[1] * k[2]);
   std::size_t q = 0;
-  for (int a = 0; a < k; ++a)
-    for (int b = 0; b < k; ++b)
-      for (int c = 0; c < k; ++c)
+  for (int a = 0; a < k[0]; ++a)
+    for (int b = 0; b < k[1]; ++b)
+      for (int c = 0; c < k[2]; ++c)
         for (std::size_t i = 0; i < n; ++i, ++q) {
           const Eigen::Vector3d x = Eigen::Vector3d(s.p.x[i], s.p.y[i], s.p.z[i]) +
                                     s.cell.h * Eigen::Vector3d(a, b, c);
@@ -184,9 +186,10 @@ State replicate(const State& s, int k) {
 int main(int argc, char** argv) {
   std::string data;
   std::size_t generate = 0;
-  int threads = 1, repeat = 3, tiles = 1;
+  int threads = 1, repeat = 3, tiles[3] = {1, 1, 1};
   long steps = 2000;
   double shear = 1.0e-3, dt = 1.0e-7;
+  NormalLawSettings law;
   for (int k = 1; k < argc; ++k) {
     const std::string a = argv[k];
     auto next = [&]() -> std::string {
@@ -195,12 +198,18 @@ int main(int argc, char** argv) {
     };
     if (a == "--lammps-data") data = next();
     else if (a == "--generate") generate = std::stoul(next());
-    else if (a == "--replicate") tiles = std::stoi(next());
+    else if (a == "--replicate") {
+      const std::string v = next();
+      if (std::sscanf(v.c_str(), "%dx%dx%d", &tiles[0], &tiles[1], &tiles[2]) != 3) tiles[0] = tiles[1] = tiles[2] = std::stoi(v);
+    }
     else if (a == "--threads") threads = std::stoi(next());
     else if (a == "--steps") steps = std::stol(next());
     else if (a == "--repeat") repeat = std::stoi(next());
     else if (a == "--shear-rate") shear = std::stod(next());
     else if (a == "--dt") dt = std::stod(next());
+    else if (a == "--normal-law") law.kind = normal_law_kind(next());
+    else if (a == "--roughness-m") law.roughness_m = std::stod(next());
+    else if (a == "--roughness-force-N") law.roughness_force_N = std::stod(next());
     else { std::cerr << "unknown option " << a << "\n"; return 2; }
   }
   if (data.empty() == (generate == 0)) {
@@ -210,7 +219,7 @@ int main(int argc, char** argv) {
   try {
     const auto t0 = std::chrono::steady_clock::now();
     State s = data.empty() ? generate_dense(generate, 1.0e5, 4928459u) : read_lammps_data(data);
-    if (tiles > 1) s = replicate(s, tiles);
+    if (tiles[0] * tiles[1] * tiles[2] > 1) s = replicate(s, tiles);
     const double prep_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::vector<double> times, cpu;
     auto cpu_now = [] {
@@ -226,6 +235,7 @@ int main(int argc, char** argv) {
       es.threads = threads;
       es.restitution = 0.5;
       es.lammps_tsuji_polynomial = true;  // the peer's damping, same α
+      es.normal_law = law;
       System sys(s.cell, s.p, {quartz()}, es);
       p0 = sys.measures().mean_stress_Pa;
       Eigen::Matrix3d L = Eigen::Matrix3d::Zero();
@@ -246,10 +256,11 @@ int main(int argc, char** argv) {
     std::printf("{\"n\": %zu, \"threads\": %d, \"steps\": %ld, \"seconds_median\": %.4f, "
                 "\"seconds_min\": %.4f, \"particle_steps_per_s\": %.4e, \"cpu_seconds_median\": %.4f, "
                 "\"particle_steps_per_cpu_s\": %.4e, \"p_start_Pa\": %.1f, "
-                "\"p_end_Pa\": %.1f, \"Z\": %.3f, \"rebuilds\": %ld, \"prep_s\": %.1f, \"state\": \"%s\"}\n",
+                "\"p_end_Pa\": %.1f, \"Z\": %.3f, \"rebuilds\": %ld, \"prep_s\": %.1f, \"normal_law\": \"%s\", "
+                "\"state\": \"%s\"}\n",
                 s.p.size(), threads, steps, med, times.front(), double(s.p.size()) * steps / med, cmed,
                 double(s.p.size()) * steps / cmed, p0, p1, z,
-                rebuilds, prep_s, data.empty() ? "generated" : data.c_str());
+                rebuilds, prep_s, to_string(law.kind), data.empty() ? "generated" : data.c_str());
   } catch (const std::exception& e) {
     std::cerr << "bench_dem: " << e.what() << "\n";
     return 1;

@@ -1,13 +1,16 @@
 // Diagnosis speed: one ~3,000-row virtual normal log (base fit + candidate search), and a
 // batch of logs over 2 threads. Logs are simulated before timing.
-//   build-x/bench/bench_diagnosis [--logs 1000] [--threads 2]
-// Prints the median of single-log runs and the batch wall time.
+//   build-x/bench/bench_diagnosis [--logs 1000] [--threads 2] [--singles 15]
+// Prints the median of single-log runs and the batch wall time (targets: < 20 ms one log,
+// < 20 s for 1,000 logs on 2 cores), each with the process CPU time beside it (std::clock:
+// all threads), which is what to compare on a machine others are using.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <thread>
 #include <vector>
 
@@ -37,17 +40,22 @@ int main(int argc, char** argv) {
   }
   std::printf("log rows: %zu\n", pool[0].rows());
   using clock = std::chrono::steady_clock;
-  std::vector<double> ms;
+  std::vector<double> ms, cpu_ms;
   for (int i = 0; i < singles; ++i) {
     const auto t0 = clock::now();
+    const std::clock_t c0 = std::clock();
     const auto r = diagnosis::diagnose(pool[std::size_t(i) % pool.size()]);
+    cpu_ms.push_back(1e3 * double(std::clock() - c0) / CLOCKS_PER_SEC);
     ms.push_back(std::chrono::duration<double, std::milli>(clock::now() - t0).count());
     if (!r.usable) std::printf("unusable: %s\n", r.message.c_str());
   }
   std::sort(ms.begin(), ms.end());
-  std::printf("single log: median %.1f ms (min %.1f, max %.1f) over %d runs\n", ms[ms.size() / 2], ms.front(), ms.back(), singles);
+  std::sort(cpu_ms.begin(), cpu_ms.end());
+  std::printf("single log: median %.1f ms (min %.1f, max %.1f) over %d runs; CPU median %.1f ms\n", ms[ms.size() / 2],
+              ms.front(), ms.back(), singles, cpu_ms[cpu_ms.size() / 2]);
   std::atomic<int> next{0};
   const auto t0 = clock::now();
+  const std::clock_t c0 = std::clock();
   std::vector<std::thread> workers;
   for (int w = 0; w < threads; ++w)
     workers.emplace_back([&] {
@@ -55,6 +63,8 @@ int main(int argc, char** argv) {
     });
   for (auto& w : workers) w.join();
   const double s = std::chrono::duration<double>(clock::now() - t0).count();
-  std::printf("batch: %d logs on %d threads in %.2f s (%.1f ms/log)\n", logs, threads, s, 1e3 * s / logs);
+  const double cpu = double(std::clock() - c0) / CLOCKS_PER_SEC;
+  std::printf("batch: %d logs on %d threads in %.2f s (%.1f ms/log); CPU %.2f s (%.1f ms/log)\n", logs, threads, s,
+              1e3 * s / logs, cpu, 1e3 * cpu / logs);
   return 0;
 }

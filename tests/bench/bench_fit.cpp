@@ -4,8 +4,11 @@
 // run both with tests/bench/run_fit_benchmark.sh. Besides the wall median it prints the
 // median process CPU time per log (CLOCK_PROCESS_CPUTIME_ID), the figure that stays
 // repeatable when the machine is shared (wall time then mostly measures waiting).
-//   bench_fit [SHARED_DIR (default ../shared, from the repo root)] [REPEATS]   prints one line per log and the total medians (ms)
+//   bench_fit [SHARED_DIR (default ../shared, from the repo root)] [REPEATS] [--detail] [--trim-heap]
+// prints one line per log and the total medians (ms); --detail adds solver iterations,
+// --trim-heap leaves glibc's heap trimming on (graincal fit turns it off, see below).
 #include <glog/logging.h>
+#include <malloc.h>
 
 #include <algorithm>
 #include <chrono>
@@ -26,6 +29,11 @@ double cpu_ms() {
   return 1e3 * double(ts.tv_sec) + 1e-6 * double(ts.tv_nsec);
 }
 
+void keep_freed_heap() {
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  mallopt(M_TOP_PAD, 16 << 20);
+}
+
 double median(std::vector<double> v) {
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
   return v[v.size() / 2];
@@ -35,6 +43,15 @@ double median(std::vector<double> v) {
 
 int main(int argc, char** argv) {
   FLAGS_minloglevel = 3;
+  // As `graincal fit` does (tools/commands/fit.cpp): keep freed heap for the next log instead
+  // of handing it back to the OS and faulting it in again (the page faults cost more than the
+  // fit). --trim-heap measures glibc's default behaviour instead.
+  bool trim_heap = false, detail = false;
+  for (int a = 3; a < argc; ++a) {
+    trim_heap = trim_heap || std::string(argv[a]) == "--trim-heap";
+    detail = detail || std::string(argv[a]) == "--detail";
+  }
+  if (!trim_heap) keep_freed_heap();
   const std::string shared = argc > 1 ? argv[1] : "../shared";
   const int repeats = argc > 2 ? std::atoi(argv[2]) : 30;
   const char* logs[] = {"LBS-N01.csv", "LBS-N02.csv", "LBS-N03.csv", "LBS-T02.csv", "LBS-T05.csv", "LBS-T10.csv"};
@@ -50,9 +67,14 @@ int main(int argc, char** argv) {
       if (log.test == graincal::TestKind::normal) {
         const auto f = graincal::fit::fit_normal_test(log);
         check = f.summary.find("E_Pa")->value;
+        if (detail && r == 0) std::printf("  %s normal: %d iterations (last pass)\n", name, f.summary.iterations);
       } else {
         const auto f = graincal::fit::fit_tangential_test(log);
         check = f.combined.find("delta_slip_m")->value;
+        if (detail && r == 0)
+          for (const auto& leg : f.legs)
+            std::printf("  %s leg %zu: %d iterations (last pass), combined %d\n", name, leg.leg.index,
+                        leg.summary.iterations, f.combined.iterations);
       }
       ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
       cpu.push_back(cpu_ms() - c0);

@@ -4,11 +4,16 @@
 // Goal: the linear response ≥ 10× faster than the probe.
 //
 //   bench_gmax STATE.h5 [--repeat R] [--probe-steps S] [--stick] [--threads T]
+//              [--sparse-lu]   the former solver (SimplicialLDLT pivots + SparseLU) instead of CHOLMOD
+//              [--no-probe]    the linear response only (profiling)
 //   bench_gmax --generate N [...]      a sample of N spheres prepared here to 100 kPa
 //                                      (E 50 GPa, ν 0.12, μ 0.23, default grading)
-// Prints one JSON object: n, the medians of R runs (s) of each method, their G (Pa), ratio.
+// Prints one JSON object: n, the medians of R runs (s) of each method (wall and process CPU
+// time), their G (Pa), the ratio, and where the linear response's time went (last run).
+// Timings on a shared machine are noise: compare CPU seconds, or runs in the same command.
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -25,6 +30,7 @@
 using namespace graincal;
 
 namespace {
+double cpu_seconds() { return double(std::clock()) / CLOCKS_PER_SEC; }
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? 0.0 : v[v.size() / 2];
@@ -36,7 +42,7 @@ int main(int argc, char** argv) {
   std::size_t generate = 0;
   int repeat = 3, threads = 1;
   long probe_steps = 10000;
-  bool stick = false;
+  bool stick = false, sparse_lu = false, no_probe = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&] { if (i + 1 >= argc) { std::fprintf(stderr, "%s needs a value\n", a.c_str()); std::exit(2); } return std::string(argv[++i]); };
@@ -45,6 +51,8 @@ int main(int argc, char** argv) {
     else if (a == "--threads") threads = std::stoi(next());
     else if (a == "--generate") generate = std::stoul(next());
     else if (a == "--stick") stick = true;
+    else if (a == "--sparse-lu") sparse_lu = true;
+    else if (a == "--no-probe") no_probe = true;
     else if (a[0] != '-') state_path = a;
     else { std::fprintf(stderr, "unknown option %s\n", a.c_str()); return 2; }
   }
@@ -66,31 +74,48 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "usage: bench_gmax STATE.h5 | --generate N [--repeat R] [--probe-steps S] [--stick]\n");
     return 2;
   }
-  std::vector<double> t_lin, t_probe;
+  std::vector<double> t_lin, t_probe, c_lin, c_probe;
   double G_lin = 0, G_probe = 0;
+  dem::LinearResponseResult last;
   for (int r = 0; r < repeat; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = cpu_seconds();
     dem::System sys = dem::system_from_state(st, threads);
     dem::LinearResponseSettings ls;
     ls.active_set = !stick;
-    const auto lr = dem::linear_response(sys, ls);
+    ls.sparse_lu = sparse_lu;
+    last = dem::linear_response(sys, ls);
     t_lin.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-    G_lin = lr.stick.G_triaxial_Pa;
+    c_lin.push_back(cpu_seconds() - c0);
+    G_lin = last.stick.G_triaxial_Pa;
   }
-  for (int r = 0; r < repeat; ++r) {
+  for (int r = 0; r < (no_probe ? 0 : repeat); ++r) {
     dem::StrainProbeSettings ps;
     ps.stick = stick;
     ps.steps_per_ramp = probe_steps;
     ps.threads = threads;
     const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = cpu_seconds();
     const auto pr = dem::strain_probe(st, ps);
     t_probe.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    c_probe.push_back(cpu_seconds() - c0);
     G_probe = stick ? pr.G_Pa : pr.G_unload_Pa;
   }
-  const double ml = median(t_lin), mp = median(t_probe);
-  std::printf("{\"n\": %zu, \"stick\": %s, \"repeat\": %d, \"probe_steps_per_ramp\": %ld, "
+  const double ml = median(t_lin), mp = median(t_probe), cl = median(c_lin), cp = median(c_probe);
+  const dem::SolveTimings& t = last.stick_timings;
+  std::printf("{\"n\": %zu, \"dofs\": %zu, \"stick\": %s, \"repeat\": %d, \"probe_steps_per_ramp\": %ld, "
               "\"linear_seconds\": %.4g, \"probe_seconds\": %.4g, \"speedup\": %.3g, "
-              "\"G_linear_Pa\": %.6g, \"G_probe_Pa\": %.6g}\n",
-              st.particles(), stick ? "true" : "false", repeat, probe_steps, ml, mp, mp / ml, G_lin, G_probe);
+              "\"linear_cpu_seconds\": %.4g, \"probe_cpu_seconds\": %.4g, \"cpu_speedup\": %.3g, "
+              "\"G_linear_Pa\": %.6g, \"G_active_Pa\": %.6g, \"G_probe_Pa\": %.6g, \"G_ratio_probe_linear\": %.5g, "
+              "\"solver\": \"%s\", \"stick_assembly_s\": %.3g, \"stick_factorisation_s\": %.3g, "
+              "\"stick_solve_s\": %.3g, \"stick_iterations\": %ld, \"factor_entries\": %zu, "
+              "\"active_iterations\": %d, \"active_seconds\": %.3g, \"zero_modes_stick\": %zu}\n",
+              st.particles(), last.dofs, stick ? "true" : "false", repeat, probe_steps, ml, mp,
+              no_probe ? 0.0 : mp / ml, cl, cp, no_probe ? 0.0 : cp / cl, G_lin,
+              last.has_active ? last.active.G_triaxial_Pa : 0.0, G_probe, no_probe ? 0.0 : G_probe / G_lin,
+              t.solver.c_str(), t.assembly_s, t.factorisation_s, t.solve_s, t.iterations, t.factor_entries,
+              last.active_iterations,
+              last.active_timings.assembly_s + last.active_timings.factorisation_s + last.active_timings.solve_s,
+              last.zero_modes_stick);
   return 0;
 }

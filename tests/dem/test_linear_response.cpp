@@ -6,7 +6,9 @@
 //    checks the assembly and the stress increment independently of the solver;
 //  - a random packing relaxes: its G lies well below Walton's no-slip value (Makse et al.
 //    2004), sliding contacts only soften it, and the affine frictionless G is within ~15%
-//    of Walton's frictionless value (LAMMPS' affine step: 1.09–1.12×).
+//    of Walton's frictionless value (LAMMPS' affine step: 1.09–1.12×);
+//  - the two solvers (CHOLMOD-preconditioned BiCGSTAB on K, and Eigen's SparseLU on K)
+//    give the same tensors, sticking and with the active set.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -149,4 +151,37 @@ TEST_F(LinearResponseRandom, ContactStatisticsAreConsistent) {
   // Love–Weber of the elastic network = the engine's stress (state at rest)
   const Eigen::Matrix3d sn = network_stress(net);
   EXPECT_NEAR(sn.trace() / 3, sys_->measures().mean_stress_Pa, 0.01 * sys_->measures().mean_stress_Pa);
+}
+
+TEST_F(LinearResponseRandom, CholmodPathAgreesWithSparseLU) {
+  const ContactNetwork net = contact_network(*sys_);
+  LinearResponseSettings lu;
+  lu.sparse_lu = true;
+  const LinearResponseResult a = linear_response(net), b = linear_response(net, lu);
+  ASSERT_TRUE(a.stick.valid && b.stick.valid) << a.stick.note << " / " << b.stick.note;
+  EXPECT_NE(a.stick_timings.solver.find("CHOLMOD"), std::string::npos) << a.stick_timings.solver;
+  EXPECT_NE(b.stick_timings.solver.find("SparseLU"), std::string::npos) << b.stick_timings.solver;
+  EXPECT_EQ(a.zero_modes_stick, 0u);
+  const double scale = b.stick.C.cwiseAbs().maxCoeff();
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) EXPECT_NEAR(a.stick.C(i, j), b.stick.C(i, j), 1e-8 * scale) << i << "," << j;
+  EXPECT_NEAR(a.stick.G_triaxial_Pa, b.stick.G_triaxial_Pa, 1e-8 * b.stick.G_triaxial_Pa);
+  // the active set: same sliding set, same first-loading modulus
+  ASSERT_TRUE(a.has_active && b.has_active);
+  EXPECT_EQ(a.sliding_contacts, b.sliding_contacts);
+  EXPECT_EQ(a.active.valid, b.active.valid);
+  if (b.active.valid) {
+    EXPECT_NEAR(a.active.G_triaxial_Pa, b.active.G_triaxial_Pa, 1e-7 * b.active.G_triaxial_Pa);
+  }
+}
+
+TEST_F(LinearResponseRandom, MechanismFallsBackToSparseLUAndIsStillReported) {
+  // the frictionless network is singular: the preconditioned iteration cannot converge on
+  // it, the SparseLU path takes over (and says so), and the verdict is the same
+  LinearResponseSettings s;
+  s.frictionless = true;
+  const LinearResponseResult f = linear_response(*sys_, s);
+  EXPECT_NE(f.stick_timings.solver.find("SparseLU fallback"), std::string::npos) << f.stick_timings.solver;
+  EXPECT_GT(f.zero_modes_stick, 0u);
+  EXPECT_FALSE(f.stick.valid);
 }

@@ -1,6 +1,8 @@
 // LAMMPS writers: the restricted triclinic box keeps the cell's geometry, the data file and
 // dump frames have LAMMPS' layout, and the exported deck runs in /usr/bin/lmp and gives
 // the same step-0 contact pressure as the GrainCal engine on the same state.
+// The data-file reader reads back what we write and what LAMMPS' own write_data writes
+// (the same packing, in LAMMPS' box frame), and names line and column of a bad entry.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -10,6 +12,7 @@
 #include <random>
 #include <sstream>
 
+#include "data_formats/lammps/lammps_data_reader.hpp"
 #include "data_formats/lammps/lammps_writer.hpp"
 #include "dem_core/prepare/system_state.hpp"
 
@@ -160,5 +163,99 @@ TEST(LammpsWriterPeer, ExportedDeckRunsInLammpsWithTheSameStepZeroPressure) {
     }
   }
   EXPECT_NEAR(p_lmp, p_ours, 0.01 * p_ours) << "LAMMPS " << p_lmp << " Pa, GrainCal " << p_ours << " Pa";
+  std::filesystem::remove_all(dir);
+}
+
+namespace {
+DemState sheared_pair_state() {
+  DemState s;
+  s.radius_m = {1e-3, 0.6e-3, 0.8e-3};
+  s.density_kg_m3 = {2650, 2500, 2650};
+  s.position_m = {1e-3, 2e-3, 3e-3, 6e-3, 7e-3, 4e-3, 9e-3, 1e-3, 8e-3};
+  s.velocity_m_s = {0.1, 0, 0, 0, 0.2, 0, 0, 0, -0.3};
+  s.spin_rad_s = {0, 0, 1, 0, 2, 0, 3, 0, 0};
+  s.cell_m = {10e-3, 1e-3, 0, 0, 10e-3, 0, 0, 0, 11e-3};  // tilted: b = (1, 10, 0) mm
+  return s;
+}
+}  // namespace
+
+TEST(LammpsDataReader, ReadsBackWhatTheWriterWrote) {
+  const DemState s = sheared_pair_state();
+  const auto dir = temp_dir("reader");
+  write_lammps_data((dir / "d.data").string(), s, false);
+  const LammpsData d = read_lammps_data((dir / "d.data").string());
+  ASSERT_EQ(d.state.particles(), 3u);
+  EXPECT_EQ(d.atom_types, 1);
+  EXPECT_EQ(d.id, (std::vector<std::int64_t>{1, 2, 3}));
+  const LammpsBox box = lammps_box_from_cell(s.cell_m);
+  const std::array<double, 9> want_cell = {box.lx, box.xy, box.xz, 0, box.ly, box.yz, 0, 0, box.lz};
+  for (int k = 0; k < 9; ++k) EXPECT_NEAR(d.state.cell_m[k], want_cell[k], 1e-18) << k;
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_DOUBLE_EQ(d.state.radius_m[i], s.radius_m[i]);
+    EXPECT_DOUBLE_EQ(d.state.density_kg_m3[i], s.density_kg_m3[i]);
+    const auto x = box.wrap(box.rotate(&s.position_m[3 * i]));
+    const auto w = box.rotate(&s.spin_rad_s[3 * i]);
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_DOUBLE_EQ(d.state.position_m[3 * i + k], x[k]);
+      EXPECT_DOUBLE_EQ(d.state.spin_rad_s[3 * i + k], w[k]);
+    }
+  }
+  EXPECT_TRUE(d.state.contacts() == 0);  // a data file has no contact history
+  std::filesystem::remove_all(dir);
+}
+
+TEST(LammpsDataReader, BadEntriesNameLineAndColumn) {
+  const auto dir = temp_dir("reader_bad");
+  const auto write = [&](const std::string& text) {
+    std::ofstream((dir / "bad.data").string()) << text;
+    return (dir / "bad.data").string();
+  };
+  const std::string head = "title\n\n2 atoms\n1 atom types\n0 1 xlo xhi\n0 1 ylo yhi\n0 1 zlo zhi\n\nAtoms # sphere\n\n";
+  auto message = [&](const std::string& text) {
+    try {
+      read_lammps_data(write(text));
+    } catch (const std::exception& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message(head + "1 1 0.1 2650 0.5 0.5 0.5\n2 1 0.1 2650 0.2 x 0.2\n").find("bad.data:12:18: expected a number"),
+            std::string::npos)
+      << message(head + "1 1 0.1 2650 0.5 0.5 0.5\n2 1 0.1 2650 0.2 x 0.2\n");
+  EXPECT_NE(message(head + "1 1 0.1 2650 0.5 0.5 0.5\n").find("header says 2 atoms, the Atoms section holds 1"), std::string::npos);
+  EXPECT_NE(message(head + "1 1 0.1 2650 0.5 0.5 0.5\n2 2 0.1 2650 0.2 0.2 0.2\n").find(":12:3: expected an atom type in 1..1"),
+            std::string::npos);
+  EXPECT_NE(message(head + "1 1 0 2650 0.5 0.5 0.5\n2 1 0.1 2650 0.2 0.2 0.2\n").find(":11:5: expected a diameter > 0"),
+            std::string::npos);
+  EXPECT_NE(message("title\n\n2 atoms\n0 1 xlo xhi\n0 1 zlo zhi\n\nAtoms\n\n").find("no 'ylo yhi' line"), std::string::npos);
+  std::string bond_style = head;
+  bond_style.replace(bond_style.find("# sphere"), 8, "# bond");
+  EXPECT_NE(message(bond_style + "1 1 0.1 2650 0.5 0.5 0.5\n").find("expected atom style sphere or granular, got 'bond'"),
+            std::string::npos);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(LammpsDataReader, ReadsLammpsOwnWriteData) {
+  if (!std::filesystem::exists("/usr/bin/lmp")) GTEST_SKIP() << "/usr/bin/lmp not installed";
+  const DemState s = sheared_pair_state();
+  const auto dir = temp_dir("reader_lmp");
+  write_lammps_data((dir / "in.data").string(), s, false);
+  std::ofstream((dir / "in.rw").string()) << "units si\natom_style sphere\natom_modify map array\nboundary p p p\n"
+                                             "box tilt large\nread_data in.data\nwrite_data out.data nocoeff\n";
+  const std::string cmd = "cd " + dir.string() + " && /usr/bin/lmp -in in.rw -log none -screen none";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  const LammpsData ours = read_lammps_data((dir / "in.data").string());
+  const LammpsData theirs = read_lammps_data((dir / "out.data").string());
+  ASSERT_EQ(theirs.state.particles(), 3u);
+  for (int k = 0; k < 9; ++k) EXPECT_NEAR(theirs.state.cell_m[k], ours.state.cell_m[k], 1e-15) << k;
+  for (std::size_t i = 0; i < 9; ++i) {
+    EXPECT_NEAR(theirs.state.position_m[i], ours.state.position_m[i], 1e-15) << i;
+    EXPECT_NEAR(theirs.state.velocity_m_s[i], ours.state.velocity_m_s[i], 1e-15) << i;
+    EXPECT_NEAR(theirs.state.spin_rad_s[i], ours.state.spin_rad_s[i], 1e-12) << i;
+  }
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_NEAR(theirs.state.radius_m[i], ours.state.radius_m[i], 1e-18);
+    EXPECT_NEAR(theirs.state.density_kg_m3[i], ours.state.density_kg_m3[i], 1e-9);
+  }
   std::filesystem::remove_all(dir);
 }

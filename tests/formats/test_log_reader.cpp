@@ -2,7 +2,11 @@
 // fields, the sidecar names and the file's SHA-256.
 #include <gtest/gtest.h>
 
+#include <bit>
+#include <cstdint>
+#include <cstdlib>
 #include <fstream>
+#include <random>
 #include <sstream>
 
 #include "data_formats/hash/sha256.hpp"
@@ -144,4 +148,45 @@ TEST(LogReaderMetadata, TangentialSetpointAndJudgedTestKind) {
   for (int i = 0; i < 200; ++i)
     shear += std::to_string(i) + ",5,2," + std::to_string(0.1 * i) + "," + std::to_string(0.001 * i) + "\n";
   EXPECT_EQ(parse_apparatus_log(shear, "s.csv").test, TestKind::tangential);
+}
+
+// Numbers: the reader's shortcut for plain decimals must give exactly the double that
+// strtod (correct rounding) gives, for every form a log writes: signs, leading '+',
+// many digits, 19+ digits, exponents, decimal comma in a semicolon file.
+TEST(LogReaderNumbers, EveryFieldIsTheCorrectlyRoundedDouble) {
+  std::mt19937_64 rng(17);
+  std::vector<std::string> texts = {"0", "-0", "+7", "1.5", "-0.000001", "123456789012345678", "9007199254740993",
+                                    "12345678901234567890.5", "0.1234567890123456789", "1e-3", "-2.5E+2",
+                                    "4503599627370497.5", "0.30000000000000004"};
+  std::uniform_int_distribution<int> digits(1, 17), point(0, 17), sign(0, 2);
+  std::uniform_int_distribution<int> digit(0, 9);
+  for (int i = 0; i < 3000; ++i) {
+    std::string t = sign(rng) == 0 ? "-" : "";
+    const int n = digits(rng), at = point(rng);
+    for (int k = 0; k < n; ++k) {
+      if (k == at && k > 0) t += '.';
+      t += char('0' + digit(rng));
+    }
+    texts.push_back(t);
+  }
+  for (const bool comma : {false, true}) {
+    std::string file = "# test: normal\n" + std::string(comma ? "time_s;normal_disp_um;normal_force_N\n"
+                                                              : "time_s,normal_disp_um,normal_force_N\n");
+    for (std::size_t i = 0; i < texts.size(); ++i) {
+      std::string v = texts[i];
+      if (comma)
+        for (char& c : v)
+          if (c == '.') c = ',';
+      file += std::to_string(i) + (comma ? ";0;" : ",0,") + v + "\n";
+    }
+    ReadOptions options;
+    options.infer_phases = false;
+    const ApparatusLog log = parse_apparatus_log(file, "numbers.csv", options);
+    ASSERT_EQ(log.rows(), texts.size());
+    for (std::size_t i = 0; i < texts.size(); ++i) {
+      const double expected = std::strtod(texts[i].c_str(), nullptr);
+      EXPECT_EQ(std::bit_cast<std::uint64_t>(log.normal_force_N[i]), std::bit_cast<std::uint64_t>(expected))
+          << texts[i] << (comma ? " (decimal comma)" : "");
+    }
+  }
 }

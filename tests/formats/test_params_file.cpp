@@ -232,6 +232,51 @@ TEST(ParamsFile, RoughnessNeedsItsOffset) {
   EXPECT_EQ(r.line, 16);
 }
 
+TEST(ParamsFile, NormalLawDefaultsToHertz) {
+  const DemParams p = parse_dem_params(join(kBase), "ok.toml");
+  EXPECT_EQ(p.normal.law, "hertz");
+  // a file without [normal] is written without it (older readers keep working)
+  EXPECT_EQ(format_dem_params(p).find("[normal]"), std::string::npos);
+}
+
+TEST(ParamsFile, RoughHertzNormalLawRoundTrips) {
+  const std::string text =
+      join(kBase) + "[normal]\nlaw = \"rough_hertz\"\nroughness_m = 4.5e-7\nroughness_force_N = 0.25\n";
+  const DemParams p = parse_dem_params(text, "rough.toml");
+  EXPECT_EQ(p.normal.law, "rough_hertz");
+  EXPECT_EQ(p.normal.roughness_m, 4.5e-7);
+  EXPECT_EQ(p.normal.roughness_force_N, 0.25);
+  const DemParams q = parse_dem_params(format_dem_params(p), "again.toml");
+  EXPECT_EQ(q.normal.law, "rough_hertz");
+  EXPECT_EQ(q.normal.roughness_m, p.normal.roughness_m);
+  EXPECT_EQ(q.normal.roughness_force_N, p.normal.roughness_force_N);
+}
+
+TEST(ParamsFile, NormalLawIsValidated) {
+  const std::string base = join(kBase) + "[normal]\n";  // [normal] on line 14
+  // unknown law, on its line
+  Rejection r = reject(base + "law = \"jkr\"\n");
+  EXPECT_EQ(r.line, 15);
+  EXPECT_EQ(r.key, "normal.law");
+  EXPECT_NE(r.message.find("rough_hertz"), std::string::npos) << r.message;
+  // rough_hertz needs both of its parameters
+  r = reject(base + "law = \"rough_hertz\"\nroughness_m = 4e-7\n");
+  EXPECT_EQ(r.key, "normal.roughness_force_N");
+  EXPECT_NE(r.message.find("missing"), std::string::npos) << r.message;
+  // out of range, without a unit, or given to smooth Hertz
+  r = reject(base + "law = \"rough_hertz\"\nroughness_m = -4e-7\nroughness_force_N = 0.2\n");
+  EXPECT_EQ(r.line, 16);
+  EXPECT_EQ(r.key, "normal.roughness_m");
+  r = reject(base + "law = \"rough_hertz\"\nroughness_m = 4e-7\nroughness_force_N = 0\n");
+  EXPECT_EQ(r.line, 17);
+  r = reject(base + "law = \"rough_hertz\"\nroughness = 4e-7\nroughness_force_N = 0.2\n");
+  EXPECT_EQ(r.line, 16);
+  EXPECT_NE(r.message.find("roughness_m"), std::string::npos) << r.message;
+  r = reject(base + "law = \"hertz\"\nroughness_m = 4e-7\n");
+  EXPECT_EQ(r.line, 16);
+  EXPECT_NE(r.message.find("rough_hertz"), std::string::npos) << r.message;
+}
+
 TEST(ParamsFile, DistributionTruncationMustBeConsistent) {
   auto lines = kBase;
   lines[3] = "[material.E_Pa]\ndistribution = \"lognormal\"\nmean = 6e10\nstd = 1e10\nmin = 8e10\nmax = 7e10";

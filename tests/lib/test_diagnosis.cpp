@@ -5,6 +5,7 @@
 #include <glog/logging.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -67,6 +68,21 @@ std::vector<Case> effect_cases() {
     c.effects.normal_drift_m_per_s = -1.5e-10;
     c.effects.normal_force_baseline_N = -0.06;
     out.push_back({"drift+offset", {"displacement_drift", "force_offset"}, c});
+    // the other pairs of the normal effects
+    c = lbs_normal_test(seed);
+    c.effects.normal_compliance_m_per_N = 3e-8;
+    c.effects.normal_force_baseline_N = 0.08;
+    out.push_back({"compliance+offset", {"normal_compliance", "force_offset"}, c});
+    c = with_hold(lbs_normal_test(seed));
+    c.effects.normal_compliance_m_per_N = 3e-8;
+    c.effects.creep_law = CreepLaw::logarithmic;
+    c.effects.creep_amplitude_m = 25e-9;
+    out.push_back({"compliance+creep", {"normal_compliance", "creep"}, c});
+    c = with_hold(lbs_normal_test(seed));
+    c.effects.normal_drift_m_per_s = 2e-10;
+    c.effects.creep_law = CreepLaw::logarithmic;
+    c.effects.creep_amplitude_m = 25e-9;
+    out.push_back({"drift+creep", {"displacement_drift", "creep"}, c});
   }
   return out;
 }
@@ -81,6 +97,7 @@ class Diagnosis : public ::testing::Test {
 TEST_F(Diagnosis, NamesTheUndeclaredEffectAndUnbiasesE) {
   const auto cases = effect_cases();
   int right = 0, e_ok = 0, biased_before = 0;
+  std::string misses;  // counted: the suite asks for >= 90 %
   for (const auto& c : cases) {
     const auto r = diagnose(simulate_apparatus(c.config).log);
     ASSERT_TRUE(r.usable) << r.message;
@@ -94,18 +111,14 @@ TEST_F(Diagnosis, NamesTheUndeclaredEffectAndUnbiasesE) {
     if (!ok || std::abs(after - 1) >= 0.03) {
       std::string found;
       for (const auto& e : r.effects_found) found += e + " ";
-      std::string trail;
-      for (const auto& st : r.steps) {
-        trail += "\n  step '" + st.effect_added + "' " + st.verdict.verdict() + (st.kept ? "" : " (rolled back)");
-        for (const auto& t : st.trials) trail += "\n    " + t.effect + " dBIC " + std::to_string(t.delta_bic) + " " + t.rejected_because;
-      }
-      ADD_FAILURE() << c.label << " seed " << c.config.seed << ": found [" << found << "] E/E_true " << before << " -> " << after
-                    << " (counted; the suite asks for >= 90 %)" << trail;
+      misses += "\n  " + c.label + " seed " + std::to_string(c.config.seed) + ": found [" + found + "] E/E_true " +
+                std::to_string(before) + " -> " + std::to_string(after);
     }
   }
   const double n = double(cases.size());
-  EXPECT_GE(right / n, 0.9) << right << " of " << cases.size();
-  EXPECT_GE(e_ok / n, 0.9) << e_ok << " of " << cases.size();
+  EXPECT_GE(right / n, 0.9) << right << " of " << cases.size() << misses;
+  EXPECT_GE(e_ok / n, 0.9) << e_ok << " of " << cases.size() << misses;
+  std::printf("normal effects: %d of %zu named right, E within 3 %% in %d%s\n", right, cases.size(), e_ok, misses.c_str());
   EXPECT_GE(biased_before / n, 0.9) << "the base fit should be biased by the effect";
 }
 

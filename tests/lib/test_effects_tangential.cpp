@@ -65,3 +65,15 @@ TEST(EffectsTangential, SlipHardeningRaisesThePlateauWithDistanceSlid) {
   EXPECT_NEAR(at(SlipHardening<MindlinBase>{}, p, shear(x), d), (0.21 + h * (x - ds)) * 5.0, 1e-12);
   EXPECT_NEAR(at(SlipHardening<MindlinBase>{}, p, shear(1e-6), d), virgin(1e-6, 0.21, 5.0, ds), 1e-12);
 }
+
+TEST(EffectsTangential, SledFrictionMovesAnExtrapolatedOriginToWhereTheRampReadsS) {
+  // A record starting in motion: the origin was extrapolated along the initial ramp
+  // (dT/dδ = k) to a zero reading; with sled friction s the contact left rest where the
+  // ramp reads s, s/k later.
+  Data d = one_leg(0.0);
+  const double k = 4e5, s = 0.04;
+  d.legs[0].origin_ramp_N_per_m = k;
+  const double p[] = {0.21, 3e-6, s};
+  for (double x : {0.5e-6, 2e-6, 20e-6})
+    EXPECT_NEAR(at(SledFriction<MindlinBase>{}, p, shear(x), d), virgin(x - s / k, 0.21, 5.0, 3e-6) + s, 1e-12) << x;
+}

@@ -8,48 +8,23 @@
 #include "lib/calibration/gmax_calibration.hpp"
 #include "lib/pipeline/contact_stiffness.hpp"
 #include "lib/pipeline/gmax_target.hpp"
-#include "lib/pipeline/network_stiffness.hpp"
+#include "tests/lib/test_pipeline_lattice.hpp"
+#include "tools/pipeline/sample_gmax.hpp"
 
 using namespace graincal;
 
-namespace {
-
-// 2×2×2 simple cubic cell whose contacts carry f = p d² (the force of a simple cubic
-// packing at isotropic stress p).
-pipeline::ContactNetwork lattice_at(double p_Pa) {
-  const double r = 0.9e-3, d = 2 * r;
-  pipeline::ContactNetwork net;
-  net.cell_h = Eigen::Matrix3d::Identity() * (2 * d);
-  net.radius_m.assign(8, r);
-  auto id = [](int i, int j, int k) { return std::size_t(((i % 2) * 2 + (j % 2)) * 2 + (k % 2)); };
-  for (int i = 0; i < 2; ++i)
-    for (int j = 0; j < 2; ++j)
-      for (int k = 0; k < 2; ++k)
-        for (int a = 0; a < 3; ++a) {
-          pipeline::NetworkContact c;
-          c.i = id(i, j, k);
-          c.j = id(i + (a == 0), j + (a == 1), k + (a == 2));
-          c.branch_m = {a == 0 ? d : 0.0, a == 1 ? d : 0.0, a == 2 ? d : 0.0};
-          c.force_N = p_Pa * d * d;
-          c.R_star_m = r / 2;
-          net.contacts.push_back(c);
-        }
-  return net;
-}
-
-}  // namespace
-
 TEST(GmaxCalibration, RecoversTheModulusAndRoughnessATargetWasMadeWith) {
   const std::vector<double> p = {50e3, 100e3, 200e3, 400e3};
-  std::vector<pipeline::ContactNetwork> nets;
-  for (double x : p) nets.push_back(lattice_at(x));
+  // 2×2×2 simple cubic cells (r = 0.9 mm) whose contacts carry f = p d²
+  std::vector<dem::ContactNetwork> nets;
+  for (double x : p) nets.push_back(test::simple_cubic_network(2, 0.9e-3, x * 1.8e-3 * 1.8e-3));
   pipeline::StiffnessParameters truth;
   truth.E_Pa = 61e9;
   truth.roughness_m = 0.35e-6;
   truth.roughness_force_N = 0.25;
   auto G = [&](const pipeline::StiffnessParameters& sp) {
     std::vector<double> g;
-    for (const auto& n : nets) g.push_back(pipeline::network_shear_modulus(n, pipeline::make_stiffness_law(sp)).G_Pa);
+    for (const auto& n : nets) g.push_back(pipeline_tool::sample_shear_modulus(n, sp).G_Pa);
     return g;
   };
   const std::vector<double> target = G(truth);
@@ -70,6 +45,8 @@ TEST(GmaxCalibration, RecoversTheModulusAndRoughnessATargetWasMadeWith) {
   EXPECT_NEAR(res.parameters[0].value / 61e9, 1.0, 2e-3);
   EXPECT_NEAR(res.parameters[1].value / 0.35e-6, 1.0, 1e-2);
   EXPECT_EQ(res.algorithm, "NLOPT_LN_BOBYQA");
+  EXPECT_FALSE(res.parameters[0].at_lower_bound || res.parameters[0].at_upper_bound);
+  EXPECT_FALSE(res.parameters[1].at_lower_bound || res.parameters[1].at_upper_bound);
 }
 
 TEST(GmaxCalibration, StaysInsideItsBounds) {
@@ -77,6 +54,8 @@ TEST(GmaxCalibration, StaysInsideItsBounds) {
   const auto res = calibration::calibrate_to_gmax({{"x", 0.0, 1.0, 0.2, 0, "test"}},
                                                   [](const std::vector<double>& x) { return (x[0] - 3) * (x[0] - 3); });
   EXPECT_NEAR(res.parameters[0].value, 1.0, 1e-6);
+  EXPECT_TRUE(res.parameters[0].at_upper_bound);  // said so, not reported as a finding
+  EXPECT_FALSE(res.parameters[0].at_lower_bound);
   for (const auto& h : res.history) {
     EXPECT_GE(h.x[0], 0.0);
     EXPECT_LE(h.x[0], 1.0);

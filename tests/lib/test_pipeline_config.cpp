@@ -42,6 +42,8 @@ TEST(PipelineConfig, DefaultsAndPoints) {
   EXPECT_EQ(c.dem.seed, 1u);
   EXPECT_EQ(c.uncertainty_mode, "per_sample");
   EXPECT_EQ(c.target.G_MPa.size(), 2u);
+  EXPECT_TRUE(c.rough_dem);
+  EXPECT_FALSE(parse_pipeline_config(kLogs + kTarget + kDem + "[calibration]\nrough_dem = false\n", kExample).rough_dem);
 }
 
 TEST(PipelineConfig, ErrorsNameLineColumnAndKey) {
@@ -58,5 +60,7 @@ TEST(PipelineConfig, ErrorsNameLineColumnAndKey) {
                 .find("dem.particles: expected an integer"),
             std::string::npos);
   EXPECT_NE(error_of(kLogs + kTarget + kDem + "[uncertainty]\nmode = \"sometimes\"\n").find("uncertainty.mode"),
+            std::string::npos);
+  EXPECT_NE(error_of(kLogs + kTarget + kDem + "[calibration]\nrough_dem = 1\n").find("calibration.rough_dem: expected true or false"),
             std::string::npos);
 }

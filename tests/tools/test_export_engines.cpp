@@ -262,3 +262,46 @@ TEST(ExportEngines, GmaxDeckWithStateRunsSeriallyAndUnderMpi) {
 
 }  // namespace
 }  // namespace graincal
+
+namespace graincal {
+namespace {
+
+// The G_max decks of LIGGGHTS and YADE (run against our linear response in
+// tests/tools/test_gmax_cross_engine.cpp) say what they cannot write: LIGGGHTS has no
+// periodic triclinic box (simple shear → pure shear; a sheared state is refused), and
+// neither generates a packing in the deck.
+TEST(ExportEngines, GmaxDecksOfLiggghtsAndYadeSayWhatTheyCannotWrite) {
+  const fs::path dir = scratch("gmax_limits");
+  const std::string params = write_params(dir, 1.0);
+  formats::DemState st = cubic_lattice(4, 1.5e-3, 1e-6);
+  formats::write_dem_state((dir / "cubic.h5").string(), st);
+  st.cell_m[1] = 0.1 * st.cell_m[0];  // a sheared cell: b tilted along x
+  formats::write_dem_state((dir / "sheared.h5").string(), st);
+  const auto run = [&](const std::string& engine, const std::string& state) {
+    return shell(std::string(GRAINCAL_EXE) + " export " + params + " --engine " + engine +
+                 (state.empty() ? "" : " --state " + (dir / state).string()) + " --out " + (dir / engine).string());
+  };
+  const ShellRun lig = run("liggghts", "cubic.h5");
+  ASSERT_EQ(lig.rc, 0) << lig.output;
+  EXPECT_NE(lig.output.find("cannot express G_max probe in simple shear"), std::string::npos) << lig.output;
+  EXPECT_NE(lig.output.find("nearest written: pure shear in x-y"), std::string::npos) << lig.output;
+  std::ifstream deck(dir / "liggghts" / "in.graincal");
+  const std::string text((std::istreambuf_iterator<char>(deck)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("fix             4 all deform 1 x erate ${rate} y erate ${mrate} remap v"), std::string::npos);
+  EXPECT_NE(text.find("write_data      relaxed.data"), std::string::npos);
+  const ShellRun sheared = run("liggghts", "sheared.h5");
+  EXPECT_NE(sheared.rc, 0);
+  EXPECT_NE(sheared.output.find("loses its periodic ghost atoms in a triclinic box"), std::string::npos) << sheared.output;
+  const ShellRun yade = run("yade", "sheared.h5");  // YADE's periodic Cell shears: accepted
+  ASSERT_EQ(yade.rc, 0) << yade.output;
+  EXPECT_NE(yade.output.find("nearest written: YADE's incremental Mindlin"), std::string::npos) << yade.output;
+  for (const std::string engine : {"liggghts", "yade"}) {
+    const ShellRun none = run(engine, "");
+    EXPECT_EQ(none.rc, 2) << engine;
+    EXPECT_NE(none.output.find("reads a packing: pass --state"), std::string::npos) << none.output;
+  }
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace graincal

@@ -8,6 +8,8 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "data_formats/store/store.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -117,4 +119,36 @@ TEST(FitCli, PlotsAreWritten) {
     png.read(magic, 4);
     EXPECT_EQ(std::string(magic + 1, 3), "PNG") << f;
   }
+}
+
+// --store: each log's fit document lands in the HDF5 store under /fits/<sha256>/fit, the
+// same JSON as <log>.fit.json; a second run over the same logs replaces each document with
+// an identical one (the store's bytes may differ: HDF5 does not reclaim replaced space).
+TEST(FitCli, StoreGetsEachFitDocumentAndRerunIsIdempotent) {
+  const fs::path out = fresh_dir("store");
+  const fs::path store_path = out / "fits.h5";
+  const std::string args = "fit " + kBench + "LBS-N02.csv " + kBench + "LBS-T05.csv --out " + out.string() +
+                           " --store " + store_path.string();
+  auto documents = [&] {
+    std::vector<nlohmann::json> docs;
+    const auto store = graincal::store::Store::open(store_path);
+    for (const char* n : {"LBS-N02", "LBS-T05"}) {
+      const auto file_doc = load(out / (std::string(n) + ".fit.json"));
+      const std::string sha = file_doc["provenance"]["sha256"];
+      const auto doc = store.get_document("/fits/" + sha, "fit");
+      EXPECT_TRUE(doc.has_value()) << n;
+      if (!doc) continue;
+      EXPECT_EQ(*doc, file_doc) << n;
+      EXPECT_TRUE((*doc)["parameters"].contains(std::string(n) == "LBS-N02" ? "E_Pa" : "delta_slip_m")) << n;
+      docs.push_back(*doc);
+    }
+    EXPECT_TRUE(store.list_logs().empty());  // fit stores results, not the logs (that is `import`)
+    return docs;
+  };
+  ASSERT_EQ(run(args, out / "stdout.txt"), 0) << std::ifstream(out / "stdout.txt").rdbuf();
+  ASSERT_TRUE(fs::exists(store_path));
+  const auto first = documents();
+  ASSERT_EQ(first.size(), 2u);
+  ASSERT_EQ(run(args, out / "stdout2.txt"), 0) << std::ifstream(out / "stdout2.txt").rdbuf();
+  EXPECT_EQ(documents(), first) << "second run changed a stored fit";
 }

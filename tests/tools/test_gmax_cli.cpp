@@ -66,12 +66,22 @@ TEST(GmaxCli, PressureSeriesHardinFitAndStateRerun) {
 
   // the state of the 100 kPa stage, measured again from its file
   const Result again = run("gmax '" + (dir / "out" / "state_p100kPa.h5").string() + "' --method linear --out '" +
-                           (dir / "again").string() + "'");
+                           (dir / "again").string() + "' --label again --table '" + (dir / "t.tsv").string() + "'");
   ASSERT_EQ(again.exit_code, 0) << again.out;
   std::ifstream g(dir / "again" / "gmax.json");
   const nlohmann::json k = nlohmann::json::parse(g);
   EXPECT_NEAR(k["points"][0]["G_max_Pa"].get<double>(), j["points"][1]["G_max_Pa"].get<double>(),
               1e-9 * j["points"][1]["G_max_Pa"].get<double>());
+  // --table: a header and one row per state, G_max as printed (MPa, 4 digits)
+  std::ifstream t(dir / "t.tsv");
+  std::string header, row, extra;
+  ASSERT_TRUE(std::getline(t, header) && std::getline(t, row)) << "table missing";
+  EXPECT_FALSE(std::getline(t, extra));
+  EXPECT_EQ(header.rfind("label\tstate\tE_GPa\tmu\tp_kPa", 0), 0u) << header;
+  EXPECT_EQ(row.rfind("again\tstate_p100kPa\t5\t0.23\t", 0), 0u) << row;
+  char G[32];
+  std::snprintf(G, sizeof G, "\t%.4g\t", k["points"][0]["G_max_Pa"].get<double>() / 1e6);
+  EXPECT_NE(row.find(G), std::string::npos) << row << " lacks " << G;
   std::filesystem::remove_all(dir);
 }
 

@@ -1,7 +1,12 @@
 // graincal pipeline end to end on a tiny config (3 logs, 300 spheres, 2 then 3 pressures):
 // the JSON keys, the resume (unchanged stages skipped; a longer pressure list prepares
 // only the new pressure), and a report that links only files inside DIR that exist.
+// And a real kill: SIGKILL during the DEM stage (after the first pressure's checkpoint),
+// rerun, and the result equals an uninterrupted run's bit for bit.
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "tests/tools/run_command.hpp"
 
@@ -10,8 +15,11 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <chrono>
+#include <cmath>
 #include <regex>
 #include <sstream>
+#include <thread>
 
 namespace fs = std::filesystem;
 
@@ -32,9 +40,38 @@ fs::path write_config(const fs::path& dir, const std::string& pressures) {
                      << (kLogs / "normal/PX-N03.csv").string() << "\", \""
                      << (kLogs / "tangential/PX-T05.csv").string() << "\"]\n"
                      << "[target]\nkind = \"hardin\"\nA = 6908\nB = 2.17\nn = 0.5\n"
-                     << "[dem]\npressures_kPa = " << pressures << "\nparticles = 300\nseed = 3\nthreads = 1\nmax_steps = 60000\ngas_strain_per_step = 6e-5\n"
+                     << "[dem]\npressures_kPa = " << pressures << "\nparticles = 300\nseed = 3\nthreads = 1\nmax_steps = 100000\ngas_strain_per_step = 6e-5\n"
                      << "[calibration]\nmax_evaluations = 15\n[uncertainty]\ndraws = 2\nmode = \"per_particle\"\n";
   return cfg;
+}
+
+fs::path write_resume_config(const fs::path& dir) {
+  fs::create_directories(dir);
+  const fs::path cfg = dir / "resume.toml";
+  std::ofstream(cfg) << "[logs]\nfiles = [\"" << (kLogs / "normal/PX-N01.csv").string() << "\", \""
+                     << (kLogs / "tangential/PX-T05.csv").string() << "\"]\n"
+                     << "[target]\nkind = \"hardin\"\nA = 6908\nB = 2.17\nn = 0.5\n"
+                     << "[dem]\npressures_kPa = [100, 250]\nparticles = 200\nseed = 5\nthreads = 1\n"
+                     << "max_steps = 60000\nattempts = 2\ngas_strain_per_step = 6e-5\n"
+                     << "[calibration]\nmax_evaluations = 8\nrough_dem = false\n[uncertainty]\ndraws = 2\nmode = \"per_particle\"\n";
+  return cfg;
+}
+
+// What may differ between two runs of the same inputs: wall times, which stages ran, and
+// the output folder's name inside strings.
+void strip_run_specifics(nlohmann::json& j, const std::string& dir, const std::string& as) {
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end();) {
+      if (it.key().find("seconds") != std::string::npos || it.key() == "stages") it = j.erase(it);
+      else strip_run_specifics(*it++, dir, as);
+    }
+  } else if (j.is_array()) {
+    for (auto& e : j) strip_run_specifics(e, dir, as);
+  } else if (j.is_string()) {
+    std::string v = j.get<std::string>();
+    for (std::size_t at; (at = v.find(dir)) != std::string::npos;) v.replace(at, dir.size(), as);
+    j = v;
+  }
 }
 
 nlohmann::json read_json(const fs::path& p) {
@@ -59,7 +96,16 @@ TEST(PipelineCli, RunsResumesAndWritesASelfContainedReport) {
   for (const char* k : {"error_before", "error_after", "n_before", "n_after", "n_target"})
     ASSERT_TRUE(loop.contains(k) && loop[k].is_number()) << k << "\n" << first;
   EXPECT_GT(loop["dem_evaluations"].get<int>(), 2);
-  EXPECT_LE(loop["error_after"].get<double>(), loop["error_before"].get<double>());  // never worse: E, δ_r = 0 is in the bounds
+  // the calibration is never worse (E, δ_r = 0 is in the bounds)
+  EXPECT_LE(loop["error_after_force_matched"].get<double>(), loop["error_before"].get<double>());
+  // the DEM rerun with the engine's rough law: its own packing, so not the same numbers, but
+  // the same law: G_max within sample-to-sample scatter of the force-matched evaluation
+  ASSERT_TRUE(loop.contains("rough_dem")) << first;
+  const auto& fm = loop["rough_calibrated"]["G_sim_Pa"];
+  const auto& dyn = loop["rough_dem"]["G_sim_Pa"];
+  ASSERT_EQ(fm.size(), dyn.size());
+  for (std::size_t k = 0; k < fm.size(); ++k)
+    EXPECT_LT(std::abs(std::log(dyn[k].get<double>() / fm[k].get<double>())), 0.15) << k;
   EXPECT_EQ(j["dem"]["samples"].size(), 2u);
   EXPECT_EQ(j["uncertainty"]["G_low_Pa"].size(), 2u);
   EXPECT_EQ(j["stages"]["dem"], "ran");
@@ -108,4 +154,61 @@ TEST(PipelineCli, ABadConfigSaysWhereAndWhat) {
                                   (work / "out").string(), &rc);
   EXPECT_NE(rc, 0);
   EXPECT_NE(out.find("bad.toml:1:1: logs: no log named"), std::string::npos) << out;
+}
+
+TEST(PipelineCli, AKilledRunResumesFromTheCheckpointAndEqualsAnUninterruptedOne) {
+  const fs::path work = fs::temp_directory_path() / "graincal_pipeline_cli_kill";
+  fs::remove_all(work);
+  const fs::path cfg = write_resume_config(work);
+  const fs::path whole = work / "whole", killed = work / "killed";
+  const std::string exe = GRAINCAL_EXE;
+  int rc = 0;
+  const std::string ref = run(exe + " pipeline " + cfg.string() + " --out " + whole.string(), &rc);
+  ASSERT_EQ(rc, 0) << ref;
+
+  // start it, wait for the first pressure's line (its checkpoint and store entry are
+  // written before it is printed), then SIGKILL it while the second pressure runs
+  const fs::path log = work / "killed.log";
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    FILE* f = std::freopen(log.c_str(), "w", stdout);
+    if (!f || ::dup2(::fileno(stdout), 2) < 0) ::_exit(127);
+    ::execl(exe.c_str(), exe.c_str(), "pipeline", cfg.c_str(), "--out", killed.c_str(), (char*)nullptr);
+    ::_exit(127);
+  }
+  bool seen = false;
+  for (int i = 0; i < 6000 && !seen; ++i) {  // ≤ 60 s
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    std::ifstream in(log);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    seen = ss.str().find("dem: sample at p' 100 kPa") != std::string::npos;
+  }
+  ::kill(pid, SIGKILL);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_TRUE(seen) << "no progress line for the first pressure";
+  ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) << "the run ended before it was killed";
+  EXPECT_TRUE(fs::exists(killed / "dem/sample_p0.h5"));   // the checkpoint it resumes from
+  EXPECT_FALSE(fs::exists(killed / "dem/sample_p1.h5"));  // killed inside the second pressure
+  EXPECT_FALSE(fs::exists(killed / "pipeline.json"));
+
+  const std::string resumed = run(exe + " pipeline " + cfg.string() + " --out " + killed.string(), &rc);
+  ASSERT_EQ(rc, 0) << resumed;
+  EXPECT_NE(resumed.find("2 logs (unchanged: skipped)"), std::string::npos) << resumed;
+  EXPECT_NE(resumed.find("0 of 2 logs fitted"), std::string::npos) << resumed;
+  EXPECT_NE(resumed.find("0 of 2 logs diagnosed"), std::string::npos) << resumed;
+  EXPECT_NE(resumed.find("1 of 2 pressures prepared"), std::string::npos) << resumed;
+  EXPECT_EQ(resumed.find("dem: sample at p' 100 kPa"), std::string::npos) << resumed;  // not prepared again
+  EXPECT_NE(resumed.find("dem: sample at p' 250 kPa"), std::string::npos) << resumed;
+
+  // bit for bit: one thread, and the uninterrupted run also continues from the re-read
+  // checkpoint (tools/pipeline/dem_samples.hpp), so every number must be the same double
+  auto a = read_json(whole / "pipeline.json"), b = read_json(killed / "pipeline.json");
+  strip_run_specifics(a, whole.string(), "DIR");
+  strip_run_specifics(b, killed.string(), "DIR");
+  EXPECT_EQ(a["sample_scale_loop"], b["sample_scale_loop"]);
+  EXPECT_EQ(a["dem"], b["dem"]);
+  EXPECT_TRUE(a == b) << nlohmann::json::diff(a, b).dump(1).substr(0, 4000);
 }

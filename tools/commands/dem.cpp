@@ -31,6 +31,8 @@ struct PrepareOptions {
   std::size_t particles = 13000;
   std::vector<double> pressures_Pa;
   std::string params, psd, out;
+  std::string from;      // continue this state instead of generating a gas
+  bool mu_given = false; // --mu given on the command line (with --from: the new friction)
   double E_Pa = 50e9, poisson = 0.12, density = 2650.0, mu = 0.23, mu_prep = -1;
   double restitution = 0.5, local_damping = 0.0, tangential_damping_ratio = 1.0;
   std::uint64_t seed = 1;
@@ -88,7 +90,65 @@ void print_report(const dem::CompressionReport& r, const dem::CompressionSetting
   std::printf("  %ld steps, %.4g s simulated, %.1f s wall\n", r.steps, r.simulated_s, r.seconds_wall);
 }
 
+
+// --from: an existing state taken (again) to the --pressure stages, optionally at a new test
+// friction --mu (the seed's study: a fabric prepared at μ 0.23, re-equilibrated at each μ
+// before measuring). Tangential springs beyond the new Coulomb cone slide on the first step.
+int run_continue(const PrepareOptions& opt) {
+  formats::DemState st = formats::read_dem_state(opt.from);
+  const auto run_or = [&](const char* k, double d) {
+    const auto it = st.run.find(k);
+    return it == st.run.end() ? d : it->second;
+  };
+  const double mu_old = st.mu.empty() ? run_or("mu", -1) : st.mu.front();
+  const double mu = opt.mu_given ? opt.mu : mu_old;
+  if (opt.mu_given) {
+    st.run["mu"] = mu;
+    for (double& m : st.mu) m = mu;
+  }
+  dem::System sys = dem::system_from_state(st, opt.threads);
+  std::printf("graincal dem prepare --from %s: %zu spheres, mu %.4g -> %.4g, dt %.4g s\n", opt.from.c_str(),
+              st.particles(), mu_old, mu, sys.time_step());
+  tools::StopSignal stop;
+  nlohmann::json stages = nlohmann::json::array();
+  if (const auto it = st.text.find("statistics_json"); it != st.text.end() && !it->second.empty())
+    stages = nlohmann::json::parse(it->second, nullptr, false);
+  if (!stages.is_array()) stages = nlohmann::json::array();
+  const double mu_prep = run_or("mu_prep", mu_old);
+  int exit_code = 0;
+  for (double target : opt.pressures_Pa) {
+    dem::CompressionSettings cs;
+    cs.target_pressure_Pa = target;
+    cs.inertial_number = opt.inertial_number;
+    cs.max_steps = opt.max_steps;
+    tools::ProgressBar bar("re-equilibrate " + std::to_string(long(target)) + " Pa", 1.0);
+    cs.stop_requested = [] { return tools::StopSignal::stop_requested(); };
+    cs.progress = [&](double f, const std::string& stage) { bar.update(f, stage); };
+    const dem::CompressionReport r = dem::compress_isotropic(sys, cs);
+    if (r.stopped) {
+      formats::write_dem_state(opt.out, dem::checkpoint_state(sys, st.step, st.time_s));
+      std::fprintf(stderr, "graincal dem prepare: stopped by signal, state written to %s\n", opt.out.c_str());
+      return tools::StopSignal::exit_code();
+    }
+    nlohmann::json j = report_json(r, target, mu_prep, mu);
+    j["continued_from"] = opt.from;
+    stages.push_back(j);
+    print_report(r, cs);
+    if (!r.converged) exit_code = 3;
+  }
+  formats::DemState out = dem::checkpoint_state(sys, st.step, st.time_s);
+  out.seed = st.seed;
+  out.text = st.text;
+  out.run["mu_prep"] = mu_prep;
+  if (const auto it = st.run.find("local_damping"); it != st.run.end()) out.run["local_damping"] = it->second;
+  out.text["statistics_json"] = stages.dump();
+  formats::write_dem_state(opt.out, out);
+  std::printf("state written to %s\n", opt.out.c_str());
+  return exit_code;
+}
+
 int run_prepare(const PrepareOptions& o) {
+  if (!o.from.empty()) return run_continue(o);
   PrepareOptions opt = o;
   std::optional<formats::DemParams> params;
   if (!opt.params.empty()) {
@@ -291,7 +351,8 @@ Action configure_dem(CLI::App& app) {
   p->add_option("--E", prep.E_Pa, "Young's modulus of the grains, Pa")->capture_default_str();
   p->add_option("--poisson", prep.poisson, "Poisson's ratio")->capture_default_str();
   p->add_option("--density", prep.density, "grain density, kg/m3")->capture_default_str();
-  p->add_option("--mu", prep.mu, "inter-particle friction of the test")->capture_default_str();
+  p->add_option("--mu", prep.mu, "inter-particle friction of the test (with --from: the new friction)")->capture_default_str();
+  p->add_option("--from", prep.from, "continue this state (its material; --mu changes the friction) through the --pressure stages instead of generating a sample")->check(CLI::ExistingFile);
   p->add_option("--mu-prep", prep.mu_prep, "friction during preparation (default: --mu)");
   p->add_option("--seed", prep.seed, "seed of the grading shuffle and the gas")->capture_default_str();
   p->add_option("--psd", prep.psd, "grading table: size_mm percent_passing per line")->check(CLI::ExistingFile);
@@ -311,7 +372,10 @@ Action configure_dem(CLI::App& app) {
   e->add_option("--dump-every", exp.dump_every, "dump custom every N steps (0: none)")->capture_default_str();
   e->add_flag("--zero-velocities", exp.zero_velocities, "write zero v and omega (static comparison)");
   return [p, b, e] {
-    if (p->parsed()) return run_prepare(prep);
+    if (p->parsed()) {
+      prep.mu_given = p->get_option("--mu")->count() > 0;
+      return run_prepare(prep);
+    }
     if (b->parsed()) return run_bench(bench);
     if (e->parsed()) return run_export(exp);
     return 2;

@@ -1,4 +1,5 @@
-// graincal diagnose LOG... --out DIR [--store STORE.h5] [--base LAW] [--effects A,B] [--no-plot]
+// graincal diagnose LOG... --out DIR [--store STORE.h5] [--base LAW] [--effects A,B]
+//                   [--screen-stride K] [--no-plot]
 // Fits each log's base law over the whole log, tests the residual, and searches the
 // effects registry (lib/effects) for what the residual calls for (lib/diagnosis).
 // Writes DIR/<log>.diagnosis.json (lib/diagnosis/diagnosis_json.hpp) and
@@ -33,6 +34,7 @@ struct DiagnoseOptions {
   std::string out, store, base;
   std::vector<std::string> effects;
   bool no_plot = false;
+  std::size_t screen_stride = 4;
 };
 
 std::string plot(const diagnosis::DiagnosisResult& r, const fs::path& png, const std::string& title) {
@@ -64,6 +66,11 @@ Action configure_diagnose(CLI::App& sub) {
   sub.add_option("--store", o->store, "also write each diagnosis into this GrainCal store (/diagnoses/<sha256>/diagnosis)");
   sub.add_option("--base", o->base, "base law: hertz, hertz_plastic_offset (normal default), mindlin_deresiewicz");
   sub.add_option("--effects", o->effects, "candidate effects (default: every registered one of the log's kind)")->delimiter(',');
+  sub.add_option("--screen-stride", o->screen_stride,
+                 "screen candidate effects on every K-th row, fit only the promising ones on all rows (1: fit every "
+                 "candidate on every row)")
+      ->check(CLI::PositiveNumber)
+      ->default_val(4);
   sub.add_flag("--no-plot", o->no_plot, "do not render the residual PNG");
   auto log_options = add_log_options(sub);
   return [o, log_options]() -> int {
@@ -72,6 +79,7 @@ Action configure_diagnose(CLI::App& sub) {
     diagnosis::DiagnosisSettings settings;
     settings.base_law = o->base;
     settings.candidates = o->effects;
+    settings.screen_stride = o->screen_stride;
     std::vector<std::pair<std::string, nlohmann::json>> documents;
     std::cout << std::left << std::setw(18) << "log" << std::setw(22) << "base" << std::setw(44) << "effects found"
               << std::setw(22) << "rmse N before->after" << std::setw(12) << "verdict" << "p\n";
@@ -82,7 +90,8 @@ Action configure_diagnose(CLI::App& sub) {
       j["log"] = stem;
       j["specimen"] = log.specimen;
       j["provenance"] = {{"source", log.source_path}, {"sha256", log.source_sha256}, {"tool", "graincal diagnose"},
-                         {"tool_version", version()}, {"base", o->base}, {"effects", o->effects}};
+                         {"tool_version", version()}, {"base", o->base}, {"effects", o->effects},
+                         {"screen_stride", o->screen_stride}};
       std::ofstream(fs::path(o->out) / (stem + ".diagnosis.json")) << j.dump(1) << "\n";
       documents.emplace_back(log.source_sha256, j);
       std::string found;

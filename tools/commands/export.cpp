@@ -1,8 +1,11 @@
 // graincal export P.toml --engine lammps|liggghts|yade [--state STATE.h5] --out DIR
 //   [--probe gmax|two-sphere]
 // Writes a runnable deck for another DEM engine with the same contact law as the file:
-//  - gmax (LAMMPS): the packing of the state (DIR/state.data) or one generated in the deck,
-//    and the strain-controlled load–unload G probe, printing a GRAINCAL_GMAX line;
+//  - gmax: the packing of the state (DIR/state.data; LAMMPS can also generate one in the
+//    deck), relaxed at fixed volume (a data file has no contact history) and written to
+//    DIR/relaxed.data, then the strain-controlled load–unload G probe, printing a
+//    GRAINCAL_GMAX line — LAMMPS and YADE in simple shear xy, LIGGGHTS in pure shear x–y
+//    (no periodic triclinic box there);
 //  - two-sphere (all three): two spheres pressed to --overlap-m and sheared by --shear-m,
 //    printing a GRAINCAL_CONTACT line with the normal and tangential force.
 // What an engine cannot express is said on stderr and in the deck's comment block, with
@@ -97,9 +100,9 @@ int run_export(const ExportOptions& o) {
     return 0;
   }
 
-  if (engine != calibration::Engine::lammps) {
-    std::cerr << "graincal export: the G_max probe deck is written for --engine lammps only so far; for " << o.engine
-              << " use --probe two-sphere\n";
+  if (engine != calibration::Engine::lammps && o.state.empty()) {
+    std::cerr << "graincal export: the " << o.engine << " G_max deck reads a packing: pass --state STATE.h5 "
+              << "(a packing generated in the deck is written for --engine lammps)\n";
     return 2;
   }
   formats::GmaxProbe probe;
@@ -149,8 +152,20 @@ int run_export(const ExportOptions& o) {
   for (double e : particle_E) E_step = std::max(E_step, e);
   probe.dt_s = o.dt_safety * dem::rayleigh_time_step(r_min, params.density_kg_m3, E_step, params.poisson);
   probe.skin_m = 0.4 * r_min;
-  const std::string deck = o.out + "/in.graincal";
-  formats::write_lammps_gmax(deck, m.law, probe);
+  if (engine == calibration::Engine::liggghts)
+    m.law.deviations.push_back(
+        "G_max probe in simple shear (it needs a triclinic periodic box, in which LIGGGHTS loses its periodic ghost "
+        "atoms) -> nearest written: pure shear in x-y in the orthogonal box, G = -d(pxx-pyy)/(2 d(eps_xx-eps_yy)), "
+        "the same G for an isotropic sample");
+  if (engine == calibration::Engine::yade)
+    m.law.deviations.push_back(
+        "tangential spring scaled with k_t = 8 G* a as the overlap changes (F_t = k_t xi, GrainCal and LAMMPS) -> "
+        "nearest written: YADE's incremental Mindlin (dF_t = k_t du_t), the same for a contact at constant overlap "
+        "and for contacts without history");
+  const std::string deck = o.out + (engine == calibration::Engine::yade ? "/graincal.py" : "/in.graincal");
+  if (engine == calibration::Engine::lammps) formats::write_lammps_gmax(deck, m.law, probe);
+  if (engine == calibration::Engine::liggghts) formats::write_liggghts_gmax(deck, m.law, probe);
+  if (engine == calibration::Engine::yade) formats::write_yade_gmax(deck, m.law, probe);
   report(m.law, deck);
   return 0;
 }
@@ -163,7 +178,7 @@ Action configure_export(CLI::App& sub) {
   sub.add_option("--engine", o->engine, "lammps, liggghts or yade")->required()->check(CLI::IsMember({"lammps", "liggghts", "yade"}));
   sub.add_option("--out", o->out, "directory for the deck (in.graincal or graincal.py) and data")->required();
   sub.add_option("--state", o->state, "DEM state (HDF5, graincal dem prepare) whose packing the deck reads")->check(CLI::ExistingFile);
-  sub.add_option("--probe", o->probe, "gmax (LAMMPS) or two-sphere")->capture_default_str()->check(CLI::IsMember({"gmax", "two-sphere"}));
+  sub.add_option("--probe", o->probe, "gmax (G_max probe deck) or two-sphere")->capture_default_str()->check(CLI::IsMember({"gmax", "two-sphere"}));
   sub.add_option("--radius1-m", o->radius1_m, "two-sphere: radius of sphere 1")->capture_default_str()->check(CLI::PositiveNumber);
   sub.add_option("--radius2-m", o->radius2_m, "two-sphere: radius of sphere 2")->capture_default_str()->check(CLI::PositiveNumber);
   sub.add_option("--overlap-m", o->overlap_m, "two-sphere: normal overlap")->capture_default_str()->check(CLI::PositiveNumber);

@@ -4,6 +4,7 @@
 // and for tangential logs of one grain pair at several normal forces, the δ_slip ∝ N^{2/3}
 // test (DIR/pair-<key>.slip_scaling.json).
 #include <glog/logging.h>
+#include <malloc.h>
 
 #include <cmath>
 #include <cstdio>
@@ -75,6 +76,11 @@ Action configure_fit(CLI::App& sub) {
   auto log_options = add_log_options(sub);
   return [options, log_options]() -> int {
     FLAGS_minloglevel = 3;  // Ceres' covariance warnings: we report rank problems ourselves
+    // Keep freed heap for the next log: glibc would hand it back to the OS after each log
+    // and fault it in again for the next, which costs more than the fit itself
+    // (tests/bench/bench_fit.cpp does the same; --trim-heap there shows the difference).
+    mallopt(M_TRIM_THRESHOLD, 256 << 20);
+    mallopt(M_TOP_PAD, 16 << 20);
     fs::create_directories(options->out);
     fit::FitOptions fo;
     fo.loss = options->robust == "huber" ? fit::RobustLoss::huber

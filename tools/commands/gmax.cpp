@@ -14,6 +14,7 @@
 //   probe  → the unload slope of the load–unload pair (the reversal).
 // Outputs in DIR: gmax.json, gmax_p.png (G_max–p′, log axes, the fitted law), probe_<p>.png
 // (q–ε_q with the fitted slope), and the states state_<p>kPa.h5 when prepared here.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -52,7 +53,25 @@ struct GmaxOptions {
   double probe_strain = 1e-6;
   long probe_steps = 10000;
   double reference_pressure_Pa = 1.0e5;
+  std::string label, table, hardin_table;  // rows appended to TSV tables (examples/seed-study)
 };
+
+nlohmann::json timings_json(const dem::SolveTimings& t) {
+  return {{"assembly_s", t.assembly_s}, {"factorisation_s", t.factorisation_s}, {"solve_s", t.solve_s},
+          {"iterations", t.iterations}, {"factorisations", t.factorisations},
+          {"factor_entries", t.factor_entries}, {"solver", t.solver}};
+}
+
+// The last preparation stage recorded in the state: converged and creep-free?
+std::string readiness(const formats::DemState& st) {
+  const auto it = st.text.find("statistics_json");
+  if (it == st.text.end()) return "unknown";
+  const nlohmann::json j = nlohmann::json::parse(it->second, nullptr, false);
+  if (!j.is_array() || j.empty()) return "unknown";
+  const nlohmann::json& last = j.back();
+  if (last.value("converged", false)) return "ready";
+  return "NOT READY: " + last.value("failure", std::string("?"));
+}
 
 nlohmann::json moduli_json(const dem::Moduli& m) {
   return {{"valid", m.valid}, {"note", m.note}, {"G_triaxial_Pa", m.G_triaxial_Pa},
@@ -62,7 +81,8 @@ nlohmann::json moduli_json(const dem::Moduli& m) {
 
 struct Point {
   double p_Pa = 0, G_max_Pa = 0;
-  bool ok = false;
+  double G_active_Pa = 0;  // the first-loading (active-set) value, when valid
+  bool ok = false, active_ok = false;
   std::string label;
   nlohmann::json json;
 };
@@ -101,7 +121,13 @@ Point measure(const formats::DemState& st, const GmaxOptions& o, const std::stri
                    {"particles", lr.particles}, {"rattlers", lr.rattlers}, {"contacts", lr.contacts},
                    {"dofs", lr.dofs}, {"near_limit_contacts", lr.near_limit_contacts},
                    {"sliding_contacts", lr.sliding_contacts}, {"zero_modes_stick", lr.zero_modes_stick},
-                   {"zero_modes_active", lr.zero_modes_active}, {"seconds", lr.seconds}};
+                   {"zero_modes_active", lr.zero_modes_active}, {"active_iterations", lr.active_iterations},
+                   {"seconds", lr.seconds}, {"stick_timings", timings_json(lr.stick_timings)},
+                   {"active_timings", timings_json(lr.active_timings)}};
+    std::printf("  solver: %s; stick: assembly %.3g s, factorisation %.3g s (nnz(L) %zu), solves %.3g s (%ld iterations); zero modes %zu\n",
+                lr.stick_timings.solver.c_str(), lr.stick_timings.assembly_s, lr.stick_timings.factorisation_s,
+                lr.stick_timings.factor_entries, lr.stick_timings.solve_s, lr.stick_timings.iterations,
+                lr.zero_modes_stick);
     std::printf("  linear response (%zu dof, %.2f s): G stick %.4g MPa  active set %s  affine %.4g MPa  K %.4g MPa\n",
                 lr.dofs, lr.seconds, lr.stick.G_triaxial_Pa / 1e6,
                 !lr.has_active ? "(--stick)"
@@ -109,12 +135,19 @@ Point measure(const formats::DemState& st, const GmaxOptions& o, const std::stri
                                      std::to_string(lr.sliding_contacts) + " contacts slide)").c_str()
                                   : lr.active.note.c_str(),
                 lr.affine.G_triaxial_Pa / 1e6, lr.stick.K_isotropic_Pa / 1e6);
-    if (lr.stick.valid) {
+    const bool active_mechanism = lr.has_active && !lr.active.valid;
+    pt.active_ok = lr.has_active && lr.active.valid;
+    pt.G_active_Pa = pt.active_ok ? lr.active.G_triaxial_Pa : 0.0;
+    j["mechanism"] = !lr.stick.valid || active_mechanism;
+    if (lr.stick.valid && !active_mechanism) {
       pt.ok = true;
       pt.G_max_Pa = lr.stick.G_triaxial_Pa;
       pt.label = "linear response, all contacts sticking (elastic response on reversal)";
     } else {
-      std::printf("  NO G_max: %s\n", lr.stick.note.c_str());
+      // A state that gives way under the first increment has no small-strain modulus to
+      // report: the reversal value of a sample that is about to rearrange means nothing.
+      pt.label = "MECHANISM";
+      std::printf("  NO G_max — MECHANISM: %s\n", (lr.stick.valid ? lr.active.note : lr.stick.note).c_str());
     }
   }
   if (prb) {
@@ -160,8 +193,63 @@ Point measure(const formats::DemState& st, const GmaxOptions& o, const std::stri
   j["G_max_Pa"] = pt.ok ? nlohmann::json(pt.G_max_Pa) : nlohmann::json(nullptr);
   j["G_max_definition"] = pt.label;
   if (pt.ok) std::printf("  G_max %.4g MPa  [%s]\n", pt.G_max_Pa / 1e6, pt.label.c_str());
+  j["readiness"] = readiness(st);
   pt.json = j;
+  if (!o.table.empty()) {
+    const bool fresh = !std::filesystem::exists(o.table);
+    std::ofstream t(o.table, std::ios::app);
+    if (fresh)
+      t << "label\tstate\tE_GPa\tmu\tp_kPa\te\tZ\tZ_mech\trattlers_pct\tnear_limit_pct\tG_affine_MPa\t"
+           "G_stick_MPa\tG_active_MPa\tsliding_contacts\tzero_modes_stick_active\tG_max_MPa\tsample\n";
+    const auto run = [&](const char* k) {
+      const auto it = st.run.find(k);
+      return it == st.run.end() ? std::nan("") : it->second;
+    };
+    const double E = st.E_Pa.empty() ? run("E_Pa") : st.E_Pa.front();
+    const double mu = st.mu.empty() ? run("mu") : st.mu.front();
+    const auto num = [](double v, int prec) {
+      std::ostringstream os;
+      os.precision(prec);
+      os << v;
+      return os.str();
+    };
+    const nlohmann::json& lin = j.contains("linear") ? j["linear"] : nlohmann::json::object();
+    const auto mpa = [&](const char* which) {
+      if (!lin.contains(which) || lin[which].is_null()) return std::string("-");
+      return lin[which]["valid"].get<bool>() ? num(lin[which]["G_triaxial_Pa"].get<double>() / 1e6, 4)
+                                             : std::string("mechanism");
+    };
+    t << o.label << '\t' << name << '\t' << num(E / 1e9, 4) << '\t' << num(mu, 3) << '\t'
+      << num(pt.p_Pa / 1e3, 4) << '\t' << num(j["void_ratio"].get<double>(), 4) << '\t'
+      << num(j["Z"].get<double>(), 4) << '\t' << num(j["Z_mechanical"].get<double>(), 4) << '\t'
+      << num(100 * j["rattler_fraction"].get<double>(), 3) << '\t'
+      << num(100 * j["contacts"]["near_limit_fraction"].get<double>(), 3) << '\t' << mpa("affine") << '\t'
+      << mpa("stick") << '\t' << mpa("active_set") << '\t'
+      << (lin.contains("sliding_contacts") ? std::to_string(lin["sliding_contacts"].get<std::size_t>()) : "-") << '\t'
+      << (lin.contains("zero_modes_stick")
+              ? std::to_string(lin["zero_modes_stick"].get<std::size_t>()) + "/" +
+                    std::to_string(lin["zero_modes_active"].get<std::size_t>())
+              : "-")
+      << '\t' << (pt.ok ? num(pt.G_max_Pa / 1e6, 4) : std::string("MECHANISM (no G_max)")) << '\t'
+      << j["readiness"].get<std::string>() << '\n';
+  }
   return pt;
+}
+
+// One row of the Hardin table: the fit over the points given.
+void hardin_row(const GmaxOptions& o, const std::string& which, const std::vector<double>& P,
+                const std::vector<double>& G) {
+  if (o.hardin_table.empty() || P.size() < 2) return;
+  const fit::HardinFit h = fit::fit_hardin(P, G, o.reference_pressure_Pa);
+  const bool fresh = !std::filesystem::exists(o.hardin_table);
+  std::ofstream t(o.hardin_table, std::ios::app);
+  if (fresh) t << "label\tG_used\tpoints\tp_kPa_range\tA_MPa\tA_low_MPa\tA_high_MPa\tn\tn_low\tn_high\tscatter_lnG\n";
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "%s\t%s\t%zu\t%.4g-%.4g\t%.4g\t%.4g\t%.4g\t%.4f\t%.4f\t%.4f\t%.3g\n",
+                o.label.c_str(), which.c_str(), h.points, *std::min_element(P.begin(), P.end()) / 1e3,
+                *std::max_element(P.begin(), P.end()) / 1e3, h.A_Pa / 1e6, h.A_low_Pa / 1e6, h.A_high_Pa / 1e6,
+                h.n, h.n_low, h.n_high, h.relative_scatter);
+  t << buf;
 }
 
 int run_gmax(const GmaxOptions& o) {
@@ -225,14 +313,19 @@ int run_gmax(const GmaxOptions& o) {
   }
   nlohmann::json out = {{"reference_pressure_Pa", o.reference_pressure_Pa}, {"method", o.method},
                         {"points", nlohmann::json::array()}};
-  std::vector<double> P, G;
+  std::vector<double> P, G, Pa, Ga;
   std::printf("\n%10s %8s %7s %12s  %s\n", "p' (kPa)", "e", "Z", "G_max (MPa)", "definition");
   for (const auto& pt : points) {
     out["points"].push_back(pt.json);
     std::printf("%10.4g %8.4f %7.3f %12s  %s\n", pt.p_Pa / 1e3, pt.json["void_ratio"].get<double>(),
                 pt.json["Z"].get<double>(), pt.ok ? std::to_string(pt.G_max_Pa / 1e6).c_str() : "none",
-                pt.ok ? pt.label.c_str() : "no G_max (see notes)");
+                pt.ok ? pt.label.c_str() : pt.label == "MECHANISM" ? "MECHANISM: no G_max (see notes)" : "no G_max (see notes)");
     if (pt.ok) { P.push_back(pt.p_Pa); G.push_back(pt.G_max_Pa); }
+    if (pt.active_ok) { Pa.push_back(pt.p_Pa); Ga.push_back(pt.G_active_Pa); }
+  }
+  if (points.size() >= 2) {
+    hardin_row(o, "G_max (sticking)", P, G);
+    if (Pa.size() == points.size()) hardin_row(o, "G_active (first loading)", Pa, Ga);
   }
   if (P.size() >= 2) {
     const fit::HardinFit h = fit::fit_hardin(P, G, o.reference_pressure_Pa);
@@ -287,6 +380,9 @@ Action configure_gmax(CLI::App& app) {
   app.add_option("--threads", o.threads, "OpenMP threads of the probe")->capture_default_str();
   app.add_option("--probe-strain", o.probe_strain, "axial strain of each probe ramp")->capture_default_str();
   app.add_option("--probe-steps", o.probe_steps, "steps per probe ramp")->capture_default_str();
+  app.add_option("--label", o.label, "label of this set in --table/--hardin-table rows");
+  app.add_option("--table", o.table, "append one TSV row per state (header when new)");
+  app.add_option("--hardin-table", o.hardin_table, "append the Hardin fit(s) of this set as TSV rows");
   return [] { return run_gmax(o); };
 }
 

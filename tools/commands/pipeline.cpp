@@ -25,6 +25,7 @@
 #include "data_formats/params/dem_params.hpp"
 #include "data_formats/pipeline_config/pipeline_config.hpp"
 #include "data_formats/store/store.hpp"
+#include "dem_core/contact/normal_law_settings.hpp"
 #include "lib/calibration/gmax_calibration.hpp"
 #include "lib/calibration/parameter_ranges.hpp"
 #include "lib/diagnosis/diagnosis.hpp"
@@ -32,14 +33,16 @@
 #include "lib/fit/fit_json.hpp"
 #include "lib/fit/normal_fit.hpp"
 #include "lib/fit/tangential_fit.hpp"
+#include "lib/laws/contact_geometry.hpp"
 #include "lib/laws/hertz_plastic_offset.hpp"
+#include "lib/pipeline/asperity_reversibility.hpp"
 #include "lib/pipeline/contact_stiffness.hpp"
 #include "lib/pipeline/gmax_target.hpp"
-#include "lib/pipeline/network_stiffness.hpp"
 #include "lib/version.hpp"
 #include "tools/commands/command.hpp"
 #include "tools/pipeline/dem_samples.hpp"
 #include "tools/pipeline/pipeline_report.hpp"
+#include "tools/pipeline/sample_gmax.hpp"
 
 namespace graincal::cli {
 namespace {
@@ -180,6 +183,7 @@ int run_pipeline(const PipelineOptions& o) {
                     {"dem", dem_weight * cfg.dem.pressures_kPa.size()},
                     {"gmax", 1},
                     {"loop", 6},
+                    {"dem_rough", dem_weight * cfg.dem.pressures_kPa.size()},
                     {"uncertainty", 4},
                     {"report", 4}});
   pipeline_tool::PipelineResults R;
@@ -308,34 +312,47 @@ int run_pipeline(const PipelineOptions& o) {
   ss.threads = threads;
   ss.inertial_number = cfg.dem.inertial_number;
   ss.max_steps = cfg.dem.max_steps;
+  ss.attempts = cfg.dem.attempts;
   ss.gas_strain_per_step = cfg.dem.gas_strain_per_step;
   ss.psd = cfg.dem.psd;
-  auto dem_hash = [&](std::size_t k) {
-    std::vector<double> upto(ss.pressures_Pa.begin(), ss.pressures_Pa.begin() + long(k) + 1);
-    return hash_of({"dem", ss.particles, upto, ss.E_Pa, ss.poisson, ss.mu, ss.density_kg_m3, ss.seed,
-                    ss.inertial_number, ss.max_steps, ss.gas_strain_per_step, ss.psd.string()});
+
+  // One DEM preparation (stage "dem": the smooth law; "dem_rough": the calibrated rough law),
+  // each pressure committed to the store with the hash of everything it depends on.
+  auto run_samples = [&](const pipeline_tool::SampleSettings& set, const std::string& stage, int& ran) {
+    auto key_hash = [&](std::size_t k) {
+      std::vector<double> upto(set.pressures_Pa.begin(), set.pressures_Pa.begin() + long(k) + 1);
+      return hash_of({stage, set.particles, upto, set.E_Pa, set.poisson, set.mu, set.density_kg_m3, set.seed,
+                      set.inertial_number, set.max_steps, set.attempts, set.gas_strain_per_step, set.psd.string(),
+                      dem::to_string(set.normal_law.kind), set.normal_law.roughness_m,
+                      set.normal_law.roughness_force_N});
+    };
+    return pipeline_tool::prepare_samples(
+        set, dir / stage,
+        [&](std::size_t k) -> std::optional<pipeline_tool::SampleAtPressure> {
+          if (o.force) return std::nullopt;
+          auto d = cached(store_path, stage, "p" + std::to_string(k), key_hash(k),
+                          "/pipeline/" + stage + "/p" + std::to_string(k), "network");
+          if (!d) return std::nullopt;
+          return pipeline_tool::network_from_json(*d);
+        },
+        [&](std::size_t k, const pipeline_tool::SampleAtPressure& s) {
+          commit(store_path, stage, "p" + std::to_string(k), key_hash(k), "/pipeline/" + stage + "/p" + std::to_string(k),
+                 "network", pipeline_tool::network_to_json(s));
+          ++ran;
+          const bool ready = s.report.value("converged", false);
+          const int attempts = s.report.value("attempts", 1);
+          const std::string why = ready ? "" : ": " + s.report.value("failure", std::string());
+          std::printf("      %s: sample at p' %.0f kPa: %s, e %.4f, Z %.3f, %zu contacts, %ld steps (%d attempt%s)%s\n",
+                      stage.c_str(), s.p_target_Pa / 1e3, ready ? "READY" : "NOT READY", s.void_ratio,
+                      s.report.value("Z", 0.0), s.network.contacts.size(), s.report.value("steps", 0L), attempts,
+                      attempts > 1 ? "s" : "", why.c_str());
+          std::fflush(stdout);
+        },
+        [](double, const std::string&) {});
   };
   int dem_ran = 0;
   const auto t_dem = std::chrono::steady_clock::now();
-  R.samples = pipeline_tool::prepare_samples(
-      ss, dir / "dem",
-      [&](std::size_t k) -> std::optional<pipeline_tool::SampleAtPressure> {
-        if (o.force) return std::nullopt;
-        auto d = cached(store_path, "dem", "p" + std::to_string(k), dem_hash(k), "/pipeline/dem/p" + std::to_string(k),
-                        "network");
-        if (!d) return std::nullopt;
-        return pipeline_tool::network_from_json(*d);
-      },
-      [&](std::size_t k, const pipeline_tool::SampleAtPressure& s) {
-        commit(store_path, "dem", "p" + std::to_string(k), dem_hash(k), "/pipeline/dem/p" + std::to_string(k),
-               "network", pipeline_tool::network_to_json(s));
-        ++dem_ran;
-        std::printf("      sample at p' %.0f kPa: %s, e %.4f, Z %.3f, %zu contacts, %ld steps\n",
-                    s.p_target_Pa / 1e3, s.report.value("converged", false) ? "ready" : "NOT READY",
-                    s.void_ratio, s.report.value("Z", 0.0), s.network.contacts.size(), s.report.value("steps", 0L));
-        std::fflush(stdout);
-      },
-      [](double, const std::string&) {});
+  R.samples = run_samples(ss, "dem", dem_ran);
   R.dem_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_dem).count();
   R.particles = particles;
   R.stages["dem"] = dem_ran ? "ran" : "skipped";
@@ -365,7 +382,7 @@ int run_pipeline(const PipelineOptions& o) {
   }
   auto gmax_all = [&](const pipeline::StiffnessParameters& sp) {
     std::vector<double> G;
-    for (const auto& s : R.samples) G.push_back(pipeline::network_shear_modulus(s.network, pipeline::make_stiffness_law(sp)).G_Pa);
+    for (const auto& s : R.samples) G.push_back(pipeline_tool::sample_shear_modulus(s.network, sp).G_Pa);
     return G;
   };
   int evaluations = 0;
@@ -379,13 +396,14 @@ int run_pipeline(const PipelineOptions& o) {
   smooth.kt_ratio = params.tangential.kt_ratio;
   R.smooth = pipeline::compare_with_target(target, p_meas, e_meas, gmax_all(smooth));
   R.smooth_parameters = smooth;
-  // cross-check with the engine's own linear response (Mindlin as the engine has it: kt_ratio 1)
+  // consistency: the law re-evaluated at the engine's forces (engine E, Mindlin as the engine
+  // has it: kt_ratio 1) against the engine's unmodified linear response of the same state
   for (const auto& s : R.samples) {
     pipeline::StiffnessParameters eng = smooth;
     eng.E_Pa = s.E_engine_Pa;
     eng.kt_ratio = 1.0;
-    const double G_net = pipeline::network_shear_modulus(s.network, pipeline::make_stiffness_law(eng)).G_Pa;
-    json c = {{"p_Pa", s.p_target_Pa}, {"G_network_Pa", G_net}};
+    const double G_net = pipeline_tool::sample_shear_modulus(s.network, eng).G_Pa;
+    json c = {{"p_Pa", s.p_target_Pa}, {"G_force_matched_Pa", G_net}};
     if (s.report.contains("G_dem_linear_response_Pa")) {
       c["G_dem_linear_response_Pa"] = s.report["G_dem_linear_response_Pa"];
       c["ratio"] = G_net / s.report["G_dem_linear_response_Pa"].get<double>();
@@ -399,7 +417,7 @@ int run_pipeline(const PipelineOptions& o) {
                          std::to_string(R.smooth.rms_log_error).substr(0, 6));
 
   // --- sample-scale loop: the residual slope → the asperity softening the grain tests show
-  std::vector<double> offsets, soft_forces, E_values;
+  std::vector<double> offsets, soft_forces, E_values, reversible;
   for (const auto& lr : R.logs) {
     if (lr.test != "normal") continue;
     const json& src = lr.diagnosis.value("usable", false) ? lr.diagnosis : lr.fit;
@@ -411,6 +429,17 @@ int run_pipeline(const PipelineOptions& o) {
       return v.is_number() ? v.get<double>() : double(NAN);
     };
     const double d0 = value("plastic_offset_m"), fy = value("soft_start_force_N"), E = value("E_Pa");
+    for (const auto& log : logs)
+      if (log.source_sha256 == lr.sha256 && std::isfinite(d0) && std::isfinite(fy)) {
+        const auto rv = pipeline::measure_asperity_reversibility(log, d0, fy);
+        R.reversibility.push_back({{"log", lr.name}, {"usable", rv.usable}, {"note", rv.note},
+                                   {"plastic_offset_m", d0}, {"soft_start_force_N", fy},
+                                   {"reference_force_N", rv.reference_force_N}, {"max_force_N", rv.max_force_N},
+                                   {"hysteresis_m", rv.hysteresis_m},
+                                   {"hysteresis_if_plastic_m", rv.hysteresis_if_plastic_m},
+                                   {"reversible_fraction", rv.usable ? json(rv.reversible_fraction) : json()}});
+        if (rv.usable) reversible.push_back(rv.reversible_fraction);
+      }
     if (std::isfinite(d0)) offsets.push_back(d0);
     if (std::isfinite(fy)) soft_forces.push_back(fy);
     if (std::isfinite(E)) E_values.push_back(E);
@@ -421,12 +450,14 @@ int run_pipeline(const PipelineOptions& o) {
   }
   R.asperity_offset_m = mean_of(offsets);
   R.asperity_force_N = mean_of(soft_forces);
+  R.reversible_fraction = mean_of(reversible);
   // Trace: the measured tangent stiffness over Hertz's 2E*a at the mean contact force of
   // each sample, from the fitted normal law (what the grain tests say the contacts do).
   for (const auto& s : R.samples) {
     std::vector<double> f;
     double rs_mean = 0;
-    for (const auto& c : s.network.contacts) f.push_back(c.force_N), rs_mean += c.R_star_m;
+    for (const auto& c : s.network.contacts)
+      f.push_back(c.fn), rs_mean += effective_radius(s.network.radius[c.a], s.network.radius[c.b]);
     rs_mean /= std::max<std::size_t>(1, s.network.contacts.size());
     const double F = mean_of(f);
     const double Es = effective_modulus(params.E.mean_Pa, params.poisson);
@@ -465,19 +496,20 @@ int run_pipeline(const PipelineOptions& o) {
     calibration::GmaxCalibrationSettings cs;
     cs.max_evaluations = cfg.max_evaluations;
     const double r_hi = cfg.roughness_upper_factor * R.asperity_offset_m;
+    // objective of x = (E, δ_r) with the grain tests' F_r
+    auto rough_error = [&](const std::vector<double>& x) {
+      auto sp = smooth;
+      sp.E_Pa = x[0];
+      sp.roughness_m = x[1];
+      sp.roughness_force_N = R.asperity_force_N;
+      return error_of(sp);
+    };
     auto res = calibration::calibrate_to_gmax(
         {{"E_Pa", E_lo, E_hi, params.E.mean_Pa, 0, R.E_bounds_source},
          {"roughness_m", 0.0, r_hi, R.asperity_offset_m, 0,
           "0 .. " + std::to_string(cfg.roughness_upper_factor).substr(0, 4) +
               " x the mean asperity offset of the normal tests"}},
-        [&](const std::vector<double>& x) {
-          auto sp = smooth;
-          sp.E_Pa = x[0];
-          sp.roughness_m = x[1];
-          sp.roughness_force_N = R.asperity_force_N;
-          return error_of(sp);
-        },
-        cs);
+        rough_error, cs);
     pipeline::StiffnessParameters rough = smooth;
     rough.E_Pa = res.parameters[0].value;
     rough.roughness_m = res.parameters[1].value;
@@ -490,6 +522,27 @@ int run_pipeline(const PipelineOptions& o) {
     R.rough_parameters = rough;
     R.calibration = res;
     R.loop_available = true;
+    // Is the target reachable with E inside the grain tests' range? The same calibration
+    // with E free over 0.5..3 x the fitted mean says which E the target wants.
+    {
+      calibration::GmaxCalibrationSettings wide;
+      wide.max_evaluations = cfg.max_evaluations;
+      auto free_res = calibration::calibrate_to_gmax(
+          {{"E_Pa", 0.5 * params.E.mean_Pa, 3.0 * params.E.mean_Pa, res.parameters[0].value, 0,
+            "0.5 .. 3 x the fitted mean E (a check, not the grain tests' range)"},
+           {"roughness_m", 0.0, r_hi, res.parameters[1].value, 0, "as in the calibration"}},
+          rough_error, wide);
+      R.E_free_calibration = free_res;
+    }
+    // The roughness the grain tests support for a SMALL-STRAIN law: the reversible part of
+    // their asperity layer (lib/pipeline/asperity_reversibility.hpp), at the fitted E.
+    if (std::isfinite(R.reversible_fraction)) {
+      pipeline::StiffnessParameters rev = smooth;
+      rev.roughness_m = std::max(0.0, R.reversible_fraction) * R.asperity_offset_m;
+      rev.roughness_force_N = R.asperity_force_N;
+      R.rough_reversible = pipeline::compare_with_target(target, p_meas, e_meas, gmax_all(rev));
+      R.rough_reversible_parameters = rev;
+    }
   } else {
     R.loop_unavailable_reason =
         "the normal tests give no asperity offset (plastic_offset_m, soft_start_force_N): no softening to add";
@@ -499,6 +552,40 @@ int run_pipeline(const PipelineOptions& o) {
                                             ", RMS ln G error " + std::to_string(R.rough->rms_log_error).substr(0, 6) +
                                             " after " + std::to_string(evaluations) + " G_max evaluations"
                                       : "unavailable: " + R.loop_unavailable_reason);
+
+  // --- the loop closed in the dynamic DEM: the calibrated rough law is the ENGINE's normal
+  // law (dem::EngineSettings::normal_law); a new sample is prepared with it through the same
+  // pressures and its G_max–p′ measured (linear response of the engine's own rough-law
+  // network), so "add the effect to the contact law, rerun" is what happens.
+  if (R.loop_available && cfg.rough_dem) {
+    pipeline_tool::SampleSettings rs = ss;
+    rs.E_Pa = R.rough_parameters.E_Pa;
+    rs.normal_law.kind = dem::NormalLawSettings::Kind::rough_hertz;
+    rs.normal_law.roughness_m = R.rough_parameters.roughness_m;
+    rs.normal_law.roughness_force_N = R.rough_parameters.roughness_force_N;
+    int rough_ran = 0;
+    const auto t0 = std::chrono::steady_clock::now();
+    R.rough_samples = run_samples(rs, "dem_rough", rough_ran);
+    R.rough_dem_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::vector<double> p_r, e_r, G_r;
+    for (const auto& smp : R.rough_samples) {
+      p_r.push_back(smp.report.value("p_Pa", smp.p_target_Pa));
+      e_r.push_back(smp.void_ratio);
+      G_r.push_back(pipeline_tool::sample_shear_modulus(smp.network, R.rough_parameters).G_Pa);
+    }
+    R.rough_dynamic = pipeline::compare_with_target(target, p_r, e_r, G_r);
+    R.stages["dem_rough"] = rough_ran ? "ran" : "skipped";
+    std::size_t nr = 0;
+    for (const auto& smp : R.rough_samples) nr += !smp.report.value("converged", false);
+    clock.done("dem_rough", "rough-Hertz DEM: " + std::to_string(rough_ran) + " of " +
+                                std::to_string(R.rough_samples.size()) + " pressures prepared" +
+                                (rough_ran ? "" : " (unchanged: skipped)") +
+                                (nr ? ", " + std::to_string(nr) + " NOT READY" : "") + "; n " +
+                                std::to_string(R.rough_dynamic->n_sim).substr(0, 5) + ", RMS ln G error " +
+                                std::to_string(R.rough_dynamic->rms_log_error).substr(0, 6));
+  } else {
+    clock.done("dem_rough", R.loop_available ? "off ([calibration] rough_dem = false)" : "no rough law to rerun with");
+  }
 
   // --- uncertainty: E drawn from its fitted distribution → a G_max band
   if (cfg.uncertainty_draws >= 2) {
@@ -516,12 +603,12 @@ int run_pipeline(const PipelineOptions& o) {
       formats::ModulusDistribution dd = dist;
       dd.seed = dist.seed + std::uint64_t(d) + 1;
       for (std::size_t k = 0; k < np; ++k) {
-        const std::size_t n = R.samples[k].network.radius_m.size();
+        const std::size_t n = R.samples[k].network.radius.size();
         std::vector<double> E = calibration::draw_moduli(dd, cfg.uncertainty_mode == "per_particle" ? n : 1);
         if (E.size() == 1) E.assign(n, E[0]);
         pipeline::StiffnessParameters sp = base;
         sp.particle_E_Pa = &E;
-        draws[k].push_back(pipeline::network_shear_modulus(R.samples[k].network, pipeline::make_stiffness_law(sp)).G_Pa);
+        draws[k].push_back(pipeline_tool::sample_shear_modulus(R.samples[k].network, sp).G_Pa);
       }
     }
     for (std::size_t k = 0; k < np; ++k) {

@@ -1,8 +1,6 @@
 #include "tools/pipeline/dem_samples.hpp"
 
-#include <Eigen/Dense>
 #include <cmath>
-#include <unordered_map>
 
 #include "data_formats/state/dem_state.hpp"
 #include "data_formats/state/grading_table.hpp"
@@ -11,9 +9,6 @@
 #include "dem_core/prepare/isotropic_compression.hpp"
 #include "dem_core/prepare/loose_gas.hpp"
 #include "dem_core/prepare/system_state.hpp"
-#include "lib/laws/contact_geometry.hpp"
-#include "lib/laws/hertz.hpp"
-#include "lib/laws/mindlin.hpp"
 
 namespace graincal::pipeline_tool {
 
@@ -28,52 +23,22 @@ nlohmann::json report_json(const dem::CompressionReport& r, double target) {
           {"seconds_wall", r.seconds_wall}};
 }
 
-// The frozen network of the System's current state: minimum-image branch vectors from the
-// positions, the Hertz force from the overlap with the engine's E*, |f_t| = k_t |ξ|.
-SampleAtPressure freeze(const dem::System& sys, double target, const dem::CompressionReport& r) {
+// The System's current state as the engine's contact network, plus the engine's own
+// linear response (unmodified: Hertz, its history terms) as the cross-check number.
+SampleAtPressure freeze(const dem::System& sys, double target, nlohmann::json report, double void_ratio) {
   SampleAtPressure s;
   s.p_target_Pa = target;
-  s.report = report_json(r, target);
-  s.void_ratio = r.void_ratio;
-  const auto& p = sys.particles();
+  s.report = std::move(report);
+  s.void_ratio = void_ratio;
   const auto& m = sys.materials().at(0);
   s.E_engine_Pa = m.E_Pa;
   s.poisson = m.poisson;
-  const std::size_t n = p.size();
-  s.network.cell_h = sys.cell().h;
-  s.network.radius_m.assign(n, 0.0);
-  std::vector<Eigen::Vector3d> x(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    s.network.radius_m[p.id[i]] = p.radius[i];
-    x[p.id[i]] = Eigen::Vector3d(p.x[i], p.y[i], p.z[i]);
-  }
-  const Eigen::Matrix3d h = sys.cell().h, hinv = h.inverse();
-  const double E_star = effective_modulus(m.E_Pa, m.poisson);
-  const double G_star = effective_shear_modulus(m.E_Pa, m.poisson);
-  for (const auto& c : sys.contacts()) {
-    const std::size_t a = c.id_a, b = c.id_b;
-    Eigen::Vector3d ds = hinv * (x[b] - x[a]);
-    for (int k = 0; k < 3; ++k) ds[k] -= std::round(ds[k]);
-    const Eigen::Vector3d l = h * ds;
-    const double ra = s.network.radius_m[a], rb = s.network.radius_m[b];
-    const double delta = ra + rb - l.norm();
-    if (!(delta > 0)) continue;  // history kept for a pair that has just separated
-    pipeline::NetworkContact nc;
-    nc.i = a, nc.j = b;
-    nc.branch_m = {l[0], l[1], l[2]};
-    nc.R_star_m = effective_radius(ra, rb);
-    nc.force_N = laws::hertz_force(delta, E_star, nc.R_star_m);
-    s.network.contacts.push_back(nc);
-    const double a_c = laws::hertz_contact_radius(delta, nc.R_star_m);
-    const double xi = std::sqrt(c.xi_x * c.xi_x + c.xi_y * c.xi_y + c.xi_z * c.xi_z);
-    s.tangential_force_N.push_back(std::min(laws::mindlin_no_slip_stiffness(G_star, a_c) * xi, m.friction * nc.force_N));
-  }
-  // Second method for the smooth case: the engine's own linear response (dem_core/gmax,
-  // with geometric and history terms) — the mean of its three shear moduli C44..C66.
+  s.network = dem::contact_network(sys);
+  for (const auto& c : s.network.contacts) s.tangential_force_N.push_back(c.ft.norm());
   try {
     dem::LinearResponseSettings ls;
     ls.active_set = false;
-    const auto lr = dem::linear_response(sys, ls);
+    const auto lr = dem::linear_response(s.network, ls);
     if (lr.stick.valid)
       s.report["G_dem_linear_response_Pa"] = (lr.stick.C(3, 3) + lr.stick.C(4, 4) + lr.stick.C(5, 5)) / 3.0;
     else
@@ -84,9 +49,14 @@ SampleAtPressure freeze(const dem::System& sys, double target, const dem::Compre
   return s;
 }
 
+std::filesystem::path state_file(const std::filesystem::path& dir, std::size_t k) {
+  return dir / ("sample_p" + std::to_string(k) + ".h5");
+}
+
 }  // namespace
 
 nlohmann::json network_to_json(const SampleAtPressure& s) {
+  const dem::ContactNetwork& n = s.network;
   nlohmann::json j;
   j["p_target_Pa"] = s.p_target_Pa;
   j["report"] = s.report;
@@ -95,21 +65,29 @@ nlohmann::json network_to_json(const SampleAtPressure& s) {
   j["poisson"] = s.poisson;
   std::vector<double> h(9);
   for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) h[3 * r + c] = s.network.cell_h(r, c);
+    for (int c = 0; c < 3; ++c) h[3 * r + c] = n.h(r, c);
   j["cell_h_m"] = h;
-  j["radius_m"] = s.network.radius_m;
-  std::vector<std::size_t> ci, cj;
-  std::vector<double> l, f, rs;
-  for (const auto& c : s.network.contacts) {
-    ci.push_back(c.i), cj.push_back(c.j), f.push_back(c.force_N), rs.push_back(c.R_star_m);
-    l.insert(l.end(), c.branch_m.begin(), c.branch_m.end());
+  j["volume_m3"] = n.volume_m3;
+  j["solid_fraction"] = n.solid_fraction;
+  j["radius_m"] = n.radius;
+  std::vector<std::size_t> ca, cb;
+  std::vector<double> l, delta, arm_a, arm_b, kn, kt, fn, ft, mu;
+  for (const auto& c : n.contacts) {
+    ca.push_back(c.a), cb.push_back(c.b), delta.push_back(c.delta), arm_a.push_back(c.arm_a);
+    arm_b.push_back(c.arm_b), kn.push_back(c.kn), kt.push_back(c.kt), fn.push_back(c.fn), mu.push_back(c.mu);
+    for (int k = 0; k < 3; ++k) l.push_back(c.l[k]), ft.push_back(c.ft[k]);
   }
-  j["contact_i"] = ci;
-  j["contact_j"] = cj;
+  j["contact_a"] = ca;
+  j["contact_b"] = cb;
   j["branch_m"] = l;
-  j["force_N"] = f;
-  j["R_star_m"] = rs;
-  j["tangential_force_N"] = s.tangential_force_N;
+  j["overlap_m"] = delta;
+  j["arm_a_m"] = arm_a;
+  j["arm_b_m"] = arm_b;
+  j["kn_N_per_m"] = kn;
+  j["kt_N_per_m"] = kt;
+  j["fn_N"] = fn;
+  j["ft_N"] = ft;
+  j["mu"] = mu;
   return j;
 }
 
@@ -120,22 +98,36 @@ SampleAtPressure network_from_json(const nlohmann::json& j) {
   s.void_ratio = j.at("void_ratio");
   s.E_engine_Pa = j.at("E_engine_Pa");
   s.poisson = j.at("poisson");
+  dem::ContactNetwork& n = s.network;
   const auto h = j.at("cell_h_m").get<std::vector<double>>();
   for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) s.network.cell_h(r, c) = h.at(3 * r + c);
-  s.network.radius_m = j.at("radius_m").get<std::vector<double>>();
-  const auto ci = j.at("contact_i").get<std::vector<std::size_t>>();
-  const auto cj = j.at("contact_j").get<std::vector<std::size_t>>();
+    for (int c = 0; c < 3; ++c) n.h(r, c) = h.at(3 * r + c);
+  n.volume_m3 = j.at("volume_m3");
+  n.solid_fraction = j.at("solid_fraction");
+  n.radius = j.at("radius_m").get<std::vector<double>>();
+  n.particles = n.radius.size();
+  const auto ca = j.at("contact_a").get<std::vector<std::size_t>>();
+  const auto cb = j.at("contact_b").get<std::vector<std::size_t>>();
   const auto l = j.at("branch_m").get<std::vector<double>>();
-  const auto f = j.at("force_N").get<std::vector<double>>();
-  const auto rs = j.at("R_star_m").get<std::vector<double>>();
-  for (std::size_t k = 0; k < ci.size(); ++k) {
-    pipeline::NetworkContact c;
-    c.i = ci[k], c.j = cj[k], c.force_N = f[k], c.R_star_m = rs[k];
-    c.branch_m = {l[3 * k], l[3 * k + 1], l[3 * k + 2]};
-    s.network.contacts.push_back(c);
+  const auto delta = j.at("overlap_m").get<std::vector<double>>();
+  const auto arm_a = j.at("arm_a_m").get<std::vector<double>>();
+  const auto arm_b = j.at("arm_b_m").get<std::vector<double>>();
+  const auto kn = j.at("kn_N_per_m").get<std::vector<double>>();
+  const auto kt = j.at("kt_N_per_m").get<std::vector<double>>();
+  const auto fn = j.at("fn_N").get<std::vector<double>>();
+  const auto ft = j.at("ft_N").get<std::vector<double>>();
+  const auto mu = j.at("mu").get<std::vector<double>>();
+  for (std::size_t k = 0; k < ca.size(); ++k) {
+    dem::NetworkContact c;
+    c.a = ca[k], c.b = cb[k];
+    c.l = Eigen::Vector3d(l.at(3 * k), l.at(3 * k + 1), l.at(3 * k + 2));
+    c.n = c.l.normalized();
+    c.delta = delta.at(k), c.arm_a = arm_a.at(k), c.arm_b = arm_b.at(k);
+    c.kn = kn.at(k), c.kt = kt.at(k), c.fn = fn.at(k), c.mu = mu.at(k);
+    c.ft = Eigen::Vector3d(ft.at(3 * k), ft.at(3 * k + 1), ft.at(3 * k + 2));
+    n.contacts.push_back(c);
+    s.tangential_force_N.push_back(c.ft.norm());
   }
-  s.tangential_force_N = j.at("tangential_force_N").get<std::vector<double>>();
   return s;
 }
 
@@ -151,16 +143,14 @@ std::vector<SampleAtPressure> prepare_samples(
   std::size_t first = 0;
   for (std::size_t k = 0; k < np; ++k) {
     auto c = cached(k);
-    const auto state = state_dir / ("sample_p" + std::to_string(k) + ".h5");
-    if (!c || !std::filesystem::exists(state)) break;
+    if (!c || !std::filesystem::exists(state_file(state_dir, k))) break;
     out[k] = *c;
     first = k + 1;
   }
   if (first == np) return out;
   std::optional<dem::System> sys;
   if (first > 0) {
-    sys.emplace(dem::system_from_state(
-        formats::read_dem_state((state_dir / ("sample_p" + std::to_string(first - 1) + ".h5")).string()), o.threads));
+    sys.emplace(dem::system_from_state(formats::read_dem_state(state_file(state_dir, first - 1).string()), o.threads));
   } else {
     const formats::GradingTable grading =
         o.psd.empty() ? dem::default_grading() : formats::read_grading_table(o.psd.string());
@@ -168,6 +158,7 @@ std::vector<SampleAtPressure> prepare_samples(
     dem::LooseGas gas = dem::make_loose_gas(diameters, 0.3, o.seed);
     dem::EngineSettings engine;
     engine.threads = o.threads;
+    engine.normal_law = o.normal_law;
     sys.emplace(gas.cell, std::move(gas.particles),
                 std::vector<dem::Material>{dem::Material{o.E_Pa, o.poisson, o.mu, o.density_kg_m3}}, engine);
   }
@@ -177,14 +168,37 @@ std::vector<SampleAtPressure> prepare_samples(
     cs.inertial_number = o.inertial_number;
     cs.max_steps = o.max_steps;
     cs.gas_strain_per_step = o.gas_strain_per_step;
-    cs.progress = [&](double f, const std::string& stage) {
-      progress((double(k) + f) / double(np), "p' " + std::to_string(long(o.pressures_Pa[k] / 1e3)) + " kPa: " + stage);
-    };
-    const dem::CompressionReport r = dem::compress_isotropic(*sys, cs);
-    out[k] = freeze(*sys, o.pressures_Pa[k], r);
+    dem::CompressionReport r;
+    nlohmann::json misses = nlohmann::json::array();
+    long steps = 0;
+    double seconds = 0;
+    int attempt = 0;
+    for (; attempt < std::max(1, o.attempts); ++attempt) {
+      cs.progress = [&](double f, const std::string& stage) {
+        progress((double(k) + f) / double(np),
+                 "p' " + std::to_string(long(o.pressures_Pa[k] / 1e3)) + " kPa: " + stage);
+      };
+      r = dem::compress_isotropic(*sys, cs);
+      steps += r.steps;
+      seconds += r.seconds_wall;
+      if (r.converged || r.stopped) break;
+      misses.push_back({{"steps", r.steps}, {"failure", r.failure}, {"max_stress_error", r.max_stress_error},
+                        {"unbalanced_force_ratio", r.unbalanced_force_ratio}, {"creep_ok", r.creep_ok}});
+    }
+    nlohmann::json rep = report_json(r, o.pressures_Pa[k]);
+    rep["steps"] = steps;                 // all attempts together
+    rep["seconds_wall"] = seconds;
+    rep["attempts"] = std::min(attempt + 1, std::max(1, o.attempts));
+    rep["attempts_allowed"] = std::max(1, o.attempts);
+    rep["steps_per_attempt"] = o.max_steps;
+    rep["missed_attempts"] = misses;
     formats::DemState st = dem::checkpoint_state(*sys);
     st.seed = o.seed;
-    formats::write_dem_state((state_dir / ("sample_p" + std::to_string(k) + ".h5")).string(), st);
+    const auto file = state_file(state_dir, k);
+    formats::write_dem_state(file.string(), st);
+    // continue from the file just written, as a resumed run does: the same bits either way
+    sys.emplace(dem::system_from_state(formats::read_dem_state(file.string()), o.threads));
+    out[k] = freeze(*sys, o.pressures_Pa[k], std::move(rep), r.void_ratio);
     done(k, out[k]);
   }
   return out;

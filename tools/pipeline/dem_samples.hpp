@@ -1,9 +1,16 @@
 #pragma once
 // The pipeline's sample-scale stage: DEM samples at the target pressures (the embedded
 // engine, one sample loaded in stages p′_1 < p′_2 < …, as a laboratory sample is), each
-// frozen as a contact network (lib/pipeline/network_stiffness.hpp) whose linear-response
-// G_max is then evaluated for any contact law — smooth Hertz–Mindlin or rough Hertz — at
-// the forces the engine found (force-matched: statics fixes the forces at p′).
+// frozen as the engine's contact network (dem_core/gmax/contact_network.hpp) whose
+// linear-response G_max is then evaluated for any contact law — smooth Hertz–Mindlin or
+// rough Hertz — at the forces the engine found (tools/pipeline/sample_gmax.hpp).
+// Resume and reproducibility: after each pressure the state is checkpointed
+// (state_dir/sample_p<k>.h5, the engine's exact-restart arrays) and the run CONTINUES FROM
+// THAT FILE, re-read, whether or not it was interrupted — so a run killed after pressure k
+// and resumed gives the same bits as one that was not (same thread count).
+// A sample that misses the stop criteria (dem_core/prepare/isotropic_compression.hpp) is
+// servoed and checked again from where it stands, up to `attempts` times — as an operator
+// re-applies the cell pressure and waits — each attempt with `max_steps` steps.
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -13,7 +20,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "lib/pipeline/network_stiffness.hpp"
+#include "dem_core/contact/normal_law_settings.hpp"
+#include "dem_core/gmax/contact_network.hpp"
 
 namespace graincal::pipeline_tool {
 
@@ -24,24 +32,25 @@ struct SampleSettings {
   std::uint64_t seed = 1;
   int threads = 0;
   double inertial_number = 8e-4;
-  long max_steps = 3'000'000;
+  long max_steps = 3'000'000;  // per attempt
+  int attempts = 1;            // compress_isotropic calls per pressure until ready
   double gas_strain_per_step = 1e-5;
   std::filesystem::path psd;  // empty: default grading
+  dem::NormalLawSettings normal_law;  // the engine's normal law (hertz or rough_hertz), every pair
 };
 
 struct SampleAtPressure {
   double p_target_Pa = 0;
-  nlohmann::json report;  // the compression report (converged, p, e, Z, steps, ...)
+  nlohmann::json report;  // the compression report (converged, p, e, Z, steps, attempts, ...)
   double void_ratio = 0;
-  pipeline::ContactNetwork network;
-  std::vector<double> tangential_force_N;  // |f_t| per contact (k_t ξ of the engine)
+  dem::ContactNetwork network;             // the engine's, forces and Hertz k_n, k_t as it has them
+  std::vector<double> tangential_force_N;  // |f_t| per contact (k_t ξ of the engine, ≤ μ f_n)
   double E_engine_Pa = 0, poisson = 0;
 };
 
 // Prepares the samples; `done(k, sample)` is called after each pressure (the caller
-// commits it) and `resume(k)` may return an already-prepared state file to continue from
-// (so a killed run resumes at the pressure where it stopped). state_dir holds the
-// checkpoint of each pressure. progress(fraction, note) for the progress line.
+// commits it) and `cached(k)` may return an already-prepared result (with its state file
+// in state_dir, the run continues from there). progress(fraction, note) for a progress line.
 std::vector<SampleAtPressure> prepare_samples(
     const SampleSettings& settings, const std::filesystem::path& state_dir,
     const std::function<std::optional<SampleAtPressure>(std::size_t k)>& cached,

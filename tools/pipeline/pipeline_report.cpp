@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "lib/laws/contact_geometry.hpp"
 #include "lib/version.hpp"
 #include "tools/plot/fit_plots.hpp"
 #include "tools/plot/gnuplot.hpp"
@@ -39,7 +40,13 @@ json calibration_json(const calibration::GmaxCalibrationResult& c) {
   json ps = json::array();
   for (const auto& p : c.parameters)
     ps.push_back({{"name", p.name}, {"lower", p.lower}, {"upper", p.upper}, {"start", p.start}, {"value", p.value},
-                  {"bounds_from", p.source}});
+                  {"bounds_from", p.source}, {"at_lower_bound", p.at_lower_bound},
+                  {"at_upper_bound", p.at_upper_bound},
+                  {"reading", p.at_lower_bound || p.at_upper_bound
+                                  ? std::string("ON ITS ") + (p.at_lower_bound ? "LOWER" : "UPPER") +
+                                        " BOUND: the target wants it beyond the grain tests' range; the value is "
+                                        "that bound, not a calibrated value"
+                                  : std::string("inside its bounds")}});
   json hist = json::array();
   for (const auto& h : c.history) hist.push_back({{"x", h.x}, {"error", h.error}});
   return {{"algorithm", c.algorithm}, {"evaluations", c.evaluations}, {"initial_error", c.initial_error},
@@ -47,11 +54,61 @@ json calibration_json(const calibration::GmaxCalibrationResult& c) {
           {"parameters", ps}, {"history", hist}};
 }
 
+// READY when the sample met every stop criterion of dem_core/prepare/isotropic_compression;
+// otherwise NOT READY and which criterion it missed.
+std::string ready_text(const json& report) {
+  const long steps = report.value("steps", 0L);
+  const int attempts = report.value("attempts", 1);
+  const std::string how = std::to_string(steps) + " steps, " + std::to_string(attempts) + " attempt" +
+                          (attempts > 1 ? "s" : "");
+  if (report.value("converged", false)) return "READY (" + how + ")";
+  return "NOT READY (" + how + "): " + report.value("failure", std::string("?"));
+}
+
 std::string fmt(double v, int prec = 4) {
   if (!std::isfinite(v)) return "-";
   char b[64];
   std::snprintf(b, sizeof b, "%.*g", prec, v);
   return b;
+}
+
+// What the calibration result means, in words, from its numbers (a parameter on its bound
+// is reported as such, never as a finding).
+std::string calibration_reading(const PipelineResults& r) {
+  std::string t;
+  const auto& ps = r.calibration.parameters;
+  if (ps.size() < 2) return t;
+  const auto& E = ps[0];
+  const auto& d = ps[1];
+  if (E.at_upper_bound || E.at_lower_bound)
+    t += "E ends ON ITS " + std::string(E.at_upper_bound ? "UPPER" : "LOWER") + " BOUND (" + fmt(E.value / 1e9) +
+         " GPa, the " + (E.at_upper_bound ? "largest" : "smallest") +
+         " E the grain tests allow): the target wants E beyond the fitted range, so E is not calibrated and the "
+         "roughness found with it (" + fmt(d.value * 1e6) + " um) only says what the slope allows at that bound. ";
+  else
+    t += "E " + fmt(E.value / 1e9) + " GPa lies inside the grain tests' range. ";
+  if (d.at_lower_bound || d.at_upper_bound)
+    t += "The roughness is ON ITS " + std::string(d.at_upper_bound ? "UPPER" : "LOWER") + " BOUND. ";
+  if (!r.E_free_calibration.parameters.empty()) {
+    const auto& Ef = r.E_free_calibration.parameters[0];
+    const auto& df = r.E_free_calibration.parameters[1];
+    t += "With E free (0.5..3x the fitted mean) the target is met at E " + fmt(Ef.value / 1e9) + " GPa and roughness " +
+         fmt(df.value * 1e6) + " um (RMS ln G error " + fmt(r.E_free_calibration.final_error) + ")" +
+         (Ef.value > r.E_bounds[1] ? ", E above every grain tested: the target is NOT reachable inside the fitted E range "
+                                     "at this error"
+                                   : "") + ". ";
+  }
+  if (std::isfinite(r.asperity_offset_m) && r.asperity_offset_m > 0)
+    t += "The grain tests' asperity offset is " + fmt(r.asperity_offset_m * 1e6) + " um (" +
+         fmt(r.asperity_offset_m / std::max(d.value, 1e-30), 3) + "x the calibrated roughness)";
+  if (std::isfinite(r.reversible_fraction))
+    t += "; on unloading " + fmt(100 * r.reversible_fraction, 3) +
+         " % of it comes back, so the grain tests support an elastic roughness of about " +
+         fmt(std::max(0.0, r.reversible_fraction) * r.asperity_offset_m * 1e6, 3) +
+         " um for a small-strain law: the layer they measure is mostly crushed on first loading and cannot "
+         "supply the softening that n = 0.5 needs";
+  t += ".";
+  return t;
 }
 
 void write_json(const fs::path& p, const json& j) {
@@ -148,14 +205,17 @@ json results_json(const PipelineResults& r) {
     const auto& s = r.samples[k];
     json e = s.report;
     e["contacts"] = s.network.contacts.size();
+    e["ready"] = s.report.value("converged", false);
     e["state_file"] = "dem/sample_p" + std::to_string(k) + ".h5";
     samples.push_back(e);
   }
   j["dem"] = {{"particles", r.particles}, {"engine", "graincal::dem (Hertz-Mindlin, periodic cell, stress servo)"},
               {"seconds_this_run", r.dem_seconds}, {"samples", samples},
               {"gmax_method",
-               "linear response of the frozen contact network (affine strain + relaxation of translations and "
-               "rotations), contact stiffness from the law at each contact's force"}};
+               "dem_core/gmax/linear_response (the engine's stiffness matrix of the frozen packing: rattlers "
+               "removed, geometric pre-stress terms, relaxation of translations and rotations, sticking "
+               "contacts), with k_n and k_t from the contact law at each contact's engine force "
+               "(tools/pipeline/sample_gmax.hpp)"}};
   j["dem"]["gmax_cross_check"] = r.cross_check;
   json target = {{"kind", r.target.kind == pipeline::GmaxTarget::Kind::hardin ? "hardin" : "points"},
                  {"name", r.target.name}};
@@ -185,8 +245,28 @@ json results_json(const PipelineResults& r) {
                           {"source", "normal tests' fitted asperity layer (hertz_plastic_offset: plastic_offset_m, "
                                      "soft_start_force_N), diagnosis parameters_after where usable"}}}};
   if (r.loop_available) {
-    loop["error_after"] = r.rough->rms_log_error;
-    loop["n_after"] = r.rough->n_sim;
+    // after = the dynamic DEM rerun with the calibrated rough law when it ran; the
+    // force-matched evaluation on the smooth samples (what the calibration used) beside it
+    const pipeline::GmaxComparison& after = r.rough_dynamic ? *r.rough_dynamic : *r.rough;
+    loop["error_after"] = after.rms_log_error;
+    loop["n_after"] = after.n_sim;
+    loop["after_from"] = r.rough_dynamic ? "rough_hertz in the dynamic DEM (samples prepared with it)"
+                                         : "rough_hertz force-matched on the smooth samples";
+    loop["error_after_force_matched"] = r.rough->rms_log_error;
+    loop["n_after_force_matched"] = r.rough->n_sim;
+    if (r.rough_dynamic) {
+      loop["rough_dem"] = comparison_json(*r.rough_dynamic);
+      json rs = json::array();
+      for (std::size_t k = 0; k < r.rough_samples.size(); ++k) {
+        json e = r.rough_samples[k].report;
+        e["contacts"] = r.rough_samples[k].network.contacts.size();
+        e["ready"] = r.rough_samples[k].report.value("converged", false);
+        e["state_file"] = "dem_rough/sample_p" + std::to_string(k) + ".h5";
+        rs.push_back(e);
+      }
+      loop["rough_dem_samples"] = rs;
+      loop["rough_dem_seconds_this_run"] = r.rough_dem_seconds;
+    }
     loop["law_after"] = stiffness_json(r.rough_parameters);
     loop["rough_with_measured_roughness"] = comparison_json(r.rough_measured);
     loop["rough_calibrated"] = comparison_json(*r.rough);
@@ -194,6 +274,25 @@ json results_json(const PipelineResults& r) {
     loop["dem_evaluations"] = r.calibration.evaluations;  // G_max of every sample, per evaluation
     loop["gmax_evaluations_total"] = r.gmax_evaluations;  // + the smooth E-only calibration
     loop["final_error"] = r.calibration.final_error;
+    loop["calibration_reading"] = calibration_reading(r);
+    loop["E_free_check"] = calibration_json(r.E_free_calibration);
+    json mapping = {{"grain_test_asperity_offset_m", finite(r.asperity_offset_m)},
+                    {"grain_test_soft_start_force_N", finite(r.asperity_force_N)},
+                    {"per_log", r.reversibility},
+                    {"reversible_fraction_mean", finite(r.reversible_fraction)},
+                    {"units", "delta_r = plastic_offset_m (m) and F_r = soft_start_force_N (N) one to one: the "
+                              "same curve delta(F) (lib/laws/rough_hertz.hpp calls hertz_plastic_offset's "
+                              "kernel); the DEM grains have the tested grains' size (mean contact forces "
+                              "0.1..1.2 N at 50..400 kPa, F_r 0.25 N), so no rescaling is due"},
+                    {"why_it_matters", "G_max probes an unload-reload stiffness at the prevailing force; "
+                                       "rough_hertz's delta_r is an ELASTIC layer; the grain tests fit the "
+                                       "FIRST LOADING, where a crushed (plastic) layer looks the same. Only the "
+                                       "part that comes back on unloading may enter a small-strain law."}};
+    if (r.rough_reversible) {
+      mapping["roughness_supported_m"] = r.rough_reversible_parameters.roughness_m;
+      mapping["with_supported_roughness"] = comparison_json(*r.rough_reversible);
+    }
+    loop["roughness_mapping"] = mapping;
   } else {
     loop["unavailable_because"] = r.loop_unavailable_reason;
   }
@@ -243,18 +342,42 @@ void write_results(const PipelineResults& r) {
                       r.loop_available ? fmt(r.rough->rms_log_error) : "unavailable", "0"});
     t.rows.push_back({"exponent n", fmt(r.smooth.n_sim), r.loop_available ? fmt(r.rough->n_sim) : "unavailable",
                       fmt(r.smooth.n_target)});
+    if (r.rough_dynamic) {
+      t.rows.push_back({"RMS ln G_max error, DEM rerun with the rough law", "", fmt(r.rough_dynamic->rms_log_error), "0"});
+      t.rows.push_back({"exponent n, DEM rerun with the rough law", "", fmt(r.rough_dynamic->n_sim), fmt(r.smooth.n_target)});
+    }
+    auto bound_note = [](const calibration::CalibratedParameter& p) {
+      return p.at_upper_bound ? std::string(" (ON ITS UPPER BOUND: not a finding)")
+                              : p.at_lower_bound ? std::string(" (ON ITS LOWER BOUND: not a finding)") : std::string();
+    };
     if (r.loop_available) {
-      t.rows.push_back({"E (GPa)", fmt(r.smooth_parameters.E_Pa / 1e9), fmt(r.rough_parameters.E_Pa / 1e9), ""});
-      t.rows.push_back({"roughness delta_r (um)", "0", fmt(r.rough_parameters.roughness_m * 1e6),
+      t.rows.push_back({"E (GPa)", fmt(r.smooth_parameters.E_Pa / 1e9),
+                        fmt(r.rough_parameters.E_Pa / 1e9) + bound_note(r.calibration.parameters[0]),
+                        "grain tests: " + fmt(r.E_bounds[0] / 1e9) + " .. " + fmt(r.E_bounds[1] / 1e9)});
+      t.rows.push_back({"roughness delta_r (um)", "0",
+                        fmt(r.rough_parameters.roughness_m * 1e6) + bound_note(r.calibration.parameters[1]),
                         "grain tests: " + fmt(r.asperity_offset_m * 1e6)});
       t.rows.push_back({"G_max evaluations (NLopt " + r.calibration.algorithm + ")", "",
                         std::to_string(r.calibration.evaluations), ""});
     }
+    std::size_t ready = 0, ready_rough = 0;
+    for (const auto& smp : r.samples) ready += smp.report.value("converged", false);
+    for (const auto& smp : r.rough_samples) ready_rough += smp.report.value("converged", false);
+    t.rows.push_back({"DEM samples READY", std::to_string(ready) + " of " + std::to_string(r.samples.size()),
+                      r.rough_samples.empty() ? std::string("-")
+                                              : std::to_string(ready_rough) + " of " +
+                                                    std::to_string(r.rough_samples.size()) + " (DEM rerun)",
+                      std::to_string(r.samples.size())});
     s.tables.push_back(t);
     report::Table st{"Stages", {"stage", "this run"}, {}, ""};
     for (const auto& [k, v] : r.stages) st.rows.push_back({k, v});
     s.tables.push_back(st);
     if (!r.loop_available) s.paragraphs.push_back("Sample-scale loop unavailable: " + r.loop_unavailable_reason);
+    if (r.loop_available) s.paragraphs.push_back("Reading of the calibration: " + calibration_reading(r));
+    if (r.band_draws >= 2)
+      s.paragraphs.push_back("The G_max band draws E only (" + r.band_mode +
+                             "); mu is NOT in it: G_max of a frozen packing does not depend on mu, mu acts "
+                             "through the fabric, which would need one DEM preparation per draw.");
     (void)L;
     sections.push_back(s);
   }
@@ -395,6 +518,12 @@ void write_results(const PipelineResults& r) {
     if (r.loop_available)
       p.series.push_back({"rough Hertz, calibrated (n " + fmt(r.rough->n_sim, 3) + ")", pk, mpa(r.rough->G_sim_Pa),
                           "linespoints lw 2 pt 5 lc rgb '#c03030'"});
+    if (r.rough_dynamic) {
+      std::vector<double> pr;
+      for (double x : r.rough_dynamic->p_Pa) pr.push_back(x / 1e3);
+      p.series.push_back({"rough Hertz, DEM rerun (n " + fmt(r.rough_dynamic->n_sim, 3) + ")", pr,
+                          mpa(r.rough_dynamic->G_sim_Pa), "linespoints lw 2 pt 9 lc rgb '#e08000'"});
+    }
     if (r.band_draws >= 2) {
       p.series.push_back({"band low", pk, mpa(r.band_low_Pa), "lines dt 3 lc rgb '#c03030'"});
       p.series.push_back({"band high", pk, mpa(r.band_high_Pa), "lines dt 3 lc rgb '#c03030'"});
@@ -405,14 +534,24 @@ void write_results(const PipelineResults& r) {
                                        {"uncertainty", j["uncertainty"]}});
     if (fs::exists(plots / "gmax_p.png"))
       s.figures.push_back({"plots/gmax_p.png", "plots/gmax_p.json", "G_max - p' (log scale): target, DEM, band"});
-    report::Table t{"Per pressure", {"p' (kPa)", "e", "Z", "contacts", "G target (MPa)", "G smooth (MPa)",
+    report::Table t{"Per pressure", {"p' (kPa)", "sample", "e", "Z", "contacts", "G target (MPa)", "G smooth (MPa)",
                                      "G rough (MPa)", "band (MPa)"}, {}, "pipeline.json"};
     for (std::size_t k = 0; k < r.samples.size(); ++k)
-      t.rows.push_back({fmt(pk[k]), fmt(r.samples[k].void_ratio), fmt(r.samples[k].report.value("Z", NAN)),
+      t.rows.push_back({fmt(pk[k]), ready_text(r.samples[k].report), fmt(r.samples[k].void_ratio),
+                        fmt(r.samples[k].report.value("Z", NAN)),
                         std::to_string(r.samples[k].network.contacts.size()), fmt(r.smooth.G_target_Pa[k] / 1e6),
                         fmt(r.smooth.G_sim_Pa[k] / 1e6), r.loop_available ? fmt(r.rough->G_sim_Pa[k] / 1e6) : "-",
                         r.band_draws >= 2 ? fmt(r.band_low_Pa[k] / 1e6) + " .. " + fmt(r.band_high_Pa[k] / 1e6) : "-"});
     s.tables.push_back(t);
+    if (r.rough_dynamic) {
+      report::Table tr{"DEM rerun with the calibrated rough law (engine normal law rough_hertz)",
+                       {"p' (kPa)", "sample", "e", "Z", "G target (MPa)", "G rough DEM (MPa)"}, {}, "pipeline.json"};
+      for (std::size_t k = 0; k < r.rough_samples.size(); ++k)
+        tr.rows.push_back({fmt(r.rough_dynamic->p_Pa[k] / 1e3), ready_text(r.rough_samples[k].report),
+                           fmt(r.rough_samples[k].void_ratio), fmt(r.rough_samples[k].report.value("Z", NAN)),
+                           fmt(r.rough_dynamic->G_target_Pa[k] / 1e6), fmt(r.rough_dynamic->G_sim_Pa[k] / 1e6)});
+      s.tables.push_back(tr);
+    }
     sections.push_back(s);
   }
 
@@ -424,7 +563,8 @@ void write_results(const PipelineResults& r) {
     auto histogram = [&](const pipeline::StiffnessParameters& sp) {
       std::vector<double> lk;
       for (const auto& c : mid.network.contacts) {
-        const auto k = pipeline::contact_stiffness(c, sp);
+        const auto k = pipeline::contact_stiffness(
+            c.fn, effective_radius(mid.network.radius[c.a], mid.network.radius[c.b]), c.a, c.b, sp);
         if (k.kn_N_per_m > 0) lk.push_back(std::log10(k.kn_N_per_m));
       }
       return lk;
@@ -465,7 +605,7 @@ void write_results(const PipelineResults& r) {
     for (const auto& smp : r.samples) {
       std::vector<double> ratio;
       for (std::size_t c = 0; c < smp.network.contacts.size() && c < smp.tangential_force_N.size(); ++c)
-        if (smp.network.contacts[c].force_N > 0) ratio.push_back(smp.tangential_force_N[c] / smp.network.contacts[c].force_N);
+        if (smp.network.contacts[c].fn > 0) ratio.push_back(smp.tangential_force_N[c] / smp.network.contacts[c].fn);
       const auto b = five_numbers(ratio);
       px.push_back(smp.p_target_Pa / 1e3);
       boxes.push_back(b);

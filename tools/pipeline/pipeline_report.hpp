@@ -55,7 +55,17 @@ struct PipelineResults {
   int band_draws = 0;
   formats::ModulusDistribution band_E_distribution;
   std::vector<double> band_low_Pa, band_high_Pa, band_median_Pa;
-  nlohmann::json cross_check = nlohmann::json::array();  // network G vs dem_core/gmax linear response
+  nlohmann::json cross_check = nlohmann::json::array();
+  // roughness mapping check: reversible part of each normal test's asperity layer
+  nlohmann::json reversibility = nlohmann::json::array();
+  double reversible_fraction = 0;  // mean over the usable normal tests (NaN: none)
+  std::optional<pipeline::GmaxComparison> rough_reversible;
+  pipeline::StiffnessParameters rough_reversible_parameters;
+  calibration::GmaxCalibrationResult E_free_calibration;
+  // the loop closed in the dynamic DEM: samples prepared with the calibrated rough law
+  std::vector<SampleAtPressure> rough_samples;
+  std::optional<pipeline::GmaxComparison> rough_dynamic;
+  double rough_dem_seconds = 0;  // E over 0.5..3x: what the target wants  // network G vs dem_core/gmax linear response
 };
 
 nlohmann::json results_json(const PipelineResults& r);

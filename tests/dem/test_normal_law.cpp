@@ -1,0 +1,242 @@
+// The engine's normal-law hook (EngineSettings::normal_law, dem_core/contact/normal_law_policy.hpp):
+// a two-sphere rough-Hertz contact in the engine against the law's closed form δ(F)
+// (lib/laws/rough_hertz.hpp, an independent explicit expression: the engine inverts it),
+// the elastic energy ∫F dδ against quadrature and against the engine's own dynamics
+// (energy conserved through an undamped rough impact), the policy's dk_n/dδ against a
+// finite difference, a state file that keeps the law, and a dense packing whose linear-
+// response G_max is softer at low p′ with rough Hertz than with smooth Hertz and rises
+// faster with p′ (n up), as the contact law does.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "data_formats/state/dem_state.hpp"
+#include "dem_core/contact/normal_law_policy.hpp"
+#include "dem_core/gmax/linear_response.hpp"
+#include "dem_core/prepare/grading.hpp"
+#include "dem_core/prepare/isotropic_compression.hpp"
+#include "dem_core/prepare/loose_gas.hpp"
+#include "dem_core/prepare/system_state.hpp"
+#include "dem_core/system.hpp"
+#include "lib/laws/contact_geometry.hpp"
+#include "lib/laws/hertz.hpp"
+#include "lib/laws/rough_hertz.hpp"
+
+using namespace graincal;
+using namespace graincal::dem;
+
+namespace {
+
+constexpr double kE = 50e9, kNu = 0.12, kRho = 2650, kR1 = 1.0e-3, kR2 = 0.7e-3;
+constexpr double kRough = 0.8e-6, kRoughF = 0.2;
+
+NormalLawSettings rough_law(double dr = kRough, double fr = kRoughF) {
+  NormalLawSettings s;
+  s.kind = NormalLawSettings::Kind::rough_hertz;
+  s.roughness_m = dr;
+  s.roughness_force_N = fr;
+  return s;
+}
+
+// Two spheres along x at overlap δ, at rest, in a large periodic cell.
+System pair_at_overlap(double delta, const NormalLawSettings& law, double approach_speed = 0.0) {
+  Particles p;
+  p.resize(2);
+  const double L = 20e-3;
+  p.x = {5e-3, 5e-3 + kR1 + kR2 - delta};
+  p.y = {10e-3, 10e-3};
+  p.z = {10e-3, 10e-3};
+  p.radius = {kR1, kR2};
+  p.vx = {0.5 * approach_speed, -0.5 * approach_speed};
+  EngineSettings s;
+  s.contact_damping = false;
+  s.threads = 1;
+  s.normal_law = law;
+  return System(PeriodicCell::cuboid(L, L, L), p, {Material{kE, kNu, 0.23, kRho}}, s);
+}
+
+// |F| on the sphere of id 0 (the engine's contact force, repulsive along −x).
+double engine_force(const System& sys) {
+  const Particles& p = sys.particles();
+  for (std::size_t i = 0; i < 2; ++i)
+    if (p.id[i] == 0) return -p.fx[i];
+  return NAN;
+}
+
+const double kEs = effective_modulus(kE, kNu), kRs = effective_radius(kR1, kR2);
+
+}  // namespace
+
+TEST(DemNormalLaw, TwoSphereRoughHertzForceSatisfiesTheClosedForm) {
+  // δ from a tenth of δ_r (asperity layer only) to 30 δ_r (Hertz dominates)
+  for (double delta : {0.08e-6, 0.4e-6, 0.8e-6, 2e-6, 6e-6, 24e-6}) {
+    const System sys = pair_at_overlap(delta, rough_law());
+    const double F = engine_force(sys);
+    ASSERT_GT(F, 0.0) << delta;
+    // independent: the explicit δ(F) of the law at the engine's force gives back δ
+    const double back = laws::rough_hertz_displacement(F, kEs, kRs, kRough, kRoughF);
+    EXPECT_NEAR(back, delta, 1e-9 * delta) << "delta " << delta;
+    // and the law's own (general bisection–Newton) inversion gives the same force
+    EXPECT_NEAR(F, laws::rough_hertz_force(delta, kEs, kRs, kRough, kRoughF), 1e-10 * F) << delta;
+    // softer than smooth Hertz at the same overlap, and Hertz about the shifted origin
+    // δ − δ_r once F ≫ F_r (the asperity layer flattened)
+    const double hertz = laws::hertz_force(delta, kEs, kRs);
+    EXPECT_LT(F, hertz);
+    if (F > 20 * kRoughF) {
+      EXPECT_NEAR(F, laws::hertz_force(delta - kRough, kEs, kRs), 1e-6 * F);
+    }
+  }
+  // the smooth law is untouched by the hook: (4/3)E*√R* δ^{3/2}
+  const System smooth = pair_at_overlap(2e-6, NormalLawSettings{});
+  EXPECT_NEAR(engine_force(smooth), laws::hertz_force(2e-6, kEs, kRs), 1e-12 * engine_force(smooth));
+  // rough_hertz with δ_r = 0 is smooth Hertz
+  const System flat = pair_at_overlap(2e-6, rough_law(0.0));
+  EXPECT_NEAR(engine_force(flat), laws::hertz_force(2e-6, kEs, kRs), 1e-9 * engine_force(smooth));
+}
+
+TEST(DemNormalLaw, ElasticEnergyIsTheIntegralOfTheForce) {
+  const double delta = 3e-6;
+  const System sys = pair_at_overlap(delta, rough_law());
+  // Simpson quadrature of the law's force over [0, δ] (second method for ∫F dδ)
+  const int m = 4000;
+  double sum = 0;
+  for (int k = 0; k <= m; ++k) {
+    const double x = delta * k / m;
+    const double f = laws::rough_hertz_force(x, kEs, kRs, kRough, kRoughF);
+    sum += f * (k == 0 || k == m ? 1.0 : (k % 2 ? 4.0 : 2.0));
+  }
+  const double quadrature = sum * delta / (3.0 * m);
+  EXPECT_NEAR(sys.packing_measures().elastic_energy_J, quadrature, 1e-6 * quadrature);
+  // smooth Hertz: 2/5 F δ
+  const System smooth = pair_at_overlap(delta, NormalLawSettings{});
+  EXPECT_NEAR(smooth.packing_measures().elastic_energy_J, 0.4 * laws::hertz_force(delta, kEs, kRs) * delta,
+              1e-12);
+}
+
+TEST(DemNormalLaw, UndampedRoughImpactConservesEnergy) {
+  // head-on approach at 0.5 m/s (peak overlap ≈ δ_r: both regimes of the law): kinetic + elastic energy constant through the contact
+  // (the force the integrator uses and the energy the measures report are one law)
+  System sys = pair_at_overlap(-1e-7, rough_law(), 0.5);
+  const double dt = sys.time_step();
+  ASSERT_GT(dt, 0);
+  const double e0 = sys.measures().kinetic_energy_J;
+  double worst = 0, peak_elastic = 0;
+  for (int k = 0; k < 40000; ++k) {
+    sys.run(1);
+    const PackingMeasures m = sys.packing_measures();
+    const double e = m.step.kinetic_energy_J + m.elastic_energy_J;
+    worst = std::max(worst, std::abs(e - e0) / e0);
+    peak_elastic = std::max(peak_elastic, m.elastic_energy_J);
+    if (m.step.contacts == 0 && peak_elastic > 0) break;
+  }
+  // the contact took (nearly) all the energy of the relative motion, ½ m* v²
+  const double m1 = kRho * 4.0 / 3.0 * M_PI * kR1 * kR1 * kR1, m2 = kRho * 4.0 / 3.0 * M_PI * kR2 * kR2 * kR2;
+  EXPECT_GT(peak_elastic, 0.95 * 0.5 * m1 * m2 / (m1 + m2) * 0.5 * 0.5);
+  EXPECT_LT(worst, 2e-3);             // velocity Verlet: O(dt²) energy error
+}
+
+TEST(DemNormalLaw, StiffnessSlopeIsTheDerivativeOfTheStiffness) {
+  const RoughHertzNormal rough{kRough, kRoughF};
+  const HertzNormal hertz;
+  for (double delta : {0.3e-6, 1.5e-6, 8e-6}) {
+    const double h = 1e-4 * delta;
+    const double fd = (rough(delta + h, kEs, kRs).stiffness_N_per_m - rough(delta - h, kEs, kRs).stiffness_N_per_m) /
+                      (2 * h);
+    EXPECT_NEAR(rough.stiffness_slope(delta, kEs, kRs), fd, 1e-5 * std::abs(fd)) << delta;
+    // k_n = dF/dδ of the force curve itself
+    const double dF = (rough(delta + h, kEs, kRs).force_N - rough(delta - h, kEs, kRs).force_N) / (2 * h);
+    EXPECT_NEAR(rough(delta, kEs, kRs).stiffness_N_per_m, dF, 1e-6 * dF) << delta;
+    // Hertz: d ln k_n/dδ = 1/(2δ)
+    EXPECT_NEAR(hertz.stiffness_slope(delta, kEs, kRs) / hertz(delta, kEs, kRs).stiffness_N_per_m,
+                0.5 / delta, 1e-12 / delta);
+  }
+}
+
+TEST(DemNormalLaw, SettingsAreValidatedAndKeptInTheStateFile) {
+  EXPECT_THROW(pair_at_overlap(1e-6, rough_law(-1e-6)), std::invalid_argument);
+  EXPECT_THROW(pair_at_overlap(1e-6, rough_law(1e-6, 0.0)), std::invalid_argument);
+  EXPECT_THROW(normal_law_kind("jkr"), std::invalid_argument);
+  const System sys = pair_at_overlap(2e-6, rough_law());
+  const auto path = std::filesystem::temp_directory_path() / "graincal_test_normal_law_state.h5";
+  formats::write_dem_state(path.string(), to_state(sys));
+  const System back = system_from_state(formats::read_dem_state(path.string()));
+  std::filesystem::remove(path);
+  EXPECT_EQ(back.settings().normal_law.kind, NormalLawSettings::Kind::rough_hertz);
+  EXPECT_EQ(back.settings().normal_law.roughness_m, kRough);
+  EXPECT_EQ(back.settings().normal_law.roughness_force_N, kRoughF);
+  EXPECT_DOUBLE_EQ(engine_force(back), engine_force(sys));
+}
+
+namespace {
+
+// 300 spheres of the default grading, E = 5 GPa (as tests/dem/gmax_test_sample.hpp),
+// compressed from a gas with smooth Hertz to p1, then continued to p2 (successive
+// pressures, as a lab sample). The rough sample starts from the smooth one at p1 (same
+// positions and history, a System with the rough law), is re-compressed to p1 by the servo
+// and continued to p2: the same fabric history, so the difference is the contact law.
+struct Gp {
+  double G1, G2, F1, F2;  // G (stick, triaxial) and mean contact force at p1, p2
+};
+CompressionSettings servo(double p) {
+  CompressionSettings s;
+  s.target_pressure_Pa = p;
+  s.inertial_number = 9e-4;
+  s.gas_strain_per_step = 3e-5;
+  s.max_steps = 300000;
+  return s;
+}
+void measure(System& sys, double p, double& G, double& F) {
+  const CompressionReport r = compress_isotropic(sys, servo(p));
+  EXPECT_NEAR(r.p_Pa, p, 0.05 * p) << r.failure;
+  const ContactNetwork net = contact_network(sys);
+  double fsum = 0;
+  for (const auto& c : net.contacts) fsum += c.fn;
+  const LinearResponseResult lr = linear_response(net);
+  EXPECT_TRUE(lr.stick.valid) << lr.stick.note;
+  G = lr.stick.G_triaxial_Pa;
+  F = fsum / double(net.contacts.size());
+}
+std::pair<Gp, Gp> smooth_and_rough_G(const NormalLawSettings& rough, double p1, double p2) {
+  const auto d = sample_diameters(default_grading(), 300, 5);
+  LooseGas g = make_loose_gas(d, 0.3, 5);
+  EngineSettings e;
+  e.threads = 1;
+  const std::vector<Material> mat{Material{5e9, 0.12, 0.23, 2650.0}};
+  System smooth(g.cell, std::move(g.particles), mat, e);
+  Gp s{}, r{};
+  measure(smooth, p1, s.G1, s.F1);
+  EngineSettings er = e;
+  er.normal_law = rough;
+  Particles start = smooth.particles();
+  System rs(smooth.cell(), start, mat, er);
+  rs.set_contacts(smooth.contacts());
+  measure(rs, p1, r.G1, r.F1);
+  measure(smooth, p2, s.G2, s.F2);
+  measure(rs, p2, r.G2, r.F2);
+  return {s, r};
+}
+
+}  // namespace
+
+TEST(DemNormalLaw, RoughPackingIsSofterAtLowPressureAndItsExponentRises) {
+  const double p1 = 25e3, p2 = 100e3;
+  // δ_r, F_r chosen so that at 25 kPa (mean contact force ≈ 0.05 N) the asperity layer is
+  // about as compliant as the Hertz bulk and at 100 kPa mostly flattened
+  const NormalLawSettings rough = rough_law(1.0e-6, 0.05);
+  const auto [s, r] = smooth_and_rough_G(rough, p1, p2);
+  const double n_smooth = std::log(s.G2 / s.G1) / std::log(p2 / p1);
+  const double n_rough = std::log(r.G2 / r.G1) / std::log(p2 / p1);
+  // the contact law's own trend at the packing's mean forces: k_n ∝ F^{n_c}
+  const double Es = effective_modulus(5e9, 0.12), Rs = 0.5 * 0.5 * 1.77e-3;
+  auto kn = [&](double F, double dr) { return laws::rough_hertz_stiffness_at_force(F, Es, Rs, dr, 0.05); };
+  const double nc_smooth = std::log(kn(r.F2, 0.0) / kn(r.F1, 0.0)) / std::log(r.F2 / r.F1);
+  const double nc_rough = std::log(kn(r.F2, 1.0e-6) / kn(r.F1, 1.0e-6)) / std::log(r.F2 / r.F1);
+  std::printf("G smooth %.4g %.4g (n %.3f)  rough %.4g %.4g (n %.3f); contact n_c smooth %.3f rough %.3f\n", s.G1,
+              s.G2, n_smooth, r.G1, r.G2, n_rough, nc_smooth, nc_rough);
+  EXPECT_NEAR(nc_smooth, 1.0 / 3.0, 1e-9);  // Hertz k_n ∝ F^{1/3}
+  EXPECT_GT(nc_rough, nc_smooth + 0.1);      // the law's trend
+  EXPECT_LT(r.G1, 0.85 * s.G1);              // softer at low p′
+  EXPECT_GT(r.G2 / s.G2, r.G1 / s.G1);       // and less so at higher p′
+  EXPECT_GT(n_rough, n_smooth + 0.05);       // the packing's exponent rises, as the law's
+}
