@@ -136,3 +136,18 @@ TEST_F(DemCli, PrepareReadsDemParamsWithModulusDistribution) {
   EXPECT_NE(bad.rc, 0);
   EXPECT_NE(bad.out.find(toml + ":4"), std::string::npos) << bad.out;  // line of `E = …`
 }
+
+TEST_F(DemCli, PrepareTakesTheNormalLawOfTheParameterFileIntoTheState) {
+  const std::string toml = (dir / "rough.toml").string();
+  std::ofstream(toml) << "format = \"graincal-dem-params\"\nversion = 1\n[material]\npoisson = 0.12\n"
+                         "density_kg_m3 = 2650.0\nE_Pa = 5e9\n[friction]\nmu = 0.3\n"
+                         "[normal]\nlaw = \"rough_hertz\"\nroughness_m = 2e-7\nroughness_force_N = 0.05\n";
+  const CliRun r = run("dem prepare --particles 200 --pressure 1e5 --params " + toml +
+                       " --threads 1 --max-steps 200 --out " + (dir / "rough.h5").string());
+  EXPECT_EQ(r.rc, 3) << r.out;  // tiny step budget: not ready, but the state is written
+  EXPECT_NE(r.out.find("normal law rough_hertz"), std::string::npos) << r.out;
+  const auto st = graincal::formats::read_dem_state((dir / "rough.h5").string());
+  EXPECT_EQ(st.text.at("normal_law"), "rough_hertz");
+  EXPECT_DOUBLE_EQ(st.run.at("roughness_m"), 2e-7);
+  EXPECT_DOUBLE_EQ(st.run.at("roughness_force_N"), 0.05);
+}

@@ -166,8 +166,10 @@ int run_prepare(const PrepareOptions& o) {
     if (params->tangential.kt_ratio != 1.0)
       std::fprintf(stderr, "graincal dem prepare: %s: tangential.kt_ratio %.4g is not used (the engine's k_t is Mindlin's 8 G* a)\n",
                    opt.params.c_str(), params->tangential.kt_ratio);
-    if (params->roughness)
-      std::fprintf(stderr, "graincal dem prepare: %s: [roughness] is not used (the engine's contacts are smooth Hertz)\n",
+    if (params->roughness && params->normal.law == "hertz")
+      std::fprintf(stderr,
+                   "graincal dem prepare: %s: [roughness] (the grain tests' asperity layer) is not used: the engine's "
+                   "normal law is smooth Hertz unless [normal] law = \"rough_hertz\" is given\n",
                    opt.params.c_str());
   }
   if (opt.mu_prep < 0) opt.mu_prep = opt.mu;
@@ -179,6 +181,14 @@ int run_prepare(const PrepareOptions& o) {
   engine.threads = opt.threads;
   engine.restitution = opt.restitution;
   engine.tangential_damping_ratio = opt.tangential_damping_ratio;
+  if (params && params->normal.law != "hertz") {
+    engine.normal_law.kind = dem::normal_law_kind(params->normal.law);
+    engine.normal_law.roughness_m = params->normal.roughness_m;
+    engine.normal_law.roughness_force_N = params->normal.roughness_force_N;
+    std::printf("graincal dem prepare: normal law %s, roughness %.4g m, F_r %.4g N (from %s)\n",
+                params->normal.law.c_str(), params->normal.roughness_m, params->normal.roughness_force_N,
+                opt.params.c_str());
+  }
   // Per-particle E when the file gives a distribution: one Material per sphere (the engine
   // mixes E*, G* per pair), drawn reproducibly from the distribution's seed.
   std::vector<dem::Material> materials{dem::Material{opt.E_Pa, opt.poisson, opt.mu_prep, opt.density}};
