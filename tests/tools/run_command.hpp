@@ -4,6 +4,8 @@
 #include <sys/wait.h>
 
 #include <cstdio>
+#include <map>
+#include <sstream>
 #include <string>
 
 namespace graincal::testing {
@@ -26,6 +28,25 @@ inline CommandResult run_shell(const std::string& command) {
 
 inline CommandResult run_graincal(const std::string& args) {
   return run_shell(std::string("'") + GRAINCAL_EXE + "' " + args);
+}
+
+// KEY=value pairs of the first output line that starts with "MARKER " (the engines' decks
+// print e.g. `GRAINCAL_GMAX G_Pa=… p_Pa=…`; GRAINCAL_GMAX_MODE is another marker).
+inline std::map<std::string, double> parse_marker_line(const std::string& out, const std::string& marker) {
+  std::map<std::string, double> v;
+  std::istringstream in(out);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind(marker + " ", 0) != 0) continue;
+    std::istringstream words(line.substr(marker.size() + 1));
+    std::string w;
+    while (words >> w) {
+      const auto eq = w.find('=');
+      if (eq != std::string::npos) v[w.substr(0, eq)] = std::stod(w.substr(eq + 1));
+    }
+    break;
+  }
+  return v;
 }
 
 }  // namespace graincal::testing

@@ -50,22 +50,8 @@ ShellRun shell(const std::string& cmd) {
 
 bool have(const char* exe) { return shell(std::string("command -v ") + exe).rc == 0; }
 
-// KEY=value pairs of the first output line that starts with `marker`.
 std::map<std::string, double> parse_marker(const std::string& out, const std::string& marker) {
-  std::map<std::string, double> v;
-  std::istringstream in(out);
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.rfind(marker, 0) != 0) continue;
-    std::istringstream words(line.substr(marker.size()));
-    std::string w;
-    while (words >> w) {
-      const auto eq = w.find('=');
-      if (eq != std::string::npos) v[w.substr(0, eq)] = std::stod(w.substr(eq + 1));
-    }
-    break;
-  }
-  return v;
+  return graincal::testing::parse_marker_line(out, marker);
 }
 
 fs::path scratch(const std::string& name) {

@@ -50,22 +50,8 @@ bool have(const std::string& exe) { return run_shell("command -v " + exe).exit_c
 
 std::string tail(const std::string& s, std::size_t n = 4000) { return s.size() > n ? s.substr(s.size() - n) : s; }
 
-// KEY=value pairs of the first output line that starts with "MARKER ".
 std::map<std::string, double> parse_marker(const std::string& out, const std::string& marker) {
-  std::map<std::string, double> v;
-  std::istringstream in(out);
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.rfind(marker + " ", 0) != 0) continue;
-    std::istringstream words(line.substr(marker.size() + 1));
-    std::string w;
-    while (words >> w) {
-      const auto eq = w.find('=');
-      if (eq != std::string::npos) v[w.substr(0, eq)] = std::stod(w.substr(eq + 1));
-    }
-    break;
-  }
-  return v;
+  return graincal::testing::parse_marker_line(out, marker);
 }
 
 std::string marker_word(const std::string& out, const std::string& marker) {
