@@ -5,3 +5,15 @@ add_library(graincal::dem ALIAS graincal_dem)
 target_include_directories(graincal_dem PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(graincal_dem PUBLIC graincal::lib graincal::formats OpenMP::OpenMP_CXX Eigen3::Eigen
   SuiteSparse::CHOLMOD)  # linear response (gmax/): supernodal Cholesky; the target comes with Ceres
+# CHOLMOD's supernodal factorisation spends its time in dgemm/dsyrk/dtrsm. Ceres' exported
+# targets put Debian's generic single-threaded ATLAS BLAS first on the link line; OpenBLAS
+# (threaded, tuned kernels) linked ahead of it takes those symbols: 13k-sphere factorisation
+# 9.4 → 5.2 s CPU on one thread (tests/bench/bench_gmax). Without OpenBLAS the link is as before.
+find_library(GRAINCAL_OPENBLAS NAMES openblas libopenblas.so.0)
+if(GRAINCAL_OPENBLAS)
+  target_link_options(graincal_dem INTERFACE "LINKER:--push-state,--no-as-needed,${GRAINCAL_OPENBLAS},--pop-state")
+endif()
+# The force loop (system_forces.cpp): sqrt without errno and selects that may evaluate both
+# sides, so the pair loop if-converts and vectorises. Neither flag changes a result.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/system_forces.cpp PROPERTIES
+  COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")

@@ -163,6 +163,12 @@ void System::Impl::fill_pair_materials() {
     for (std::uint32_t q = list.begin[i]; q < list.begin[i + 1]; ++q) pair_material[q] = pair_material_of(i, list.j[q]);
 }
 
+void System::Impl::fill_list_owner() {
+  list_owner.resize(list.size());
+  for (std::size_t i = 0; i + 1 < list.begin.size(); ++i)
+    std::fill(list_owner.begin() + list.begin[i], list_owner.begin() + list.begin[i + 1], std::uint32_t(i));
+}
+
 PairConstants System::Impl::pair_constants(std::size_t i, std::size_t j, std::size_t q) const {
   const PairMaterial& m = uniform_material ? uniform_pair : pair_material[q];
   const double m_star = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
@@ -252,6 +258,7 @@ void System::Impl::rebuild() {
 
   // 3. pair constants and history transfer
   fill_pair_materials();
+  fill_list_owner();
   if (!old.empty())
     for (std::size_t i = 0; i < n; ++i)
       for (std::uint32_t q = list.begin[i]; q < list.begin[i + 1]; ++q) {
@@ -576,6 +583,7 @@ void System::restore(const PeriodicCell& cell, const Particles& particles,
   s.list.image = rl.image;
   s.list.state.assign(rl.j.size(), PairHistory{});
   s.fill_pair_materials();
+  s.fill_list_owner();
   std::vector<HistoryKey> old;
   old.reserve(contacts.size());
   for (const ContactRecord& r : contacts) {

@@ -2,8 +2,9 @@
 // Threads own contiguous row ranges; thread 0 writes into the particles' arrays, the others
 // into private buffers that are added in thread order afterwards — so a given thread count
 // always gives the same bits.
-// sqrt is pure here (no errno), so the compiler may share and schedule it freely.
-#pragma GCC optimize("no-math-errno")
+// Compiled with -fno-math-errno -fno-trapping-math (dem_core/CMakeLists.txt): sqrt is pure
+// and selects may evaluate both sides, so the pair loop if-converts and vectorises.
+#include <immintrin.h>
 #include <omp.h>
 
 #include <algorithm>
@@ -21,52 +22,121 @@ namespace {
 // ones into the thread's candidate buffer (touching or not is a coin toss in a dense
 // packing, so a branch there is mispredicted about half the time). Releases the spring
 // of pairs that stopped touching (rare, so that branch predicts well).
+// Scalar form, for the entries [q0, q1) (rows from list_owner).
 template <bool Commit>
-std::size_t find_touching(System::Impl& s, ThreadBuffer& b, const Eigen::Vector3d* shift) {
+std::size_t find_touching_rows(System::Impl& s, const double (*sh)[32], std::size_t q0, std::size_t q1,
+                               Candidate* __restrict out, std::size_t k) {
   const Particles& p = s.p;
   NeighbourList& list = s.list;
   const double *__restrict x = p.x.data(), *__restrict y = p.y.data(),
                *__restrict z = p.z.data(), *__restrict r = p.radius.data();
   const std::uint32_t* __restrict lj = list.j.data();
+  const std::uint32_t* __restrict li = s.list_owner.data();
   std::uint32_t* __restrict img = list.image.data();
   PairHistory* __restrict st = list.state.data();
-  Candidate* __restrict out = b.candidates.data();
-  std::size_t k = 0;
-  for (std::size_t i = b.lo; i < b.hi; ++i) {
-    const double xi = x[i], yi = y[i], zi = z[i], ri = r[i];
-    const std::uint32_t end = list.begin[i + 1];
-    for (std::uint32_t q = list.begin[i]; q < end; ++q) {
-      const std::uint32_t j = lj[q];
-      const std::uint32_t code = img[q] & 31u;
-      const Eigen::Vector3d& sh = shift[code];
-      const double dx = x[j] + sh[0] - xi, dy = y[j] + sh[1] - yi, dz = z[j] + sh[2] - zi;
-      const double d2 = dx * dx + dy * dy + dz * dz;
-      const double rs = ri + r[j];
-      const bool touching = d2 < rs * rs;
-      out[k] = Candidate{std::uint32_t(i), q};
-      k += touching;
-      if (Commit && !touching && (img[q] & NeighbourList::kLive)) {  // contact lost
-        st[q].xi[0] = st[q].xi[1] = st[q].xi[2] = 0.0;
-        img[q] = code;
-      }
+  for (std::size_t q = q0; q < q1; ++q) {
+    const std::uint32_t i = li[q], j = lj[q];
+    const std::uint32_t code = img[q] & 31u;
+    const double dx = x[j] + sh[0][code] - x[i], dy = y[j] + sh[1][code] - y[i],
+                 dz = z[j] + sh[2][code] - z[i];
+    const double d2 = dx * dx + dy * dy + dz * dz;
+    const double rs = r[i] + r[j];
+    const bool touching = d2 < rs * rs;
+    out[k] = Candidate{i, std::uint32_t(q)};
+    k += touching;
+    if (Commit && !touching && (img[q] & NeighbourList::kLive)) {  // contact lost
+      st[q].xi[0] = st[q].xi[1] = st[q].xi[2] = 0.0;
+      img[q] = code;
     }
   }
   return k;
 }
 
-// Pass 2: the touching pairs, in blocks of kBlock, in two stages.
-//   stage A (pair_forces): every pair of the block independently — geometry, relative
-//     velocity, pair constants from per-particle data (R*, m*) and the materials, the
-//     contact law — into contiguous per-pair outputs. No pair writes anything another pair
-//     reads, so with a vectorisable normal law (smooth Hertz) the loop runs SIMD (AVX2 when
-//     the CPU has it, chosen once at run time; SSE2 otherwise). No FMA contraction is
-//     enabled (ISO C++ mode), so the SIMD and scalar paths give the same bits per pair.
+// The same test, four entries at a time with AVX2 gathers (same arithmetic, same bits, same
+// candidate order); the rare lost contacts of a quad go through the scalar form.
+[[gnu::target("avx2")]] inline __m256d gather4(const double* base, __m128i index) {
+  // the masked form with an explicit zero source (the plain one leaves GCC 12 warning about
+  // an uninitialised source operand); all four lanes are loaded
+  return _mm256_mask_i32gather_pd(_mm256_setzero_pd(), base, index, _mm256_castsi256_pd(_mm256_set1_epi64x(-1)), 8);
+}
+
+template <bool Commit>
+[[gnu::target("avx2")]] std::size_t find_touching_avx2(System::Impl& s, const double (*sh)[32], std::size_t q0,
+                                                       std::size_t q1, Candidate* __restrict out) {
+  const Particles& p = s.p;
+  const double *x = p.x.data(), *y = p.y.data(), *z = p.z.data(), *r = p.radius.data();
+  const std::uint32_t* lj = s.list.j.data();
+  const std::uint32_t* li = s.list_owner.data();
+  const std::uint32_t* img = s.list.image.data();
+  const __m128i code_mask = _mm_set1_epi32(31), live_bit = _mm_set1_epi32(int(NeighbourList::kLive));
+  std::size_t k = 0, q = q0;
+  for (; q + 4 <= q1; q += 4) {
+    const __m128i jj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(lj + q));
+    const __m128i ii = _mm_loadu_si128(reinterpret_cast<const __m128i*>(li + q));
+    const __m128i im = _mm_loadu_si128(reinterpret_cast<const __m128i*>(img + q));
+    const __m128i code = _mm_and_si128(im, code_mask);
+    const __m256d dx = _mm256_sub_pd(_mm256_add_pd(gather4(x, jj), gather4(sh[0], code)),
+                                     gather4(x, ii));
+    const __m256d dy = _mm256_sub_pd(_mm256_add_pd(gather4(y, jj), gather4(sh[1], code)),
+                                     gather4(y, ii));
+    const __m256d dz = _mm256_sub_pd(_mm256_add_pd(gather4(z, jj), gather4(sh[2], code)),
+                                     gather4(z, ii));
+    const __m256d d2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
+    const __m256d rs = _mm256_add_pd(gather4(r, ii), gather4(r, jj));
+    const int touch = _mm256_movemask_pd(_mm256_cmp_pd(d2, _mm256_mul_pd(rs, rs), _CMP_LT_OQ));
+    if (Commit) {
+      const int live = _mm_movemask_ps(_mm_castsi128_ps(_mm_and_si128(im, live_bit)));
+      if (live & ~touch) {  // a contact of this quad was lost: the scalar form releases it
+        k = find_touching_rows<Commit>(s, sh, q, q + 4, out, k);
+        continue;
+      }
+    }
+    alignas(16) std::uint32_t iv[4];
+    _mm_store_si128(reinterpret_cast<__m128i*>(iv), ii);
+    for (int l = 0; l < 4; ++l) {
+      out[k] = Candidate{iv[l], std::uint32_t(q + l)};
+      k += (touch >> l) & 1;
+    }
+  }
+  return find_touching_rows<Commit>(s, sh, q, q1, out, k);
+}
+
+bool cpu_has_avx2();
+
+template <bool Commit>
+std::size_t find_touching(System::Impl& s, ThreadBuffer& b, const double (*sh)[32]) {
+  const std::size_t q0 = s.list.begin[b.lo], q1 = s.list.begin[b.hi];
+  if (cpu_has_avx2()) return find_touching_avx2<Commit>(s, sh, q0, q1, b.candidates.data());
+  return find_touching_rows<Commit>(s, sh, q0, q1, b.candidates.data(), 0);
+}
+
+// Pass 2: the touching pairs, in blocks of kBlock, in three stages.
+//   stage A1 (gather_block): the per-pair inputs — branch vector with its image shift,
+//     radii, masses, relative velocity, both spins, the spring (and the pair's materials
+//     when they differ) — copied from the particles and the list into contiguous arrays of
+//     the block. Only loads and stores: the indirection lives here.
+//   stage A2 (pair_forces): every pair of the block independently on those arrays —
+//     geometry, pair constants (R*, m*), the contact law — into contiguous outputs. No
+//     gathers and no pair reads what another writes, so with a vectorisable normal law
+//     (smooth Hertz) GCC vectorises it (AVX2 when the CPU has it, chosen once at run time;
+//     SSE2 otherwise; the file is compiled with -fno-math-errno -fno-trapping-math so that
+//     sqrt and the selects if-convert). No FMA contraction (ISO C++ mode): a pair's force
+//     has the same bits on either path and as the scalar kernel.
 //   stage B (scatter_block): the forces and torques added to both partners and the spring
 //     written back, in candidate order — the same sequence of additions per particle as
 //     the plain pair loop (deterministic for a thread count).
 // Commit = false evaluates the forces of the present state without advancing or writing
 // the tangential history (construction, restart).
-constexpr std::size_t kBlock = 256;
+constexpr std::size_t kBlock = 64;  // the block's inputs and outputs (~16 kB) stay in L1
+
+struct BlockIn {
+  alignas(64) double d[3][kBlock];   // branch x_j + h n − x_i
+  alignas(64) double ri[kBlock], rj[kBlock], mi[kBlock], mj[kBlock];
+  alignas(64) double dv[3][kBlock];  // u_j − u_i (fluctuation)
+  alignas(64) double wi[3][kBlock], wj[3][kBlock];
+  alignas(64) double xi[3][kBlock];  // the spring before the step
+  alignas(64) double E[kBlock], G[kBlock], mu[kBlock], dE[kBlock];  // !Uniform only
+};
 
 struct BlockOut {
   alignas(64) double f[3][kBlock];   // force on i
@@ -87,52 +157,25 @@ struct LoopInput {
   ContactModel model;
 };
 
-struct PairOut {
-  double f[3], ti[3], tj[3], xi[3], dr[3];
-  bool sliding;
-};
-
-template <class Law, bool Affine, bool Uniform>
-[[gnu::always_inline]] inline PairOut pair_one(const LoopInput& in, const Law& law, std::size_t k) {
-  const std::uint32_t i = in.cand[k].i, q = in.cand[k].q, j = in.lj[q], code = in.img[q] & 31u;
-  PairOut o;
-  const double dx = in.x[j] + in.sh[0][code] - in.x[i], dy = in.y[j] + in.sh[1][code] - in.y[i],
-               dz = in.z[j] + in.sh[2][code] - in.z[i];
-  const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
-  const double inv_d = 1.0 / d;
-  const double n[3] = {dx * inv_d, dy * inv_d, dz * inv_d};
-  const double ri = in.r[i], rj = in.r[j];
-  const double delta = ri + rj - d;
-  const double arm_i = ri - 0.5 * delta, arm_j = rj - 0.5 * delta;
-  // velocity of j's contact point relative to i's: u_j − u_i + L dr − (a_i ω_i + a_j ω_j) × n
-  double vr[3] = {in.vx[j] - in.vx[i], in.vy[j] - in.vy[i], in.vz[j] - in.vz[i]};
-  if constexpr (Affine) {
-    const double* L = in.L;
-    vr[0] += L[0] * dx + L[1] * dy + L[2] * dz;
-    vr[1] += L[3] * dx + L[4] * dy + L[5] * dz;
-    vr[2] += L[6] * dx + L[7] * dy + L[8] * dz;
+template <bool Uniform>
+void gather_block(const LoopInput& in, std::size_t k0, std::size_t cnt, BlockIn& b) {
+  for (std::size_t t = 0; t < cnt; ++t) {
+    const std::uint32_t i = in.cand[k0 + t].i, q = in.cand[k0 + t].q, j = in.lj[q], code = in.img[q] & 31u;
+    b.d[0][t] = in.x[j] + in.sh[0][code] - in.x[i];
+    b.d[1][t] = in.y[j] + in.sh[1][code] - in.y[i];
+    b.d[2][t] = in.z[j] + in.sh[2][code] - in.z[i];
+    b.ri[t] = in.r[i]; b.rj[t] = in.r[j];
+    b.mi[t] = in.m[i]; b.mj[t] = in.m[j];
+    b.dv[0][t] = in.vx[j] - in.vx[i]; b.dv[1][t] = in.vy[j] - in.vy[i]; b.dv[2][t] = in.vz[j] - in.vz[i];
+    b.wi[0][t] = in.wx[i]; b.wi[1][t] = in.wy[i]; b.wi[2][t] = in.wz[i];
+    b.wj[0][t] = in.wx[j]; b.wj[1][t] = in.wy[j]; b.wj[2][t] = in.wz[j];
+    const PairHistory& h = in.hist[q];
+    b.xi[0][t] = h.xi[0]; b.xi[1][t] = h.xi[1]; b.xi[2][t] = h.xi[2];
+    if constexpr (!Uniform) {
+      const PairMaterial& pm = in.pm[q];
+      b.E[t] = pm.E_star; b.G[t] = pm.G_star; b.mu[t] = pm.mu; b.dE[t] = pm.damping_E;
+    }
   }
-  const double ox = arm_i * in.wx[i] + arm_j * in.wx[j], oy = arm_i * in.wy[i] + arm_j * in.wy[j],
-               oz = arm_i * in.wz[i] + arm_j * in.wz[j];
-  vr[0] -= oy * n[2] - oz * n[1];
-  vr[1] -= oz * n[0] - ox * n[2];
-  vr[2] -= ox * n[1] - oy * n[0];
-
-  const PairMaterial& pm = Uniform ? in.uniform : in.pm[q];
-  const double mi = in.m[i], mj = in.m[j];
-  const PairConstants pc{effective_radius(ri, rj), pm.E_star, pm.G_star, pm.mu, pm.damping_E * (mi * mj / (mi + mj))};
-  double xi[3] = {in.hist[q].xi[0], in.hist[q].xi[1], in.hist[q].xi[2]};
-  const ContactResult c = contact_force(law, n, delta, vr, pc, xi, in.model);
-  // torques of the tangential part about each centre: a_i n × F_t and a_j n × F_t
-  const double cx = n[1] * c.ft[2] - n[2] * c.ft[1], cy = n[2] * c.ft[0] - n[0] * c.ft[2],
-               cz = n[0] * c.ft[1] - n[1] * c.ft[0];
-  o.f[0] = c.f[0]; o.f[1] = c.f[1]; o.f[2] = c.f[2];
-  o.ti[0] = arm_i * cx; o.ti[1] = arm_i * cy; o.ti[2] = arm_i * cz;
-  o.tj[0] = arm_j * cx; o.tj[1] = arm_j * cy; o.tj[2] = arm_j * cz;
-  o.xi[0] = xi[0]; o.xi[1] = xi[1]; o.xi[2] = xi[2];
-  o.dr[0] = dx; o.dr[1] = dy; o.dr[2] = dz;
-  o.sliding = c.sliding;
-  return o;
 }
 
 // Love–Weber sums of the block in registers: force of i on j (= −f_i) ⊗ branch x_j − x_i.
@@ -142,22 +185,51 @@ struct BlockSums {
 };
 
 template <class Law, bool Affine, bool Uniform>
-[[gnu::always_inline]] inline BlockSums pair_forces(const LoopInput& in, const Law& law, std::size_t k0,
+[[gnu::always_inline]] inline BlockSums pair_forces(const LoopInput& in, const Law& law, const BlockIn& b,
                                                     std::size_t cnt, BlockOut& out) {
   double s00 = 0, s01 = 0, s02 = 0, s10 = 0, s11 = 0, s12 = 0, s20 = 0, s21 = 0, s22 = 0;
   std::size_t sliding = 0;
+  const double L0 = in.L[0], L1 = in.L[1], L2 = in.L[2], L3 = in.L[3], L4 = in.L[4], L5 = in.L[5],
+               L6 = in.L[6], L7 = in.L[7], L8 = in.L[8];
+  const PairMaterial U = in.uniform;
+  const ContactModel model = in.model;
   auto body = [&](std::size_t t) __attribute__((always_inline)) {
-    const PairOut o = pair_one<Law, Affine, Uniform>(in, law, k0 + t);
-    for (int a = 0; a < 3; ++a) {
-      out.f[a][t] = o.f[a];
-      out.ti[a][t] = o.ti[a];
-      out.tj[a][t] = o.tj[a];
-      out.xi[a][t] = o.xi[a];
+    const double dx = b.d[0][t], dy = b.d[1][t], dz = b.d[2][t];
+    const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
+    const double inv_d = 1.0 / d;
+    const double n[3] = {dx * inv_d, dy * inv_d, dz * inv_d};
+    const double ri = b.ri[t], rj = b.rj[t];
+    const double delta = ri + rj - d;
+    const double arm_i = ri - 0.5 * delta, arm_j = rj - 0.5 * delta;
+    // velocity of j's contact point relative to i's: u_j − u_i + L dr − (a_i ω_i + a_j ω_j) × n
+    double vr[3] = {b.dv[0][t], b.dv[1][t], b.dv[2][t]};
+    if constexpr (Affine) {
+      vr[0] += L0 * dx + L1 * dy + L2 * dz;
+      vr[1] += L3 * dx + L4 * dy + L5 * dz;
+      vr[2] += L6 * dx + L7 * dy + L8 * dz;
     }
-    s00 -= o.f[0] * o.dr[0]; s01 -= o.f[0] * o.dr[1]; s02 -= o.f[0] * o.dr[2];
-    s10 -= o.f[1] * o.dr[0]; s11 -= o.f[1] * o.dr[1]; s12 -= o.f[1] * o.dr[2];
-    s20 -= o.f[2] * o.dr[0]; s21 -= o.f[2] * o.dr[1]; s22 -= o.f[2] * o.dr[2];
-    sliding += o.sliding;
+    const double ox = arm_i * b.wi[0][t] + arm_j * b.wj[0][t], oy = arm_i * b.wi[1][t] + arm_j * b.wj[1][t],
+                 oz = arm_i * b.wi[2][t] + arm_j * b.wj[2][t];
+    vr[0] -= oy * n[2] - oz * n[1];
+    vr[1] -= oz * n[0] - ox * n[2];
+    vr[2] -= ox * n[1] - oy * n[0];
+    const double mi = b.mi[t], mj = b.mj[t];
+    const double E = Uniform ? U.E_star : b.E[t], G = Uniform ? U.G_star : b.G[t],
+                 mu = Uniform ? U.mu : b.mu[t], dE = Uniform ? U.damping_E : b.dE[t];
+    const PairConstants pc{effective_radius(ri, rj), E, G, mu, dE * (mi * mj / (mi + mj))};
+    double xi[3] = {b.xi[0][t], b.xi[1][t], b.xi[2][t]};
+    const ContactResult c = contact_force(law, n, delta, vr, pc, xi, model);
+    // torques of the tangential part about each centre: a_i n × F_t and a_j n × F_t
+    const double cx = n[1] * c.ft[2] - n[2] * c.ft[1], cy = n[2] * c.ft[0] - n[0] * c.ft[2],
+                 cz = n[0] * c.ft[1] - n[1] * c.ft[0];
+    out.f[0][t] = c.f[0]; out.f[1][t] = c.f[1]; out.f[2][t] = c.f[2];
+    out.ti[0][t] = arm_i * cx; out.ti[1][t] = arm_i * cy; out.ti[2][t] = arm_i * cz;
+    out.tj[0][t] = arm_j * cx; out.tj[1][t] = arm_j * cy; out.tj[2][t] = arm_j * cz;
+    out.xi[0][t] = xi[0]; out.xi[1][t] = xi[1]; out.xi[2][t] = xi[2];
+    s00 -= c.f[0] * dx; s01 -= c.f[0] * dy; s02 -= c.f[0] * dz;
+    s10 -= c.f[1] * dx; s11 -= c.f[1] * dy; s12 -= c.f[1] * dz;
+    s20 -= c.f[2] * dx; s21 -= c.f[2] * dy; s22 -= c.f[2] * dz;
+    sliding += c.sliding ? 1 : 0;
   };
   if constexpr (Law::vectorizable) {
 #pragma omp simd reduction(+ : s00, s01, s02, s10, s11, s12, s20, s21, s22, sliding)
@@ -169,13 +241,13 @@ template <class Law, bool Affine, bool Uniform>
 }
 
 template <class Law, bool Affine, bool Uniform>
-[[gnu::target("avx2")]] BlockSums pair_forces_avx2(const LoopInput& in, const Law& law, std::size_t k0,
+[[gnu::target("avx2")]] BlockSums pair_forces_avx2(const LoopInput& in, const Law& law, const BlockIn& b,
                                                    std::size_t cnt, BlockOut& out) {
-  return pair_forces<Law, Affine, Uniform>(in, law, k0, cnt, out);
+  return pair_forces<Law, Affine, Uniform>(in, law, b, cnt, out);
 }
 template <class Law, bool Affine, bool Uniform>
-BlockSums pair_forces_base(const LoopInput& in, const Law& law, std::size_t k0, std::size_t cnt, BlockOut& out) {
-  return pair_forces<Law, Affine, Uniform>(in, law, k0, cnt, out);
+BlockSums pair_forces_base(const LoopInput& in, const Law& law, const BlockIn& b, std::size_t cnt, BlockOut& out) {
+  return pair_forces<Law, Affine, Uniform>(in, law, b, cnt, out);
 }
 
 bool cpu_has_avx2() {
@@ -204,14 +276,16 @@ void scatter_block(const LoopInput& in, std::size_t k0, std::size_t cnt, const B
 template <class Law, bool Affine, bool Uniform, bool Commit>
 void contact_loop(System::Impl& s, ThreadBuffer& b, std::size_t count, double* fx, double* fy, double* fz,
                   double* tx, double* ty, double* tz, const LoopInput& in, const Law& law) {
+  BlockIn bin;
   BlockOut out;
   double sig[9] = {};
   std::size_t sliding = 0;
   const bool avx2 = cpu_has_avx2();
   for (std::size_t k0 = 0; k0 < count; k0 += kBlock) {
     const std::size_t cnt = std::min(kBlock, count - k0);
-    const BlockSums bs = avx2 ? pair_forces_avx2<Law, Affine, Uniform>(in, law, k0, cnt, out)
-                              : pair_forces_base<Law, Affine, Uniform>(in, law, k0, cnt, out);
+    gather_block<Uniform>(in, k0, cnt, bin);
+    const BlockSums bs = avx2 ? pair_forces_avx2<Law, Affine, Uniform>(in, law, bin, cnt, out)
+                              : pair_forces_base<Law, Affine, Uniform>(in, law, bin, cnt, out);
     for (int a = 0; a < 9; ++a) sig[a] += bs.s[a];
     sliding += bs.sliding;
     scatter_block<Commit>(in, k0, cnt, out, fx, fy, fz, tx, ty, tz, s.list.state.data(), s.list.image.data());
@@ -265,8 +339,7 @@ void System::Impl::compute_forces(bool commit) {
     for (double* a : {fx, fy, fz, tx, ty, tz}) std::fill(a + zlo, a + zhi, 0.0);
     if (b.candidates.size() < list.begin[b.hi] - list.begin[b.lo] + 1)
       b.candidates.resize(list.begin[b.hi] - list.begin[b.lo] + 1);
-    const std::size_t k = commit ? find_touching<true>(*this, b, shift)
-                                 : find_touching<false>(*this, b, shift);
+    const std::size_t k = commit ? find_touching<true>(*this, b, in.sh) : find_touching<false>(*this, b, in.sh);
     LoopInput mine = in;
     mine.cand = b.candidates.data();
     with_normal_law(settings.normal_law, [&](const auto& law) {

@@ -45,6 +45,7 @@ struct System::Impl {
   bool affine = false;              // L ≠ 0
 
   NeighbourList list;
+  std::vector<std::uint32_t> list_owner;     // row i of each list entry (flat scans of the list)
   PairMaterial uniform_pair{};               // uniform_material: every pair's constants
   std::vector<PairMaterial> pair_material;   // !uniform_material: per list entry
   Eigen::Matrix3d h_at_rebuild = Eigen::Matrix3d::Identity();
@@ -69,6 +70,7 @@ struct System::Impl {
   void permute(const std::vector<std::uint32_t>& order);
   PairMaterial pair_material_of(std::size_t i, std::size_t j) const;
   void fill_pair_materials();        // uniform_pair or pair_material (list order)
+  void fill_list_owner();            // list_owner from list.begin
   // The constants the kernel uses for list entry q = (i, j) (cold paths: measures).
   PairConstants pair_constants(std::size_t i, std::size_t j, std::size_t q) const;
 };

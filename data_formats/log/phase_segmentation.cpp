@@ -9,6 +9,7 @@
 #include "data_formats/log/phase_segmentation.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <string>
@@ -24,12 +25,49 @@ double metadata_number(const ApparatusLog& log, const char* key, double fallback
   return (end != it->second.c_str() && std::isfinite(value) && value > 0.0) ? value : fallback;
 }
 
-// The q-quantile of values (reordered).
+// The k-th smallest of values (what std::nth_element puts at k), for long arrays without
+// partitioning all of them: a sorted-order estimate from a strided sample gives a band
+// [lo, hi] that should hold the k-th value; one branch-free pass counts the values below lo
+// and copies those in the band, and only the band is partitioned. When the k-th value is
+// not in the band (or a NaN spoils the counts), the whole array is partitioned instead, so
+// the result is always exactly the k-th smallest. The data's own order stays as it was.
+double kth_smallest(std::vector<double>& values, std::size_t k) {
+  const std::size_t n = values.size();
+  constexpr std::size_t kSample = 127, kMargin = 10;
+  if (n >= 8 * kSample) {
+    std::array<double, kSample> sample;
+    const std::size_t stride = n / kSample;
+    for (std::size_t i = 0; i < kSample; ++i) sample[i] = values[i * stride];
+    const auto at = static_cast<std::size_t>(static_cast<double>(k) / static_cast<double>(n - 1) * (kSample - 1));
+    const std::size_t lo_at = at > kMargin ? at - kMargin : 0, hi_at = std::min(kSample - 1, at + kMargin + 1);
+    std::nth_element(sample.begin(), sample.begin() + lo_at, sample.end());
+    const double lo = sample[lo_at];
+    std::nth_element(sample.begin() + lo_at, sample.begin() + hi_at, sample.end());
+    const double hi = sample[hi_at];
+    thread_local std::vector<double> band;
+    band.resize(n);
+    std::size_t below = 0, above = 0, in_band = 0;
+    for (const double x : values) {
+      below += x < lo;
+      above += x > hi;
+      band[in_band] = x;
+      in_band += (x >= lo) & (x <= hi);
+    }
+    if (below + above + in_band == n && k >= below && k < below + in_band) {
+      const auto target = band.begin() + static_cast<std::ptrdiff_t>(k - below);
+      std::nth_element(band.begin(), target, band.begin() + static_cast<std::ptrdiff_t>(in_band));
+      return *target;
+    }
+  }
+  std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(k), values.end());
+  return values[k];
+}
+
+// The q-quantile of values (the element at rank ⌊q (n − 1)⌋; values may be reordered).
 double quantile_in_place(std::vector<double>& values, double q) {
   if (values.empty()) return 0.0;
   const auto k = static_cast<std::size_t>(q * static_cast<double>(values.size() - 1));
-  std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(k), values.end());
-  return values[k];
+  return kth_smallest(values, k);
 }
 
 double quantile(std::vector<double> values, double q) { return quantile_in_place(values, q); }

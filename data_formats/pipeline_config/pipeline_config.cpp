@@ -196,7 +196,7 @@ PipelineConfig parse_pipeline_config(const std::string& text, const std::filesys
   }
   if (auto* n = root.get("calibration")) {
     const auto& ct = r.table(*n, "calibration");
-    r.known(ct, "calibration.", {"max_evaluations", "roughness_upper_factor", "rough_dem"});
+    r.known(ct, "calibration.", {"max_evaluations", "roughness_upper_factor", "rough_dem", "rough_dem_start"});
     if (auto* m = ct.get("max_evaluations")) {
       c.max_evaluations = int(r.integer(*m, "calibration.max_evaluations"));
       if (c.max_evaluations < 3) r.fail(m->source(), "calibration.max_evaluations", "must be at least 3");
@@ -204,6 +204,11 @@ PipelineConfig parse_pipeline_config(const std::string& text, const std::filesys
     if (auto* m = ct.get("rough_dem")) {
       if (!m->is_boolean()) r.fail(m->source(), "calibration.rough_dem", "expected true or false");
       c.rough_dem = m->as_boolean()->get();
+    }
+    if (auto* m = ct.get("rough_dem_start")) {
+      c.rough_dem_start = r.text(*m, "calibration.rough_dem_start");
+      if (c.rough_dem_start != "prepared" && c.rough_dem_start != "gas")
+        r.fail(m->source(), "calibration.rough_dem_start", "expected \"prepared\" or \"gas\"");
     }
     if (auto* m = ct.get("roughness_upper_factor")) {
       c.roughness_upper_factor = r.number(*m, "calibration.roughness_upper_factor");
@@ -213,7 +218,11 @@ PipelineConfig parse_pipeline_config(const std::string& text, const std::filesys
   }
   if (auto* n = root.get("uncertainty")) {
     const auto& ut = r.table(*n, "uncertainty");
-    r.known(ut, "uncertainty.", {"draws", "mode"});
+    r.known(ut, "uncertainty.", {"draws", "mode", "friction"});
+    if (auto* m = ut.get("friction")) {
+      if (!m->is_boolean()) r.fail(m->source(), "uncertainty.friction", "expected true or false");
+      c.uncertainty_friction = m->as_boolean()->get();
+    }
     if (auto* m = ut.get("draws")) {
       c.uncertainty_draws = int(r.integer(*m, "uncertainty.draws"));
       if (c.uncertainty_draws < 0 || c.uncertainty_draws == 1)

@@ -21,8 +21,13 @@
 //               roughness bound = factor × the asperity offset the normal tests show),
 //               rough_dem (default true: rerun the DEM with the calibrated rough law as the
 //               engine's normal law; false keeps the frozen-packing evaluation only — the
-//               rough law costs ~8× smooth Hertz per contact-step)
-//   [uncertainty]  draws (default 8; 0 = no band), mode = "per_particle" | "per_sample"
+//               rough law costs ~8× smooth Hertz per contact-step),
+//               rough_dem_start = "prepared" (default: each smooth sample re-equilibrated at
+//               its p′ under the rough law — the same fabric, so the change is the law's) |
+//               "gas" (a new sample compressed from the loose gas with the rough law)
+//   [uncertainty]  draws (default 8; 0 = no band), mode = "per_particle" | "per_sample" (how E
+//               is drawn), friction (default true: each draw also draws one μ for the
+//               sample and re-equilibrates the smooth samples with it; false: E only)
 //
 // Errors: PipelineConfigError naming file:line:column, the dotted key and what was expected
 // (unknown keys, wrong types, missing required keys, values out of range).
@@ -70,7 +75,9 @@ struct PipelineConfig {
   int max_evaluations = 40;
   double roughness_upper_factor = 4.0;
   bool rough_dem = true;
+  std::string rough_dem_start = "prepared";
   int uncertainty_draws = 8;
+  bool uncertainty_friction = true;
   std::string uncertainty_mode = "per_sample";
 };
 

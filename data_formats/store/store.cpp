@@ -156,6 +156,35 @@ void write_index(const H5::Group& root, const std::vector<LogEntry>& entries) {
   if (!records.empty()) dataset.write(records.data(), type);
 }
 
+// Whether group_path/name already holds exactly this JSON text (a scalar string dataset
+// with content_type application/json); anything unreadable counts as different.
+bool same_document(const H5::Group& root, const std::vector<std::string>& components, const std::string& name,
+                   const std::string& text) {
+  try {
+    auto group = h5::find_group(root, components);
+    if (!group || !h5::has_link(*group, name)) return false;
+    H5::DataSet dataset = group->openDataSet(name);
+    return dataset.getTypeClass() == H5T_STRING && dataset.getSpace().getSimpleExtentNdims() == 0 &&
+           h5::read_string_attr(dataset, "content_type") == std::optional<std::string>("application/json") &&
+           h5::read_text(dataset) == text;
+  } catch (...) {
+    return false;
+  }
+}
+
+// Whether the group's text attribute `key` already equals value.
+bool same_text_attr(const H5::Group& root, const std::vector<std::string>& components, const std::string& key,
+                    std::string_view value) {
+  try {
+    auto group = h5::find_group(root, components);
+    if (!group) return false;
+    const auto existing = h5::read_string_attr(*group, key);
+    return existing && *existing == value;
+  } catch (...) {
+    return false;
+  }
+}
+
 // Runs `body`, turning HDF5's exceptions into a StoreError that names the store.
 template <class Body>
 auto guarded(const fs::path& path, std::string_view doing, Body&& body) -> decltype(body()) {
@@ -418,12 +447,18 @@ void StoreTransaction::put_document(std::string_view group_path, std::string_vie
   check_component("document name", name);
   auto components = h5::split_path(group_path);
   check_writable(components, group_path);
-  guarded(path_, "writing " + std::string(group_path) + "/" + std::string(name), [&] {
+  const std::string text = document.dump();
+  const bool written = guarded(path_, "writing " + std::string(group_path) + "/" + std::string(name), [&] {
+    // The same document already there: no write. HDF5 does not reuse the space of a
+    // replaced dataset byte for byte, so rewriting equal text would still change the
+    // file; skipping it keeps an identical rerun (graincal fit --store) byte-identical.
+    if (same_document(file_->root(), components, std::string(name), text)) return false;
     H5::Group group = h5::require_group(file_->root(), components);
-    h5::write_text(group, std::string(name), document.dump());
+    h5::write_text(group, std::string(name), text);
     h5::write_string_attr(group.openDataSet(std::string(name)), "content_type", "application/json");
+    return true;
   });
-  changed_ = true;
+  changed_ = changed_ || written;
 }
 
 void StoreTransaction::put_array(std::string_view group_path, std::string_view name,
@@ -442,11 +477,14 @@ void StoreTransaction::put_stage_hash(std::string_view stage, std::string_view k
   require_open(file_, path_);
   check_component("stage", stage);
   if (key.empty()) throw StoreError(path_.string() + ": a stage hash needs a non-empty key");
-  guarded(path_, "writing /stages/" + std::string(stage), [&] {
+  const bool written = guarded(path_, "writing /stages/" + std::string(stage), [&] {
+    // An equal hash already recorded: no write (see put_document).
+    if (same_text_attr(file_->root(), {"stages", std::string(stage)}, std::string(key), hash)) return false;
     h5::write_string_attr(h5::require_group(file_->root(), {"stages", std::string(stage)}),
                           std::string(key), hash);
+    return true;
   });
-  changed_ = true;
+  changed_ = changed_ || written;
 }
 
 void StoreTransaction::commit() {

@@ -108,11 +108,13 @@ class StoreTransaction : public StoreView {
   bool put_log(const ApparatusLog& log, std::string_view reader_version);
 
   // JSON text as a scalar UTF-8 string dataset (attr content_type = application/json);
-  // an existing object of that name is replaced. /logs, /index and /stages are reserved.
+  // an existing object of that name is replaced, unless it already holds the same text:
+  // then nothing is written (changed() stays false), so an identical rerun leaves the
+  // store's bytes as they were. /logs, /index and /stages are reserved.
   void put_document(std::string_view group_path, std::string_view name, const nlohmann::json& document);
   void put_array(std::string_view group_path, std::string_view name, std::span<const double> values,
                  std::string_view units = "");
-  void put_stage_hash(std::string_view stage, std::string_view key, std::string_view hash);
+  void put_stage_hash(std::string_view stage, std::string_view key, std::string_view hash);  // equal: no write
 
   bool changed() const { return changed_; }
   void commit();  // flush, close, fsync, rename over the store, fsync the directory

@@ -13,6 +13,7 @@
 //                     (integration by parts; ∫₀^F c F'^{2/3} dF' = (3/5) F δ_H)
 // References: Johnson (1985) Contact Mechanics §4.2; Greenwood & Tripp (1967);
 // Yimsiri & Soga (2000) Géotechnique 50, 559 (rough contacts and the G_max–p′ exponent).
+#include <algorithm>
 #include <cmath>
 
 #include "dem_core/contact/normal_law_settings.hpp"
@@ -49,40 +50,78 @@ struct HertzNormal {
 struct RoughHertzNormal {
   static constexpr bool vectorizable = false;  // F(δ) is an iterative inversion
   double roughness_m = 0, roughness_force_N = 0.25;
-  // F(δ) inverts the law's explicit δ(F) (laws::rough_hertz_displacement) by Newton's method
-  // in a bracket, per pair per step: lo = F_H(δ − δ_r) (δ(lo) ≤ δ, the layer adds at most
-  // δ_r) and hi = F_H(δ) (δ(hi) ≥ δ). δ(F) is concave and increasing, so from lo Newton
-  // climbs monotonically to the root (quadratically: 3–5 steps); a step leaving the bracket
-  // is replaced by bisection. One exp and one cbrt per step, against the lib's general
-  // bisection–Newton (laws::rough_hertz_force, same root, checked in tests/dem/test_normal_law).
-  double force(double delta, double E_star, double R_star) const {
-    if (!(delta > 0)) return 0.0;
-    const double hertz_coeff = (4.0 / 3.0) * E_star * std::sqrt(R_star);  // F_H = c δ^{3/2}
-    const double dH_per_F23 = std::cbrt(1.0 / (hertz_coeff * hertz_coeff));  // δ_H = that · F^{2/3}
+
+  // The root F of δ(F) = δ and the compliance dδ/dF there (1/k_n), from the same iteration.
+  struct Root {
+    double force_N = 0, compliance_m_per_N = 0;
+  };
+  // F(δ) inverts the law's explicit δ(F) (laws::rough_hertz_displacement) per pair per step,
+  // in the variable u = F^{1/3}: δ_H = c u² with c = (4/3 E*√R*)^{−2/3}, so each step costs one
+  // expm1 and no cbrt. With x = u³/F_r, a = 3δ_r/F_r, e = e^{−x}:
+  //   g(u) = δ_r (1 − e) + c u² − δ,   g′ = a e u² + 2c u,   g″ = a e u (2 − 3x) + 2c,
+  //   g‴ = a e (2 − 18x + 9x²).
+  // First guess: u_lo = √((δ − δ_r)/c) (the layer adds at most δ_r: g(u_lo) ≤ 0 but for
+  // rounding) when Hertz carries most of δ, else between u_lo and the asperity-layer-only
+  // root, clipped to [u_lo, hi]; bracket [0, hi = √(δ/c)] (Hertz alone, g(hi) ≥ 0), narrowed
+  // by the sign of each g evaluated. Halley steps (cubic: 2–3 steps; Newton where Halley's
+  // factor is far from 1, i.e. far from the root), bisection for a step that leaves the bracket. It stops once a step is below
+  // kStepTolerance·u: the returned root is then good to ~(step/u)³ ≈ 1e-18, and the
+  // compliance dδ/dF = g′/(3u²) is carried from the last evaluated u to the returned one by
+  // Taylor to second order (error ~(step/u)³), so k_n needs no second exp and no cbrt.
+  // Same root as the lib's general bisection–Newton (laws::rough_hertz_force), checked in
+  // tests/dem/test_normal_law.
+  static constexpr double kStepTolerance = 1e-6;
+  Root solve(double delta, double E_star, double R_star) const {
+    Root r;
+    if (!(delta > 0)) return r;
+    const double s = std::cbrt((4.0 / 3.0) * E_star * std::sqrt(R_star));  // u = s √δ_H
+    const double c = 1.0 / (s * s);
+    const double inv_Fr = 1.0 / roughness_force_N, a3 = 3.0 * roughness_m * inv_Fr;
     const double below = delta - roughness_m;
-    double lo = below > 0 ? hertz_coeff * below * std::sqrt(below) : 0.0;
-    double hi = hertz_coeff * delta * std::sqrt(delta);
-    double F = lo > 0 ? lo : 0.5 * hi;
-    for (int it = 0; it < 60; ++it) {
-      const double e = std::exp(-F / roughness_force_N);
-      const double c13 = std::cbrt(F);
-      const double dH = dH_per_F23 * c13 * c13;
-      const double g = roughness_m * (1.0 - e) + dH - delta;  // δ(F) − δ
-      if (g > 0) hi = F; else lo = F;
-      const double compliance = roughness_m / roughness_force_N * e + (2.0 / 3.0) * dH / F;
-      double next = F - g / compliance;
-      if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
-      if (std::abs(next - F) <= 1e-14 * F || hi - lo <= 1e-15 * hi) return next;
-      F = next;
+    const double u_lo = below > 0 ? s * std::sqrt(below) : 0.0;  // bounds for the first guess
+    double hi = s * std::sqrt(delta);
+    double lo = 0.0;  // the bracket is kept from evaluated signs only (u_lo may round above the root)
+    double u = u_lo;
+    if (!(below > 0.5 * delta)) {  // the asperity layer carries a good part of δ
+      const double Fa = below < 0 ? -roughness_force_N * std::log1p(-delta / roughness_m) : hi * hi * hi;
+      u = std::min(hi, std::max(u_lo, 0.5 * (std::cbrt(Fa) + u_lo)));
     }
-    return F;
+    for (int it = 0; it < 60; ++it) {
+      const double u2 = u * u, F = u2 * u;
+      const double em1 = std::expm1(-F * inv_Fr), e = 1.0 + em1;  // expm1: 1 − e exact at F ≪ F_r
+      const double g = c * u2 - roughness_m * em1 - delta;
+      if (g > 0) hi = u; else lo = u;
+      const double ae = a3 * e;
+      const double g1 = ae * u2 + 2.0 * c * u;
+      const double g2 = ae * u * (2.0 - 3.0 * F * inv_Fr) + 2.0 * c;
+      const double newton = g / g1, damp = 1.0 - 0.5 * newton * g2 / g1;
+      double step = damp > 0.5 && damp < 2.0 ? newton / damp : newton;  // Halley near the root
+      double next = u - step;
+      const bool inside = next >= lo && next <= hi;
+      if (!inside) {
+        next = 0.5 * (lo + hi);
+        step = u - next;
+      }
+      if ((inside && std::abs(step) <= kStepTolerance * next) || hi - lo <= 1e-15 * hi) {
+        r.force_N = next * next * next;
+        const double x = F * inv_Fr, g3 = ae * (2.0 - 18.0 * x + 9.0 * x * x);
+        r.compliance_m_per_N = (g1 - step * (g2 - 0.5 * step * g3)) / (3.0 * next * next);
+        return r;
+      }
+      u = next;
+    }
+    r.force_N = u * u * u;
+    r.compliance_m_per_N =
+        laws::hertz_plastic_offset_compliance(r.force_N, E_star, R_star, roughness_m, roughness_force_N);
+    return r;
   }
+  double force(double delta, double E_star, double R_star) const { return solve(delta, E_star, R_star).force_N; }
   NormalResponse operator()(double delta, double E_star, double R_star) const {
     NormalResponse r;
-    if (!(delta > 0)) return r;
-    r.force_N = force(delta, E_star, R_star);
-    r.stiffness_N_per_m =
-        laws::rough_hertz_stiffness_at_force(r.force_N, E_star, R_star, roughness_m, roughness_force_N);
+    const Root root = solve(delta, E_star, R_star);
+    if (!(root.force_N > 0)) return r;
+    r.force_N = root.force_N;
+    r.stiffness_N_per_m = 1.0 / root.compliance_m_per_N;
     r.contact_radius_m = r.stiffness_N_per_m / (2.0 * E_star);
     return r;
   }

@@ -5,7 +5,6 @@
 
 #include <Eigen/CholmodSupport>
 #include <Eigen/Dense>
-#include <Eigen/IterativeLinearSolvers>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseLU>
@@ -208,9 +207,23 @@ double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock:
 // elimination order): the tiny ones are the zero modes.
 class SupernodalLLT : public Eigen::CholmodSupernodalLLT<SpMat, Eigen::Lower> {
  public:
-  SupernodalLLT() { cholmod().print = 0; }  // "not positive definite" is handled, not printed
+  SupernodalLLT() {
+    cholmod().print = 0;  // "not positive definite" is handled, not printed
+    // METIS nested dissection straight away: CHOLMOD's default tries AMD first and keeps
+    // METIS for these 3-D contact graphs anyway (13,000 spheres: nnz(L) 43 M against AMD's
+    // larger fill); skipping the AMD trial saves its analysis time
+    cholmod().nmethods = 1;
+    cholmod().method[0].ordering = CHOLMOD_METIS;
+    cholmod().postorder = 1;
+  }
   bool positive_definite() const { return m_cholmodFactor && m_cholmodFactor->minor == m_cholmodFactor->n; }
+  // stored entries of the supernodal factor (dense supernode blocks, upper halves of their
+  // diagonal blocks and the relaxed-amalgamation zeros included)
   std::size_t factor_entries() const { return m_cholmodFactor ? m_cholmodFactor->xsize : 0; }
+  // nnz(L), the structural entries of the factor, and the flop count of the factorisation,
+  // from the symbolic analysis
+  std::size_t factor_nonzeros() const { return std::size_t(const_cast<SupernodalLLT*>(this)->cholmod().lnz); }
+  double factor_flops() const { return const_cast<SupernodalLLT*>(this)->cholmod().fl; }
   Eigen::VectorXd pivots() const {
     const cholmod_factor* L = m_cholmodFactor;
     Eigen::VectorXd d = Eigen::VectorXd::Zero(Eigen::Index(L->n));
@@ -229,21 +242,80 @@ class SupernodalLLT : public Eigen::CholmodSupernodalLLT<SpMat, Eigen::Lower> {
   }
 };
 
-// S⁻¹ from the factorisation, as Eigen's iterative solvers take a preconditioner.
-struct FactorPreconditioner {
-  const SupernodalLLT* llt = nullptr;
-  FactorPreconditioner() = default;
-  template <class M> explicit FactorPreconditioner(const M&) {}
-  template <class M> FactorPreconditioner& analyzePattern(const M&) { return *this; }
-  template <class M> FactorPreconditioner& factorize(const M&) { return *this; }
-  template <class M> FactorPreconditioner& compute(const M&) { return *this; }
-  template <class R> Eigen::VectorXd solve(const Eigen::MatrixBase<R>& b) const {
-    const Eigen::VectorXd rhs = b;
-    Eigen::VectorXd y = llt->solve(rhs);
-    return y;
-  }
-  Eigen::ComputationInfo info() const { return Eigen::Success; }
+// BiCGSTAB (van der Vorst 1992, right-preconditioned by M = S⁻¹) on several right-hand
+// sides in lockstep: each column keeps its own recurrence, but the preconditioner is applied
+// to all unconverged columns in one CHOLMOD solve (one pass over L for every column at once,
+// where the solve is memory-bound), and K to all in one sparse product. Converged columns are
+// frozen. Returns the summed column iterations; `converged` false if a column failed both the
+// tolerance and the round-off floor (the caller then falls back).
+struct BlockSolve {
+  Eigen::MatrixXd X;
+  long iterations = 0;
+  bool converged = true;
 };
+
+BlockSolve block_bicgstab(const SpMat& A, const SupernodalLLT& M, const Eigen::MatrixXd& B, double tol,
+                          int max_iterations, double floor) {
+  const Eigen::Index m = B.cols();
+  BlockSolve out;
+  out.X = M.solve(B);  // the spring part's solution: the start
+  Eigen::MatrixXd R = B - A * out.X, R0 = R;
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(B.rows(), m), V = P;
+  Eigen::VectorXd rho = Eigen::VectorXd::Ones(m), alpha = rho, w = rho;
+  const Eigen::VectorXd b2 = B.colwise().squaredNorm().transpose();
+  std::vector<Eigen::Index> act;
+  const auto refresh = [&] {
+    act.clear();
+    for (Eigen::Index k = 0; k < m; ++k)
+      if (b2[k] > 0 && R.col(k).squaredNorm() > tol * tol * b2[k]) act.push_back(k);
+  };
+  const auto gather = [&](const Eigen::MatrixXd& Y) {
+    Eigen::MatrixXd g(Y.rows(), Eigen::Index(act.size()));
+    for (std::size_t j = 0; j < act.size(); ++j) g.col(Eigen::Index(j)) = Y.col(act[j]);
+    return g;
+  };
+  refresh();
+  for (int it = 0; it < max_iterations && !act.empty(); ++it) {
+    for (Eigen::Index k : act) {
+      double rho_new = R0.col(k).dot(R.col(k));
+      if (std::abs(rho_new) < 1e-30 * R0.col(k).squaredNorm()) {
+        // the shadow residual has become orthogonal: restart this column from its residual
+        R0.col(k) = R.col(k);
+        rho_new = R.col(k).squaredNorm();
+        rho[k] = alpha[k] = w[k] = 1.0;
+        P.col(k).setZero();
+        V.col(k).setZero();
+      }
+      const double beta = (rho_new / rho[k]) * (alpha[k] / w[k]);
+      P.col(k) = R.col(k) + beta * (P.col(k) - w[k] * V.col(k));
+      rho[k] = rho_new;
+    }
+    const Eigen::MatrixXd Y = M.solve(gather(P));
+    const Eigen::MatrixXd AY = A * Y;
+    Eigen::MatrixXd Sr(B.rows(), Eigen::Index(act.size()));
+    for (std::size_t j = 0; j < act.size(); ++j) {
+      const Eigen::Index k = act[j], jj = Eigen::Index(j);
+      V.col(k) = AY.col(jj);
+      alpha[k] = rho[k] / R0.col(k).dot(V.col(k));
+      Sr.col(jj) = R.col(k) - alpha[k] * V.col(k);
+    }
+    const Eigen::MatrixXd Z = M.solve(Sr);
+    const Eigen::MatrixXd T = A * Z;
+    for (std::size_t j = 0; j < act.size(); ++j) {
+      const Eigen::Index k = act[j], jj = Eigen::Index(j);
+      const double tt = T.col(jj).squaredNorm();
+      w[k] = tt > 0 ? T.col(jj).dot(Sr.col(jj)) / tt : 0.0;
+      out.X.col(k) += alpha[k] * Y.col(jj) + w[k] * Z.col(jj);
+      R.col(k) = Sr.col(jj) - w[k] * T.col(jj);
+    }
+    out.iterations += long(act.size());
+    refresh();
+  }
+  // not converged to tol: accept a stall at round-off (as Eigen's BiCGSTAB error estimate)
+  for (Eigen::Index k : act)
+    if (!(R.col(k).norm() < floor * std::sqrt(b2[k]))) out.converged = false;
+  return out;
+}
 
 // The symmetric spring part of a contact: sticking k_n n nᵀ + k_t P; sliding k_t across t only.
 Eigen::Matrix3d spring_part(const NetworkContact& c, bool sliding, bool frictionless) {
@@ -356,6 +428,8 @@ Solution solve(const Problem& pb, const std::vector<ContactOperator>& ops, const
   }
   sol.timings.factorisation_s = since(t0);
   sol.timings.factor_entries = cs.llt.factor_entries();
+  sol.timings.factor_nonzeros = cs.llt.factor_nonzeros();
+  sol.timings.factor_flops = cs.llt.factor_flops();
   const auto fall_back = [&](const char* why) {
     const auto t1 = Clock::now();
     Solution lu = solve_lu(pb, ops);
@@ -372,25 +446,14 @@ Solution solve(const Problem& pb, const std::vector<ContactOperator>& ops, const
   if (shift > 0)
     for (Eigen::Index k = 0; k < a.K.outerSize(); ++k) a.K.coeffRef(k, k) += shift;
   a.K.makeCompressed();
-  Eigen::BiCGSTAB<SpMat, FactorPreconditioner> it;
-  it.preconditioner().llt = &cs.llt;
-  it.setTolerance(1e-12);
-  it.setMaxIterations(300);
-  it.compute(a.K);
-  sol.q.resize(pb.dofs, 6);
-  for (int k = 0; k < 6; ++k) {
-    const Eigen::VectorXd b = a.rhs.col(k);
-    const Eigen::VectorXd guess = cs.llt.solve(b);
-    Eigen::VectorXd x = it.solveWithGuess(b, guess);
-    sol.timings.iterations += it.iterations();
-    // converged, or stalled at round-off (BiCGSTAB's own error estimate)
-    if (it.info() != Eigen::Success && !(it.error() < 1e-9)) return fall_back("BiCGSTAB did not converge");
-    sol.q.col(k) = a.scale.cwiseProduct(x);
-  }
+  const BlockSolve bs = block_bicgstab(a.K, cs.llt, a.rhs, 1e-12, 300, 1e-9);
+  sol.timings.iterations = bs.iterations;
+  if (!bs.converged) return fall_back("BiCGSTAB did not converge");
+  sol.q = a.scale.asDiagonal() * bs.X;
   for (int k = 0; k < 6; ++k)
     sol.C.col(k) = to_voigt(stress_increment(pb, ops, sol.q.col(k), unit_strain(k)));
   sol.timings.solve_s = since(t0);
-  sol.timings.solver = "CHOLMOD supernodal LLT of the spring part + BiCGSTAB";
+  sol.timings.solver = "CHOLMOD supernodal LLT of the spring part + block BiCGSTAB";
   return sol;
 }
 
@@ -553,6 +616,8 @@ LinearResponseResult linear_response(const ContactNetwork& net, const LinearResp
       res.active_timings.iterations += cur.timings.iterations;
       res.active_timings.factorisations += cur.timings.factorisations;
       res.active_timings.factor_entries = cur.timings.factor_entries;
+      res.active_timings.factor_nonzeros = cur.timings.factor_nonzeros;
+      res.active_timings.factor_flops = cur.timings.factor_flops;
       res.active_timings.solver = cur.timings.solver;
       if (!cur.factored) break;
     }

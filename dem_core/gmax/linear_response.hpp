@@ -18,12 +18,17 @@
 //   Δσ = (1/V) Σ_c [Δf ⊗ l + f ⊗ Δl] − σ tr E     (Love–Weber, compression positive)
 // so it measures what the engine's Love–Weber stress would read after the increment.
 // Solver: the symmetric spring part S = Σ Bᵀ K_s B (K_s = k_n n nᵀ + k_t P, or k_t (P − t tᵀ)
-// at a sliding contact) is positive semi-definite; CHOLMOD's supernodal LLᵀ factorises it
-// once, scaled to a unit diagonal (its pivots count the zero modes: < 1e-6 of the dof's own
-// stiffness; S is shifted by 1e-10 when singular, and K by the same), and S⁻¹ preconditions BiCGSTAB on the full
-// non-symmetric K for the six unit strains (the difference, geometric and engine tangential
-// terms and the sliding coupling μ k_n t nᵀ, is small against S). The active set reuses the
-// symbolic analysis. If the iteration fails, the former path (SparseLU) solves it.
+// at a sliding contact) is positive semi-definite; CHOLMOD's supernodal LLᵀ (METIS order)
+// factorises it once, scaled to a unit diagonal (its pivots count the zero modes: < 1e-6 of
+// the dof's own stiffness; S is shifted by 1e-10 when singular, and K by the same), and S⁻¹
+// preconditions BiCGSTAB on the full K for the six unit strains, run in lockstep so that
+// each preconditioner application is one CHOLMOD solve with all unconverged strains as
+// right-hand sides. K is not symmetric even with every contact sticking: the engine's
+// Δk_t ξ term f_t nᵀ/(2δ) (up to μ k_n/3) and f_t turning with the plane have no transposed
+// partners, so a Cholesky factor of K itself does not exist; what K differs from S by
+// (those terms, the geometric ones and the sliding coupling μ k_n t nᵀ) is small against S,
+// and a few iterations remove it. The active set reuses the symbolic analysis. If the
+// iteration fails, the former path (SparseLU) solves it.
 // The periodic translation null space is removed by pinning the first stable particle.
 // A mechanism (zero modes, or G collapsing once contacts slide) is reported, not hidden.
 // References: Agnolin & Roux (2007) Phys. Rev. E 76, 061304 (stiffness matrix of
@@ -44,9 +49,11 @@ using Voigt6 = Eigen::Matrix<double, 6, 6>;  // order xx yy zz yz xz xy, enginee
 // Where a solve's time went (seconds), and how it was solved.
 struct SolveTimings {
   double assembly_s = 0, factorisation_s = 0, solve_s = 0;
-  long iterations = 0;             // preconditioned BiCGSTAB iterations over the six strains
+  long iterations = 0;             // preconditioned BiCGSTAB iterations, summed over the six strains
   long factorisations = 0;         // numeric factorisations (the active set adds some)
-  std::size_t factor_entries = 0;  // stored entries of the Cholesky factor L
+  std::size_t factor_entries = 0;  // stored entries of the supernodal factor (dense blocks, CHOLMOD xsize)
+  std::size_t factor_nonzeros = 0; // nnz(L), structural (CHOLMOD lnz): the figure to compare fill by
+  double factor_flops = 0;         // floating-point operations of one numeric factorisation
   std::string solver;              // which path solved it
 };
 

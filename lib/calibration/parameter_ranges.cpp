@@ -270,7 +270,7 @@ ParameterRanges derive_parameter_ranges(const std::vector<RangeInput>& inputs, c
   }
   formats::RangeSummary Er = summarize(E, E_se);
   p.ranges["E_Pa"] = Er;
-  const double between = std::sqrt(std::max(0.0, Er.std * Er.std - Er.std_measurement * Er.std_measurement));
+  const double between = between_test_std(Er);
   ModulusDistribution& dist = p.E;
   dist.mean_Pa = Er.mean;
   dist.seed = settings.seed;
@@ -418,6 +418,23 @@ std::vector<double> draw_moduli(const formats::ModulusDistribution& d, std::size
     }
   }
   return out;
+}
+
+double between_test_std(const formats::RangeSummary& r) {
+  if (r.n < 2) return 0.0;
+  return std::sqrt(std::max(0.0, r.std * r.std - r.std_measurement * r.std_measurement));
+}
+
+std::vector<double> draw_friction(const formats::RangeSummary& mu_range, double mean, double truncation_sigmas,
+                                  std::uint64_t seed, std::size_t n) {
+  formats::ModulusDistribution d;  // the truncated-normal draw of E, on μ's numbers
+  d.kind = formats::ModulusDistribution::Kind::normal;
+  d.mean_Pa = mean;
+  d.std_Pa = between_test_std(mu_range);
+  d.min_Pa = std::max(0.0, mean - truncation_sigmas * d.std_Pa);
+  d.max_Pa = mean + truncation_sigmas * d.std_Pa;
+  d.seed = seed;
+  return draw_moduli(d, n);
 }
 
 }  // namespace graincal::calibration

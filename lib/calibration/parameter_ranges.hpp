@@ -80,4 +80,13 @@ ParameterRanges derive_parameter_ranges(const std::vector<RangeInput>& inputs, c
 // so the same file gives the same draws everywhere); truncation by rejection.
 std::vector<double> draw_moduli(const formats::ModulusDistribution& distribution, std::size_t n);
 
+// μ for n draws: normal about `mean` with the between-test spread of the tangential tests
+// (√max(0, std² − std_measurement²): the fits' own error removed, as for E), truncated at
+// ±truncation_sigmas of it and above 0; the same GSL generator and seed rule as draw_moduli.
+// Fewer than two tests, or no spread left: every draw is `mean`.
+std::vector<double> draw_friction(const formats::RangeSummary& mu_range, double mean, double truncation_sigmas,
+                                  std::uint64_t seed, std::size_t n);
+// The between-test standard deviation draw_friction uses.
+double between_test_std(const formats::RangeSummary& range);
+
 }  // namespace graincal::calibration

@@ -431,6 +431,18 @@ DiagnosisResult diagnose(const ApparatusLog& log, const DiagnosisSettings& setti
       const auto& g0 = result.steps[keep - 1].fit.goodness;
       const double excess = g0.rss_weighted - (double(g0.n_points) - double(g0.n_parameters));
       const double gain = g0.rss_weighted - result.steps[keep].fit.goodness.rss_weighted;
+      // chi2 - dof is the excess only where sigma is right; the residual tests are scale-free
+      // (signs, autocorrelation, F ratios, periodogram shares) and can call a residual
+      // structured at chi2 < dof (tangential logs: sigma_T carries the load cell's
+      // quantisation, a right model gives chi2 ~ 0.4 dof). So a step is also kept when it
+      // removed at least that share of the evidence against whiteness, -log p of the verdict
+      // (p before it not underflowed).
+      const double p0 = result.steps[keep - 1].verdict.p_value, p1 = result.steps[keep].verdict.p_value;
+      const bool evidence_removed = p0 > 0 && p1 > 0 && std::log(p1) >= (1 - settings.min_share_of_excess) * std::log(p0);
+      if (evidence_removed) {
+        ++keep;
+        continue;
+      }
       if (!(excess > 0) || gain < settings.min_share_of_excess * excess) break;
       ++keep;
     }

@@ -24,7 +24,7 @@
 //   4. verdict on the final residual: white, or "unexplained structure", located in force
 //      and time (the bin with the largest mean residual) and sized, plus a spectral peak.
 //      When structure remains, effects whose step removed less than 50 % of the excess χ²
-//      (χ² − dof) left before it are rolled back, with every later one (kept = false): an effect bending itself round
+//      (χ² − dof) left before it, and less than 50 % of −log p of the verdict before it, are rolled back, with every later one (kept = false): an effect bending itself round
 //      a disturbance no effect models is not a finding.
 // Residuals are tested after collapsing runs of consecutive rows that read the same
 // quantised force (0.02 N steps): their quantisation error is a sawtooth in force, not

@@ -244,6 +244,12 @@ PreparedLog prepare_tangential(const ApparatusLog& log, const std::string& base_
     info.virgin = leg.virgin;
     info.origin_moving = !leg.virgin || leg.begin < 10;  // rest rows before the first leg: sled idle
     info.travel_m = leg.samples.empty() ? 0 : std::abs(leg.samples.back().x - leg.origin_disp_m);
+    if (!leg.samples.empty()) {
+      const std::size_t m = std::min<std::size_t>(10, leg.samples.size());
+      double sum = 0;
+      for (std::size_t i = leg.samples.size() - m; i < leg.samples.size(); ++i) sum += leg.samples[i].y;
+      info.end_force_N = sum / double(m);
+    }
     const int li = int(data->legs.size());
     data->legs.push_back(info);
     for (const auto& s : leg.samples) {

@@ -52,6 +52,8 @@ struct LegInfo {
   int direction = 1;          // +1 the first leg's sense, −1 reversed
   bool virgin = true;         // first leg from rest; later legs follow Masing's rule
   double travel_m = 0;        // |end − origin| of the leg (slip-distance bookkeeping)
+  double end_force_N = 0;     // measured force at the leg's end (mean of its last rows):
+                              // the frame's share C·|end − origin force| of travel_m is not slip
   bool origin_moving = true;  // the origin reading was taken with the sled moving
   // A first leg whose record starts with the sled already moving: the origin is where the
   // initial ramp, extrapolated back, reads origin_force_N (0); origin_ramp_N_per_m is that
@@ -92,6 +94,10 @@ struct Point {
                          // (compliance C·T at the origin)
   const Row* row;
   const Data* data;
+  T origin_force_scale = T(1);  // tangential: multiplies the contact's origin force (slip
+                                // hardening: T = μ(s)·N·τ, the reversal's τ_r = T_r/(μ_r N) is kept)
+  T series_compliance = T(0);   // tangential: compliance in series above this layer (m/N);
+                                // x is already the contact's, leg travels are still measured
 };
 
 // Type-erased layer: what the run-time search composes. One virtual eval per Jet width

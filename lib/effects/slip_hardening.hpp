@@ -2,8 +2,20 @@
 // slip_hardening — friction that rises (or falls) with the distance slid, as asperities
 // wear or gouge accumulates:  μ(s) = μ0 + h·s,  s = full-sliding distance so far
 //   = Σ_{earlier legs} max(0, travel − reach) + max(0, |δ − δo| − reach),
-//   reach = δ_slip on a virgin leg, 2δ_slip on a Masing leg (sliding starts there).
-// Lays over a base whose p[0] is mu and p[1] delta_slip_m (lib/effects/tangential_base.hpp).
+//   reach = δ_slip on a virgin leg, 2δ_slip on a Masing leg (sliding starts there), with
+//   the δ_slip of μ at that leg's start; travel and δ are the contact's (a series
+//   compliance above this layer says so through Point::series_compliance).
+// Two consequences of a μ that changes, both from Mindlin's solution at fixed N and a:
+//   - δ_slip = 3μN/(16 G* a) (Johnson 1985 eq. 7.48) is proportional to μ, so the slip
+//     displacement hardens with it: δ_slip(s) = δ_slip0·μ(s)/μ0. (A fixed δ_slip puts the
+//     return leg's elastic branch on the wrong curvature: ~16 % at h = 1000 /m over 35 µm.)
+//   - the stick state is the ratio τ = T/(μN) (Mindlin & Deresiewicz 1953), so after a
+//     reversal at (δr, Tr) the branch is T = μ(s)·N·[τr − 2 f1((δr − δ)/2)], τr = Tr/(μr N):
+//     the origin force is scaled by μ(s)/μr (Point::origin_force_scale). With a plain
+//     Tr − 2 f, a falling μ leaves the returning plateau at (μr − 2μ(s))N instead of
+//     −μ(s)N: an error of (μr − μ(s))N that grows along the leg.
+// Lays over a base whose p[0] is mu and p[1] delta_slip_m (lib/effects/tangential_base.hpp):
+// the μ0 and δ_slip0 of the first leg's start.
 // Plausible: 10 /m ≤ |h| ≤ 5000 /m (μ changing by 4e-4..0.2 over a 40 µm leg; Senetakis &
 // Coop 2014 saw μ of quartz change by a few hundredths over hundreds of µm).
 #include <cmath>
@@ -22,23 +34,29 @@ struct SlipHardening {
   T eval(const T* p, const Point<T>& q) const {
     if (q.row->kind != RowKind::shear) return inner.eval(p, q);
     const int n = inner.parameter_count();
-    const T h = p[n];
+    const T h = p[n], mu0 = p[0], ds0 = p[1];
     const auto& legs = q.data->legs;
     const std::size_t k = static_cast<std::size_t>(q.row->leg);
+    const auto reach_of = [&](const LegInfo& leg, const T& mu) { return (leg.virgin ? ds0 : T(2) * ds0) * (mu / mu0); };
     T slid(0);
     for (std::size_t j = 0; j < k; ++j) {
-      const T reach = legs[j].virgin ? p[1] : T(2) * p[1];
-      const T beyond = T(legs[j].travel_m) - reach;
+      // The contact's travel: a series compliance above took C·|ΔT| of the measured one.
+      const T travel = T(legs[j].travel_m) - q.series_compliance * std::abs(legs[j].end_force_N - legs[j].origin_force_N);
+      const T beyond = travel - reach_of(legs[j], mu0 + h * slid);
       if (beyond > T(0)) slid += beyond;
     }
     using std::abs;
-    const T reach = legs[k].virgin ? p[1] : T(2) * p[1];
-    const T here = abs(q.x - T(legs[k].origin_disp_m)) - reach;
+    const T mu_start = mu0 + h * slid;  // held while this leg sticks
+    const T here = abs(q.x - (T(legs[k].origin_disp_m) - q.origin_disp_shift)) - reach_of(legs[k], mu_start);
     if (here > T(0)) slid += here;
+    const T mu = mu0 + h * slid;
     T shifted[kMaxParameters];
     for (int i = 0; i < n; ++i) shifted[i] = p[i];
-    shifted[0] = p[0] + h * slid;
-    return inner.eval(shifted, q);
+    shifted[0] = mu;
+    shifted[1] = ds0 * (mu / mu0);
+    Point<T> scaled = q;
+    scaled.origin_force_scale = q.origin_force_scale * (mu / mu_start);
+    return inner.eval(shifted, scaled);
   }
 };
 

@@ -24,6 +24,7 @@ struct TangentialCompliance {
     const LegInfo& leg = q.data->legs[static_cast<std::size_t>(q.row->leg)];
     Point<T> contact = q;
     contact.origin_disp_shift = q.origin_disp_shift + C * (T(leg.origin_force_N) - q.origin_force_shift);
+    contact.series_compliance = q.series_compliance + C;
     T force = inner.eval(p, contact);
     for (int i = 0; i < kIterations; ++i) {
       contact.x = q.x - C * force;

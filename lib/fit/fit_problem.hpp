@@ -24,13 +24,24 @@
 //
 // Speed: without a robust loss all N residuals are ONE Ceres residual block (autodiff with
 // a dynamic residual count, or the analytic batch), so Ceres' per-block bookkeeping is
-// paid once; the covariance then comes straight from the Jacobian at the solution,
+// paid once. The analytic batch goes further (FitOptions::compress_residuals): Ceres'
+// trust-region step, its model cost change, the gradient and the Levenberg–Marquardt
+// diagonal depend on the Jacobian J and residual r only through JᵀJ, Jᵀr and rᵀr, so the
+// block hands Ceres p + 1 residuals with the same three: r̃ = (R⁻ᵀJᵀr, √(rᵀr − |R⁻ᵀJᵀr|²)),
+// J̃ = (R; 0), RᵀR = JᵀJ over the free parameters (Cholesky). Ceres then takes the same
+// steps as with the N rows (the residual-only evaluations of candidate points need just
+// the cost), without copying, checking and multiplying an N × p matrix in every iteration;
+// tests/lib/test_fit_analytic_jacobian.cpp checks both give the same fit. The covariance
+// then comes straight from the full Jacobian at the solution, the covariance then comes straight from the Jacobian at the solution,
 // C = V diag(1/s_i²) Vᵀ from the SVD J = U S Vᵀ, which is what ceres::Covariance
 // (DENSE_SVD) computes for such a problem (tests/lib/test_fit_covariance.cpp checks both
 // agree). A robust loss acts per sample, so with one the samples stay one block each and
 // ceres::Covariance is used.
 #include <ceres/ceres.h>
 #include <gsl/gsl_cdf.h>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <array>
@@ -78,6 +89,9 @@ struct FitOptions {
   CovarianceMethod covariance_method = CovarianceMethod::jacobian_svd;
   // Evaluate through the model's AnalyticBatch when it has one (no Jets); off: autodiff.
   bool analytic_jacobian = true;
+  // With the analytic batch, hand Ceres the p + 1 compressed residuals (header comment)
+  // instead of all N; off: the N weighted residuals and their Jacobian, as with autodiff.
+  bool compress_residuals = true;
   // Solver settings; the defaults are Ceres' own (lib/diagnosis uses them). The contact-law
   // fits use lean_pass_options() below.
   // Projected Armijo line search after every trust-region step of a bounded problem: extra
@@ -153,9 +167,16 @@ class FitProblem {
     const bool batched = options.loss == RobustLoss::none && !samples_.empty();
     // Owned by the problem; kept to evaluate the final Jacobian for the covariance.
     ceres::CostFunction* batch_cost = nullptr;
+    // The analytic batch when used; it also evaluates the N residuals and the full
+    // Jacobian at the solution when Ceres sees only the compressed ones.
+    const AnalyticBatchCost* analytic_cost = nullptr;
     if (batched) {
       if constexpr (HasAnalyticBatch<Model>) {
-        if (options.analytic_jacobian) batch_cost = new AnalyticBatchCost(this);
+        if (options.analytic_jacobian) {
+          auto* cost = new AnalyticBatchCost(this, options.compress_residuals);
+          analytic_cost = cost;
+          batch_cost = cost;
+        }
       }
       if (!batch_cost)
         batch_cost = new ceres::AutoDiffCostFunction<BatchResidual, ceres::DYNAMIC, kP>(
@@ -187,6 +208,9 @@ class FitProblem {
     solver_options.gradient_tolerance = 1e-14;
     solver_options.parameter_tolerance = 1e-12;
     solver_options.num_threads = 1;
+    // No per-iteration log line: Ceres formats one (a dozen numbers through printf) for
+    // every iteration even when nothing is printed.
+    solver_options.logging_type = ceres::SILENT;
     if (!options.bounds_line_search) solver_options.max_num_line_search_step_size_iterations = 0;
     ceres::Solver::Summary solver_summary;
     ceres::Solve(solver_options, &problem, &solver_summary);
@@ -212,7 +236,16 @@ class FitProblem {
       if (want_jacobian) jacobian_values.resize(n * kP);
       const double* parameter_blocks[] = {z.data()};
       double* jacobian_blocks[] = {jacobian_values.data()};
-      if (batch_cost->Evaluate(parameter_blocks, weighted_residuals.data(), want_jacobian ? jacobian_blocks : nullptr))
+      bool evaluated = false;
+      if constexpr (HasAnalyticBatch<Model>) {
+        if (analytic_cost)
+          evaluated = analytic_cost->evaluate_rows(z.data(), weighted_residuals.data(),
+                                                   want_jacobian ? jacobian_values.data() : nullptr);
+      }
+      if (!analytic_cost)
+        evaluated = batch_cost->Evaluate(parameter_blocks, weighted_residuals.data(),
+                                         want_jacobian ? jacobian_blocks : nullptr);
+      if (evaluated)
         have_jacobian = want_jacobian;
       else
         weighted_residuals.clear();
@@ -323,36 +356,145 @@ class FitProblem {
   }
 
  private:
-  // All samples' residuals and their Jacobian from the model's analytic batch evaluator.
+  // All samples' residuals and their Jacobian from the model's analytic batch evaluator:
+  // the N rows themselves, or (compressed) the p + 1 rows of the header comment.
   class AnalyticBatchCost final : public ceres::CostFunction {
    public:
-    explicit AnalyticBatchCost(const FitProblem* owner) : owner_(owner), batch_(owner->model_, owner->samples_) {
-      set_num_residuals(static_cast<int>(owner->samples_.size()));
+    AnalyticBatchCost(const FitProblem* owner, bool compressed)
+        : owner_(owner), batch_(owner->model_, owner->samples_), compressed_(compressed) {
+      const std::vector<Sample>& samples = owner->samples_;
+      set_num_residuals(compressed ? kP + 1 : static_cast<int>(samples.size()));
       mutable_parameter_block_sizes()->push_back(kP);
-      values_.resize(owner->samples_.size());
+      values_.resize(samples.size());
+      inverse_sigma_.reserve(samples.size());
+      for (const Sample& s : samples) inverse_sigma_.push_back(1.0 / s.sigma);
+      for (int i = 0; i < kP; ++i) {
+        scale_[i] = owner->specs_[i].scale;
+        column_factor_[i] = owner->specs_[i].fixed ? 0.0 : -scale_[i];
+        if (!owner->specs_[i].fixed) free_[free_count_++] = i;
+      }
+      if (compressed) dvalue_.resize(samples.size() * kP);
     }
+
     bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
-      double p[kP];
-      for (int i = 0; i < kP; ++i) p[i] = parameters[0][i] * owner_->specs_[i].scale;
       double* jacobian = jacobians ? jacobians[0] : nullptr;
-      // The model's dvalue/dp goes straight into Ceres' row-major Jacobian and is then
+      if (!compressed_) return evaluate_rows(parameters[0], residuals, jacobian);
+      return evaluate_compressed(parameters[0], residuals, jacobian);
+    }
+
+    // The N weighted residuals r_k = (y_k − value_k)/σ_k and, when `jacobian` is given,
+    // dr/dz (N × kP row-major), z = p/scale.
+    bool evaluate_rows(const double* z, double* residuals, double* jacobian) const {
+      double p[kP];
+      for (int i = 0; i < kP; ++i) p[i] = z[i] * scale_[i];
+      // The model's dvalue/dp goes straight into the row-major Jacobian and is then
       // turned into dr/dz = −dvalue/dp · scale / σ in place.
       batch_.evaluate(p, values_.data(), jacobian);
       const std::vector<Sample>& samples = owner_->samples_;
       const std::size_t n = samples.size();
       for (std::size_t k = 0; k < n; ++k) {
-        const double inv_sigma = 1.0 / samples[k].sigma;
+        const double inv_sigma = inverse_sigma_[k];
         residuals[k] = (samples[k].y - values_[k]) * inv_sigma;
         if (jacobian)
-          for (int i = 0; i < kP; ++i) jacobian[k * kP + i] *= -owner_->specs_[i].scale * inv_sigma;
+          for (int i = 0; i < kP; ++i) jacobian[k * kP + i] *= -scale_[i] * inv_sigma;
       }
       return true;
     }
 
    private:
+    using SquareMatrix = Eigen::Matrix<double, kP, kP>;
+    using Vector = Eigen::Matrix<double, kP, 1>;
+
+    // p + 1 residuals (zero-padded to kP + 1) with the same JᵀJ, Jᵀr and rᵀr over the free
+    // parameters as the N rows; the fixed parameters' columns are zero (Ceres' subset
+    // manifold ignores them). Without a Jacobian only the cost counts: (|r|, 0, ...).
+    bool evaluate_compressed(const double* z, double* residuals, double* jacobian) const {
+      double p[kP];
+      for (int i = 0; i < kP; ++i) p[i] = z[i] * scale_[i];
+      const std::vector<Sample>& samples = owner_->samples_;
+      const std::size_t n = samples.size();
+      std::fill(residuals, residuals + kP + 1, 0.0);
+      if (!jacobian) {
+        batch_.evaluate(p, values_.data(), nullptr);
+        double rr = 0;
+        for (std::size_t k = 0; k < n; ++k) {
+          const double r = (samples[k].y - values_[k]) * inverse_sigma_[k];
+          rr += r * r;
+        }
+        residuals[0] = std::sqrt(rr);
+        return std::isfinite(rr);
+      }
+      batch_.evaluate(p, values_.data(), dvalue_.data());
+      // Normal equations, dr/dz_i = −dvalue/dp_i · scale_i / σ (zero for a fixed parameter),
+      // over all kP columns so the loops have fixed bounds; the free block is taken below.
+      const int m = free_count_;
+      double G[kP][kP] = {}, g[kP] = {}, rr = 0;
+      for (std::size_t k = 0; k < n; ++k) {
+        const double inv_sigma = inverse_sigma_[k];
+        const double r = (samples[k].y - values_[k]) * inv_sigma;
+        const double* d = dvalue_.data() + k * kP;
+        double j[kP];
+        for (int a = 0; a < kP; ++a) j[a] = d[a] * column_factor_[a] * inv_sigma;
+        rr += r * r;
+        for (int a = 0; a < kP; ++a) {
+          g[a] += j[a] * r;
+          for (int b = a; b < kP; ++b) G[a][b] += j[a] * j[b];
+        }
+      }
+      std::fill(jacobian, jacobian + (kP + 1) * kP, 0.0);
+      if (m == 0) {
+        residuals[0] = std::sqrt(rr);
+        return std::isfinite(rr);
+      }
+      SquareMatrix normal = SquareMatrix::Identity();  // padded to kP × kP
+      Vector gradient = Vector::Zero();
+      for (int a = 0; a < m; ++a) {
+        gradient(a) = g[free_[a]];
+        for (int b = a; b < m; ++b) normal(a, b) = normal(b, a) = G[free_[a]][free_[b]];
+      }
+      if (!normal.allFinite() || !gradient.allFinite() || !std::isfinite(rr)) return false;
+      // R with RᵀR = JᵀJ and the compressed residual c = R⁻ᵀJᵀr (so J̃ᵀr̃ = Jᵀr).
+      SquareMatrix R = SquareMatrix::Zero();
+      Vector c = Vector::Zero();
+      const Eigen::LLT<SquareMatrix> cholesky(normal);
+      if (cholesky.info() == Eigen::Success) {
+        R = cholesky.matrixU();
+        c = cholesky.matrixL().solve(gradient);
+      } else {
+        // Only semi-definite (a parameter without influence here, e.g. F_y while δ0 = 0):
+        // JᵀJ = V Λ Vᵀ, R = Λ^½ Vᵀ; directions with no curvature carry no gradient either.
+        const Eigen::MatrixXd free_block = normal.topLeftCorner(m, m);
+        const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(free_block);
+        const Eigen::VectorXd& lambda = eigen.eigenvalues();
+        const double floor = std::max(lambda.maxCoeff(), 0.0) * 1e-15 * m;
+        for (int a = 0; a < m; ++a) {
+          if (!(lambda(a) > floor)) continue;
+          const double root = std::sqrt(lambda(a));
+          for (int b = 0; b < m; ++b) R(a, b) = root * eigen.eigenvectors()(b, a);
+          double along = 0;
+          for (int b = 0; b < m; ++b) along += eigen.eigenvectors()(b, a) * gradient(b);
+          c(a) = along / root;
+        }
+      }
+      // Rows 0..m-1: R and c; row m: the rest of the cost, with a zero Jacobian.
+      for (int a = 0; a < m; ++a) {
+        residuals[a] = c(a);
+        for (int b = 0; b < m; ++b) jacobian[a * kP + free_[b]] = R(a, b);
+      }
+      double explained = 0;  // |c|² over the free rows (a plain loop: GCC 12 misreads c.head(m))
+      for (int a = 0; a < m; ++a) explained += c(a) * c(a);
+      residuals[m] = std::sqrt(std::max(0.0, rr - explained));
+      return true;
+    }
+
     const FitProblem* owner_;
     typename Model::AnalyticBatch batch_;
-    mutable std::vector<double> values_;
+    bool compressed_;
+    std::array<double, kP> scale_{}, column_factor_{};
+    std::array<int, kP> free_{};
+    int free_count_ = 0;
+    std::vector<double> inverse_sigma_;
+    mutable std::vector<double> values_, dvalue_;
   };
 
   // All samples' residuals in one evaluation (Jets of kP derivatives through the model).

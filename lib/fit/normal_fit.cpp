@@ -3,8 +3,8 @@
 #include <gsl/gsl_fit.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
-#include <sstream>
 
 #include "lib/fit/log_access.hpp"
 
@@ -12,11 +12,11 @@ namespace graincal::fit {
 
 namespace {
 
+// As an ostream with precision 4 writes it (printf "%.4g"), without building a stream.
 std::string fmt(double v) {
-  std::ostringstream s;
-  s.precision(4);
-  s << v;
-  return s.str();
+  char text[32];
+  const auto written = std::to_chars(text, text + sizeof text, v, std::chars_format::general, 4);
+  return std::string(text, written.ptr);
 }
 
 NormalFitResult failed(NormalFitResult r, const std::string& why) {

@@ -4,8 +4,8 @@
 #include <gsl/gsl_statistics_double.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
-#include <sstream>
 
 #include "lib/fit/log_access.hpp"
 #include "lib/fit/noise_floor.hpp"
@@ -14,11 +14,11 @@ namespace graincal::fit {
 
 namespace {
 
+// As an ostream with precision 4 writes it (printf "%.4g"), without building a stream.
 std::string fmt(double v) {
-  std::ostringstream s;
-  s.precision(4);
-  s << v;
-  return s.str();
+  char text[32];
+  const auto written = std::to_chars(text, text + sizeof text, v, std::chars_format::general, 4);
+  return std::string(text, written.ptr);
 }
 
 void append(std::string& message, const std::string& more) {

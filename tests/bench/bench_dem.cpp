@@ -8,6 +8,11 @@
 //       the same state tiled K×K×K (an exact periodic packing, K³ times as many spheres)
 //   bench_dem ... --normal-law rough_hertz --roughness-m D --roughness-force-N F
 //       the same segment with the rough-Hertz normal law (its iterative F(δ) per contact)
+//   bench_dem --state FILE.h5 [--replicate ...] ...
+//       a GrainCal state file (e.g. tests/data/dem/p2000_100kPa.h5, prepared READY by the
+//       samples servo): its positions, radii, velocities and cell, without the contact
+//       history (as the LAMMPS path), at the bench's material. Tiled, it gives the small and
+//       the mid-size rows of the scaling table from one jammed packing.
 //   bench_dem --generate N [--threads T] ...
 //       its own dense packing: fcc sites (d_max spacing), d uniform 1–2 mm from a seed,
 //       compressed by shrinking the cell with damping to ~100 kPa (bench-only helper, not
@@ -29,6 +34,8 @@
 #include <string>
 #include <vector>
 
+#include "data_formats/state/dem_state.hpp"
+#include "dem_core/prepare/system_state.hpp"
 #include "dem_core/system.hpp"
 
 using namespace graincal::dem;
@@ -107,6 +114,27 @@ State read_lammps_data(const std::string& path) {
   return s;
 }
 
+// A GrainCal state file through the engine's own reader (system_from_state): the cell and
+// the particles in stable-id order; masses recomputed by the bench's System.
+State read_graincal_state(const std::string& path) {
+  const System sys = system_from_state(graincal::formats::read_dem_state(path), 1);
+  State s;
+  s.cell = sys.cell();
+  s.cell.velocity_gradient.setZero();
+  const Particles& q = sys.particles();
+  s.p.resize(q.size());
+  for (std::size_t k = 0; k < q.size(); ++k) {
+    const std::size_t i = q.id[k];
+    s.p.x[i] = q.x[k]; s.p.y[i] = q.y[k]; s.p.z[i] = q.z[k];
+    s.p.vx[i] = q.vx[k]; s.p.vy[i] = q.vy[k]; s.p.vz[i] = q.vz[k];
+    s.p.wx[i] = q.wx[k]; s.p.wy[i] = q.wy[k]; s.p.wz[i] = q.wz[k];
+    s.p.radius[i] = q.radius[k];
+  }
+  s.p.mass.clear();
+  s.p.inertia.clear();
+  return s;
+}
+
 Material quartz() { return Material{50e9, 0.12, 0.23, 2650.0}; }
 
 // fcc sites at d_max spacing, diameters uniform 1–2 mm, then cell-shrinking compression with
@@ -175,16 +203,17 @@ State replicate(const State& s, const int k[3]) {
           out.p.x[q] = x[0]; out.p.y[q] = x[1]; out.p.z[q] = x[2];
           out.p.vx[q] = s.p.vx[i]; out.p.vy[q] = s.p.vy[i]; out.p.vz[q] = s.p.vz[i];
           out.p.wx[q] = s.p.wx[i]; out.p.wy[q] = s.p.wy[i]; out.p.wz[q] = s.p.wz[i];
-          out.p.radius[q] = s.p.radius[i]; out.p.mass[q] = s.p.mass[i];
-          out.p.inertia[q] = s.p.inertia[i];
+          out.p.radius[q] = s.p.radius[i];
+          if (!s.p.mass.empty()) { out.p.mass[q] = s.p.mass[i]; out.p.inertia[q] = s.p.inertia[i]; }
         }
+  if (s.p.mass.empty()) { out.p.mass.clear(); out.p.inertia.clear(); }  // the System derives them
   return out;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string data;
+  std::string data, state_file;
   std::size_t generate = 0;
   int threads = 1, repeat = 3, tiles[3] = {1, 1, 1};
   long steps = 2000;
@@ -197,6 +226,7 @@ int main(int argc, char** argv) {
       return argv[++k];
     };
     if (a == "--lammps-data") data = next();
+    else if (a == "--state") state_file = next();
     else if (a == "--generate") generate = std::stoul(next());
     else if (a == "--replicate") {
       const std::string v = next();
@@ -212,13 +242,16 @@ int main(int argc, char** argv) {
     else if (a == "--roughness-force-N") law.roughness_force_N = std::stod(next());
     else { std::cerr << "unknown option " << a << "\n"; return 2; }
   }
-  if (data.empty() == (generate == 0)) {
-    std::cerr << "usage: bench_dem (--lammps-data FILE | --generate N) [--threads T] [--steps S] [--repeat R]\n";
+  if (int(!data.empty()) + int(!state_file.empty()) + int(generate != 0) != 1) {
+    std::cerr << "usage: bench_dem (--lammps-data FILE | --state FILE.h5 | --generate N) [--replicate K|KXxKYxKZ] "
+                 "[--threads T] [--steps S] [--repeat R]\n";
     return 2;
   }
   try {
     const auto t0 = std::chrono::steady_clock::now();
-    State s = data.empty() ? generate_dense(generate, 1.0e5, 4928459u) : read_lammps_data(data);
+    State s = !data.empty()         ? read_lammps_data(data)
+              : !state_file.empty() ? read_graincal_state(state_file)
+                                    : generate_dense(generate, 1.0e5, 4928459u);
     if (tiles[0] * tiles[1] * tiles[2] > 1) s = replicate(s, tiles);
     const double prep_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::vector<double> times, cpu;
@@ -260,7 +293,7 @@ int main(int argc, char** argv) {
                 "\"state\": \"%s\"}\n",
                 s.p.size(), threads, steps, med, times.front(), double(s.p.size()) * steps / med, cmed,
                 double(s.p.size()) * steps / cmed, p0, p1, z,
-                rebuilds, prep_s, to_string(law.kind), data.empty() ? "generated" : data.c_str());
+                rebuilds, prep_s, to_string(law.kind), !data.empty() ? data.c_str() : !state_file.empty() ? state_file.c_str() : "generated");
   } catch (const std::exception& e) {
     std::cerr << "bench_dem: " << e.what() << "\n";
     return 1;

@@ -5,8 +5,10 @@
 // median process CPU time per log (CLOCK_PROCESS_CPUTIME_ID), the figure that stays
 // repeatable when the machine is shared (wall time then mostly measures waiting).
 //   bench_fit [SHARED_DIR (default ../shared, from the repo root)] [REPEATS] [--detail] [--trim-heap]
+//             [--keep-blas-threads]
 // prints one line per log and the total medians (ms); --detail adds solver iterations,
-// --trim-heap leaves glibc's heap trimming on (graincal fit turns it off, see below).
+// --trim-heap leaves glibc's heap trimming on (graincal fit turns it off, see below),
+// --keep-blas-threads leaves OpenBLAS's spinning worker pool running (graincal fit stops it).
 #include <glog/logging.h>
 #include <malloc.h>
 
@@ -18,6 +20,7 @@
 #include <vector>
 
 #include "data_formats/log/log_reader.hpp"
+#include "lib/fit/blas_threads.hpp"
 #include "lib/fit/normal_fit.hpp"
 #include "lib/fit/tangential_fit.hpp"
 
@@ -46,12 +49,17 @@ int main(int argc, char** argv) {
   // As `graincal fit` does (tools/commands/fit.cpp): keep freed heap for the next log instead
   // of handing it back to the OS and faulting it in again (the page faults cost more than the
   // fit). --trim-heap measures glibc's default behaviour instead.
-  bool trim_heap = false, detail = false;
+  bool trim_heap = false, detail = false, keep_blas_threads = false;
   for (int a = 3; a < argc; ++a) {
     trim_heap = trim_heap || std::string(argv[a]) == "--trim-heap";
     detail = detail || std::string(argv[a]) == "--detail";
+    keep_blas_threads = keep_blas_threads || std::string(argv[a]) == "--keep-blas-threads";
   }
   if (!trim_heap) keep_freed_heap();
+  // As `graincal fit` does: stop OpenBLAS's load-time worker pool, which would otherwise
+  // busy-wait beside the fits for its first ~0.1 s (lib/fit/blas_threads.hpp);
+  // --keep-blas-threads measures with it.
+  if (!keep_blas_threads) graincal::fit::release_idle_blas_threads();
   const std::string shared = argc > 1 ? argv[1] : "../shared";
   const int repeats = argc > 2 ? std::atoi(argv[2]) : 30;
   const char* logs[] = {"LBS-N01.csv", "LBS-N02.csv", "LBS-N03.csv", "LBS-T02.csv", "LBS-T05.csv", "LBS-T10.csv"};

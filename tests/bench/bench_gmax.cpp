@@ -1,5 +1,5 @@
-// bench_gmax — time to one G_max on the same state: the linear response (one sparse LDLᵀ
-// factorisation, six strains; plus the Coulomb active set unless --stick) against our
+// bench_gmax — time to one G_max on the same state: the linear response (one supernodal
+// Cholesky factorisation, six strains; plus the Coulomb active set unless --stick) against our
 // own strain probe (load + unload ramps and the no-strain control, steps per ramp as given).
 // Goal: the linear response ≥ 10× faster than the probe.
 //
@@ -9,7 +9,9 @@
 //   bench_gmax --generate N [...]      a sample of N spheres prepared here to 100 kPa
 //                                      (E 50 GPa, ν 0.12, μ 0.23, default grading)
 // Prints one JSON object: n, the medians of R runs (s) of each method (wall and process CPU
-// time), their G (Pa), the ratio, and where the linear response's time went (last run).
+// time), their G (Pa), the ratio, and where the linear response's time went (last run):
+// factor_nonzeros is nnz(L), factor_entries the supernodal storage; G_linear_xy_Pa is C_66
+// (simple shear xy, the mode of the LAMMPS deck's probe).
 // Timings on a shared machine are noise: compare CPU seconds, or runs in the same command.
 #include <algorithm>
 #include <chrono>
@@ -109,11 +111,13 @@ int main(int argc, char** argv) {
               "\"G_linear_Pa\": %.6g, \"G_active_Pa\": %.6g, \"G_probe_Pa\": %.6g, \"G_ratio_probe_linear\": %.5g, "
               "\"solver\": \"%s\", \"stick_assembly_s\": %.3g, \"stick_factorisation_s\": %.3g, "
               "\"stick_solve_s\": %.3g, \"stick_iterations\": %ld, \"factor_entries\": %zu, "
+              "\"factor_nonzeros\": %zu, \"factor_flops\": %.4g, \"G_linear_xy_Pa\": %.6g, "
               "\"active_iterations\": %d, \"active_seconds\": %.3g, \"zero_modes_stick\": %zu}\n",
               st.particles(), last.dofs, stick ? "true" : "false", repeat, probe_steps, ml, mp,
               no_probe ? 0.0 : mp / ml, cl, cp, no_probe ? 0.0 : cp / cl, G_lin,
               last.has_active ? last.active.G_triaxial_Pa : 0.0, G_probe, no_probe ? 0.0 : G_probe / G_lin,
               t.solver.c_str(), t.assembly_s, t.factorisation_s, t.solve_s, t.iterations, t.factor_entries,
+              t.factor_nonzeros, t.factor_flops, last.stick.C(5, 5),
               last.active_iterations,
               last.active_timings.assembly_s + last.active_timings.factorisation_s + last.active_timings.solve_s,
               last.zero_modes_stick);

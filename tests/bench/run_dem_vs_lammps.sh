@@ -4,15 +4,18 @@
 # writes it (write_data, added before the timed segment); then both engines time the same
 # 2,000 steps of simple shear (γ̇ = 1e-3 /s, dt = 1e-7 s) from that file, without the
 # tangential history (a data file does not carry it), on 1 and 2 cores.
-# Then (unless --no-scaling) the size scaling of the DEM core on one core: the same dense
-# 100 kPa state tiled 1×1×1, 1×1×2, 1×2×2, 2×2×2 (11k, 22k, 44k, 88k spheres: exact periodic
-# packings with identical local structure, so only the size changes), the same 2,000 sheared
-# steps, as a Markdown table of wall and CPU nanoseconds per particle-step (the flatness
-# goal: within 20% across rows). bench_dem's own --generate packings are NOT used: below
-# ~10k spheres its bench-only compressor does not reach a jammed state (Z 0.4 at 2k).
+# Then (unless --no-scaling) the size scaling of the DEM core on one core, the same 2,000
+# sheared steps, as Markdown tables of wall and CPU nanoseconds per particle-step (the
+# flatness goal: within 20% across rows from 2,000 to 50,000 spheres):
+#   - the committed READY 2,000-sphere 100 kPa state (tests/data/dem/p2000_100kPa.h5, made
+#     by `graincal dem prepare`) tiled 1×1×1 … 3×3×3 (2k, 4k, 8k, 16k, 32k, 54k spheres);
+#   - LAMMPS' dense 100 kPa state tiled 1×1×1, 1×1×2, 1×2×2, 2×2×2 (11k, 22k, 44k, 88k).
+# Tiles are exact periodic packings with identical local structure, so only the size
+# changes. bench_dem's own --generate packings are NOT used: below ~10k spheres its
+# bench-only compressor does not reach a jammed state (Z 0.4 at 2k).
 #   tests/bench/run_dem_vs_lammps.sh BUILD_DIR [WORK_DIR] [--no-scaling]
 # Prints one line per run: engine, cores, seconds, CPU seconds, particle-steps/s.
-# Unattended: about 5 minutes on a quiet 2-core machine (plus LAMMPS' preparation on a first run).
+# Unattended: about 6 minutes on a quiet 2-core machine (plus LAMMPS' preparation on a first run).
 set -euo pipefail
 BUILD=${1:?usage: run_dem_vs_lammps.sh BUILD_DIR [WORK_DIR] [--no-scaling]}
 SCALING=1
@@ -21,6 +24,7 @@ for a in "${@:2}"; do
   if [ "$a" = "--no-scaling" ]; then SCALING=0; else WORK=$a; fi
 done
 SHARED=$(cd "$(dirname "$0")/../../../shared" && pwd)
+P2000=$(cd "$(dirname "$0")/../data/dem" && pwd)/p2000_100kPa.h5
 BENCH=$(cd "$BUILD" && pwd)/bench/bench_dem
 [ -x "$BENCH" ] || { echo "build bench_dem first: cmake --build $BUILD --target bench_dem" >&2; exit 1; }
 mkdir -p "$WORK" && cd "$WORK"
@@ -60,9 +64,17 @@ for t in 1 2; do
 done
 [ $SCALING = 1 ] || exit 0
 echo
-echo "| spheres (tiled 100 kPa state) | Z | wall ns / particle-step | CPU ns / particle-step |"
+row() {  # JSON line of bench_dem → one Markdown row
+  python3 -c "import json,sys; d=json.load(sys.stdin); print('| %d (%s) | %.2f | %.1f | %.1f |' % (d['n'], '$1', d['Z'], 1e9/d['particle_steps_per_s'], 1e9/d['particle_steps_per_cpu_s']))"
+}
+echo "| spheres (p2000_100kPa.h5 tiled) | Z | wall ns / particle-step | CPU ns / particle-step |"
+echo "|---|---|---|---|"
+for t in 1x1x1 1x1x2 1x2x2 2x2x2 2x2x4 3x3x3; do
+  OMP_WAIT_POLICY=passive "$BENCH" --state "$P2000" --replicate $t --threads 1 --steps 2000 --repeat 3 | row $t
+done
+echo
+echo "| spheres (LAMMPS' 100 kPa state tiled) | Z | wall ns / particle-step | CPU ns / particle-step |"
 echo "|---|---|---|---|"
 for t in 1x1x1 1x1x2 1x2x2 2x2x2; do
-  OMP_WAIT_POLICY=passive "$BENCH" --lammps-data dense_100kPa.data --replicate $t --threads 1 --steps 2000 --repeat 3 |
-    python3 -c "import json,sys; d=json.load(sys.stdin); print('| %d (%s) | %.2f | %.1f | %.1f |' % (d['n'], '$t', d['Z'], 1e9/d['particle_steps_per_s'], 1e9/d['particle_steps_per_cpu_s']))"
+  OMP_WAIT_POLICY=passive "$BENCH" --lammps-data dense_100kPa.data --replicate $t --threads 1 --steps 2000 --repeat 3 | row $t
 done

@@ -16,6 +16,7 @@
 #include "dem_core/gmax/contact_network.hpp"
 #include "dem_core/gmax/contact_statistics.hpp"
 #include "dem_core/gmax/linear_response.hpp"
+#include "lib/laws/contact_geometry.hpp"
 #include "tests/dem/gmax_test_sample.hpp"
 
 using namespace graincal::dem;
@@ -41,6 +42,54 @@ System fcc_crystal(int cells, double R, double overlap) {
   e.threads = 1;
   return System(PeriodicCell::cuboid(cells * a, cells * a, cells * a), std::move(p),
                 {Material{5e9, 0.12, 0.23, 2650.0}}, e);
+}
+
+// A simple cubic lattice of equal spheres (spacing a = 2R − δ, n³ spheres, periodic), its
+// lattice axes e1, e3 turned by 45° about y so that the triaxial axis z lies along
+// (e1 + e3)/√2. Sticking, with bare springs (no pre-stress terms), it is exactly affine
+// (every sphere is a centre of symmetry, and the torques of the e1 and e3 contacts cancel):
+// cubic, C11 = k_n/a, C12 = 0, C44 = k_t/(2a), and on the triaxial path (lateral normal
+// stresses held, cell shear strains zero) G = 4 C11 C44/(3 C11 + 2 C44) = 2 k_n k_t/(a (3 k_n + k_t)),
+// 0 without tangential springs. The e1 and e3 contacts carry a pre-shear τ13 at the Coulomb
+// limit, |f_t| = μ f_n (f_t along ±e3 at e1 contacts and ±e1 at e3 contacts: torque- and
+// force-balanced); the e2 contacts carry none. `sign` sets τ13 with (+1) or against (−1)
+// the shear that the triaxial loading adds.
+ContactNetwork preloaded_cubic_lattice(int n, double R, double delta, double mu, double sign) {
+  const double E = 5e9, nu = 0.12;
+  const double Es = graincal::effective_modulus(E, nu, E, nu);
+  const double Gs = graincal::effective_shear_modulus(E, nu, E, nu);
+  const double Rs = R / 2, ac = std::sqrt(Rs * delta), a = 2 * R - delta;
+  const double kn = 2 * Es * ac, kt = 8 * Gs * ac, fn = 4.0 / 3.0 * Es * std::sqrt(Rs) * std::pow(delta, 1.5);
+  const double c = std::sqrt(0.5);
+  const Eigen::Vector3d e[3] = {{c, 0, -c}, {0, 1, 0}, {c, 0, c}};  // lattice axes in the cell frame
+  ContactNetwork net;
+  net.particles = std::size_t(n * n * n);
+  net.radius.assign(net.particles, R);
+  net.volume_m3 = double(net.particles) * a * a * a;
+  net.solid_fraction = double(net.particles) * 4.0 / 3.0 * M_PI * R * R * R / net.volume_m3;
+  const auto id = [n](int i, int j, int k) { return std::size_t(((i + n) % n) * n * n + ((j + n) % n) * n + (k + n) % n); };
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k)
+        for (int ax = 0; ax < 3; ++ax) {
+          NetworkContact nc;
+          nc.a = id(i, j, k);
+          nc.b = id(i + (ax == 0), j + (ax == 1), k + (ax == 2));
+          nc.n = e[ax];
+          nc.l = a * e[ax];
+          nc.delta = delta;
+          nc.arm_a = nc.arm_b = R - delta / 2;
+          nc.kn = kn;
+          nc.kt = kt;
+          nc.kt_log_slope = 1 / (2 * delta);
+          nc.fn = fn;
+          nc.mu = mu;
+          // f_t of a on b: along −e3 (−e1) drives the shear that triaxial compression along z adds
+          if (ax == 0) nc.ft = -sign * mu * fn * e[2];
+          if (ax == 2) nc.ft = -sign * mu * fn * e[0];
+          net.contacts.push_back(nc);
+        }
+  return net;
 }
 
 class LinearResponseRandom : public ::testing::Test {
@@ -184,4 +233,44 @@ TEST_F(LinearResponseRandom, MechanismFallsBackToSparseLUAndIsStillReported) {
   EXPECT_NE(f.stick_timings.solver.find("SparseLU fallback"), std::string::npos) << f.stick_timings.solver;
   EXPECT_GT(f.zero_modes_stick, 0u);
   EXPECT_FALSE(f.stick.valid);
+}
+
+TEST(LinearResponseLattice, PreShearedCubicLatticeIsAMechanismOnceItsLimitContactsSlide) {
+  const double R = 1e-3, delta = 2e-6, mu = 0.23;
+  const ContactNetwork net = preloaded_cubic_lattice(3, R, delta, mu, +1.0);
+  const NetworkContact& c0 = net.contacts.front();
+  const double a = 2 * R - delta, G_exact = 2 * c0.kn * c0.kt / (a * (3 * c0.kn + c0.kt));
+  // sticking, bare springs: the analytic lattice value; the pre-shear does not enter
+  LinearResponseSettings bare;
+  bare.geometric_terms = false;
+  bare.engine_tangential_terms = false;
+  const LinearResponseResult b = linear_response(net, bare);
+  ASSERT_TRUE(b.stick.valid) << b.stick.note;
+  EXPECT_EQ(b.rattlers, 0u);
+  EXPECT_NEAR(b.stick.G_triaxial_Pa, G_exact, 1e-8 * G_exact);
+  EXPECT_NEAR(b.stick.C(1, 1), c0.kn / a, 1e-8 * c0.kn / a);  // y is the lattice axis e2: C11
+  // frictionless, the same lattice is a mechanism for this loading (C44 = 0 → G = 0)
+  LinearResponseSettings fr = bare;
+  fr.frictionless = true;
+  const LinearResponseResult f = linear_response(net, fr);
+  EXPECT_FALSE(f.stick.valid) << f.stick.G_triaxial_Pa;
+  // with friction: the e1 and e3 contacts are at the limit, the loading drives them on, they
+  // slide, and the shear that carried G is gone: a mechanism, reported, no number
+  const LinearResponseResult r = linear_response(net, bare);
+  ASSERT_TRUE(r.has_active);
+  EXPECT_EQ(r.near_limit_contacts, 2 * 27u);
+  EXPECT_EQ(r.sliding_contacts, 2 * 27u);
+  EXPECT_FALSE(r.active.valid) << "G_active " << r.active.G_triaxial_Pa << " Pa, stick " << r.stick.G_triaxial_Pa;
+  EXPECT_NE(r.active.note.find("mechanism"), std::string::npos) << r.active.note;
+  // the engine's full tangent (pre-stress, Δk_t ξ): still finite sticking, still a mechanism
+  const LinearResponseResult d = linear_response(net);
+  ASSERT_TRUE(d.stick.valid) << d.stick.note;
+  EXPECT_FALSE(d.active.valid) << "G_active " << d.active.G_triaxial_Pa << " Pa";
+  std::printf("  pre-sheared cubic lattice: G stick %.5g Pa (exact %.5g, engine tangent %.5g), active: %s\n",
+              b.stick.G_triaxial_Pa, G_exact, d.stick.G_triaxial_Pa, d.active.note.c_str());
+  // the pre-shear against the loading: the limit contacts unload elastically, nothing slides
+  const LinearResponseResult u = linear_response(preloaded_cubic_lattice(3, R, delta, mu, -1.0), bare);
+  ASSERT_TRUE(u.active.valid) << u.active.note;
+  EXPECT_EQ(u.sliding_contacts, 0u);
+  EXPECT_NEAR(u.active.G_triaxial_Pa, G_exact, 1e-8 * G_exact);
 }

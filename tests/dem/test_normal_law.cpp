@@ -8,8 +8,10 @@
 // faster with p′ (n up), as the contact law does.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <utility>
 
 #include "data_formats/state/dem_state.hpp"
 #include "dem_core/contact/normal_law_policy.hpp"
@@ -93,6 +95,39 @@ TEST(DemNormalLaw, TwoSphereRoughHertzForceSatisfiesTheClosedForm) {
   // rough_hertz with δ_r = 0 is smooth Hertz
   const System flat = pair_at_overlap(2e-6, rough_law(0.0));
   EXPECT_NEAR(engine_force(flat), laws::hertz_force(2e-6, kEs, kRs), 1e-9 * engine_force(smooth));
+}
+
+namespace {
+// Second method for the policy's inversion: bisection in long double on the law's δ(F)
+// (expm1 for the layer), 200 halvings; k_n = 1/(dδ/dF) at that force.
+void long_double_root(double delta, double dr, double fr, double& F, double& k) {
+  const long double hc = 4.0L / 3.0L * kEs * std::sqrt((long double)kRs);
+  auto disp = [&](long double f) { return dr * -std::expm1(-f / fr) + std::pow(f / hc, 2.0L / 3.0L); };
+  long double lo = 0, hi = hc * std::pow((long double)delta, 1.5L) * (1 + 1e-6L);  // Hertz alone: δ(hi) ≥ δ
+  for (int i = 0; i < 200; ++i) (disp(0.5L * (lo + hi)) > delta ? hi : lo) = 0.5L * (lo + hi);
+  const long double f = 0.5L * (lo + hi);
+  F = double(f);
+  k = double(1.0L / ((long double)dr / fr * std::exp(-f / fr) + 2.0L / 3.0L * std::pow(f / hc, 2.0L / 3.0L) / f));
+}
+}  // namespace
+
+TEST(DemNormalLaw, RoughInversionIsAtTheRoundingFloor) {
+  // F ≪ F_r (layer only, δ ≪ δ_r) to F ≫ F_r (Hertz), for three layers; the force to a few ulps
+  // times the condition number κ = d ln F / d ln δ (the floor of any double inversion; the
+  // Newton-in-F solver this replaced was 5e-14 off here), k_n to 1e-12
+  for (const auto& [dr, fr] : {std::pair{kRough, kRoughF}, std::pair{1e-6, 0.05}, std::pair{1e-8, 5.0}}) {
+    const RoughHertzNormal law{dr, fr};
+    for (double lg = -3; lg <= 1.5; lg += 0.05) {
+      const double delta = dr * std::pow(10.0, lg);
+      double F, k;
+      long_double_root(delta, dr, fr, F, k);
+      const NormalResponse r = law(delta, kEs, kRs);
+      const double kappa = delta * k / F;
+      EXPECT_NEAR(r.force_N, F, 2e-15 * std::max(1.0, kappa) * F) << dr << " " << delta;
+      EXPECT_NEAR(r.stiffness_N_per_m, k, 1e-12 * k) << dr << " " << delta;
+      EXPECT_EQ(law.force(delta, kEs, kRs), r.force_N);
+    }
+  }
 }
 
 TEST(DemNormalLaw, ElasticEnergyIsTheIntegralOfTheForce) {

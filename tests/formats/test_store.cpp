@@ -252,6 +252,44 @@ TEST_F(StoreTest, StoreDocumentsAndArraysRoundTrip) {
   EXPECT_THROW(store.get_document(group, "residual_N"), StoreError);  // an array, not text
 }
 
+// Writing a document or stage hash equal to the one stored is no write at all: the
+// transaction reports no change and the file keeps its bytes (HDF5 would otherwise place
+// the replacement elsewhere in the file). A different document still replaces it.
+TEST_F(StoreTest, StoreEqualDocumentRewriteKeepsBytes) {
+  const std::string group = "/fits/" + fake_sha(3);
+  const nlohmann::json fit = {{"law", "hertz"}, {"E_Pa", 7.1e10}, {"note", "µ"}};
+  {
+    StoreTransaction tx(store_);
+    tx.put_document(group, "fit", fit);
+    tx.put_stage_hash("fit", fake_sha(3), "aaa");
+    tx.commit();
+  }
+  const std::string before = file_bytes(store_);
+  {
+    StoreTransaction tx(store_);
+    tx.put_document(group, "fit", nlohmann::json::parse(fit.dump()));  // equal content, new object
+    tx.put_stage_hash("fit", fake_sha(3), "aaa");
+    EXPECT_FALSE(tx.changed());
+    tx.commit();
+  }
+  EXPECT_TRUE(file_bytes(store_) == before) << "an equal rewrite changed the store's bytes";
+  {
+    StoreTransaction tx(store_);
+    tx.put_document(group, "fit", {{"law", "hertz"}, {"E_Pa", 7.2e10}});
+    EXPECT_TRUE(tx.changed());
+    tx.commit();
+  }
+  EXPECT_FALSE(file_bytes(store_) == before);
+  EXPECT_EQ(Store::open(store_).get_document(group, "fit")->at("E_Pa").get<double>(), 7.2e10);
+  {
+    StoreTransaction tx(store_);
+    tx.put_stage_hash("fit", fake_sha(3), "bbb");
+    EXPECT_TRUE(tx.changed());
+    tx.commit();
+  }
+  EXPECT_EQ(Store::open(store_).get_stage_hash("fit", fake_sha(3)), "bbb");
+}
+
 TEST_F(StoreTest, StoreStageHashesRoundTrip) {
   {
     StoreTransaction tx(store_);

@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "lib/apparatus/virtual_apparatus.hpp"
@@ -87,9 +88,7 @@ struct TangentialCase {
   std::string label;
   std::vector<std::string> expect;
   Config config;
-  // Pairs with slip hardening: hardening is always named and mu comes out right, the
-  // partner (sled friction, compliance) mostly not (known gap, see the diagnosis README):
-  // naming it is counted, not required.
+  // Effects that may be named besides `expect` without counting as a false finding.
   std::vector<std::string> partner = {};
 };
 bool has(const std::vector<std::string>& v, const std::string& x) { return std::find(v.begin(), v.end(), x) != v.end(); }
@@ -117,11 +116,11 @@ std::vector<TangentialCase> tangential_cases() {
     c = lbs_tangential_test(10.0, seed);
     c.effects.sled_friction_N = 0.05;
     c.effects.slip_hardening_per_m = 1000;
-    out.push_back({"sled+hardening", {"slip_hardening"}, c, {"sled_friction"}});
+    out.push_back({"sled+hardening", {"slip_hardening", "sled_friction"}, c});
     c = lbs_tangential_test(10.0, seed);
     c.effects.tangential_compliance_m_per_N = 1.5e-7;
     c.effects.slip_hardening_per_m = -1000;
-    out.push_back({"compliance+hardening", {"slip_hardening"}, c, {"tangential_compliance"}});
+    out.push_back({"compliance+hardening", {"slip_hardening", "tangential_compliance"}, c});
   }
   return out;
 }
@@ -129,7 +128,7 @@ std::vector<TangentialCase> tangential_cases() {
 
 TEST_F(DiagnosisTangential, EachEffectAloneAndInPairsIsNamedAndMuUnbiased) {
   const auto cases = tangential_cases();
-  int right = 0, mu_ok = 0, biased_before = 0, partners = 0, partners_named = 0;
+  int right = 0, mu_ok = 0, biased_before = 0;
   std::string misses;
   for (const auto& c : cases) {
     const auto r = diagnose(simulate_apparatus(c.config).log);
@@ -137,7 +136,6 @@ TEST_F(DiagnosisTangential, EachEffectAloneAndInPairsIsNamedAndMuUnbiased) {
     bool ok = true;
     for (const auto& e : c.expect) ok = ok && has(r.effects_found, e);
     for (const auto& e : r.effects_found) ok = ok && (has(c.expect, e) || has(c.partner, e));
-    for (const auto& e : c.partner) ++partners, partners_named += has(r.effects_found, e);
     right += ok;
     const double before = std::abs(mu_of(r.before) - c.config.grain.mu), after = std::abs(mu_of(r.after) - c.config.grain.mu);
     mu_ok += after < 0.01;
@@ -151,8 +149,8 @@ TEST_F(DiagnosisTangential, EachEffectAloneAndInPairsIsNamedAndMuUnbiased) {
   EXPECT_GE(right / n, 0.9) << right << " of " << cases.size() << misses;
   EXPECT_GE(mu_ok / n, 0.9) << mu_ok << " of " << cases.size() << misses;
   EXPECT_GE(biased_before / n, 0.9) << biased_before << " of " << cases.size() << ": the base fit should be biased by the effect";
-  std::printf("tangential effects: %d of %zu named right, mu within 0.01 in %d; partners of slip hardening named %d of %d%s\n",
-              right, cases.size(), mu_ok, partners_named, partners, misses.c_str());
+  std::printf("tangential effects: %d of %zu named right, mu within 0.01 in %d%s\n", right, cases.size(), mu_ok,
+              misses.c_str());
 }
 
 TEST_F(DiagnosisTangential, SledFrictionIsNamedWithItsMagnitude) {
@@ -174,4 +172,45 @@ TEST_F(DiagnosisTangential, SledFrictionIsNamedWithItsMagnitude) {
     }
   }
   EXPECT_GE(double(right) / total, 0.9) << right << " of " << total << misses;
+}
+
+// Slip hardening with a partner, over more seeds and magnitudes. The hardening is the
+// larger signature and is found first; its partner must still be named, with the right
+// size, and nothing else. (Before the hardening layer scaled delta_slip and the stick
+// state with mu, 0 of 6 partners were named: the residual the mis-shaped hardening left
+// dwarfed the partner's.) Floor: 10 of 12.
+TEST_F(DiagnosisTangential, SlipHardeningPartnersAreNamedWithTheirMagnitude) {
+  int named = 0, total = 0, sized = 0;
+  std::string misses;
+  for (std::uint64_t seed = 430; seed < 436; ++seed) {
+    const double m = 1.0 + 0.5 * double(seed % 3);  // 1, 1.5, 2
+    const double h = (seed % 2 ? 1.0 : -1.0) * 700.0 * m;
+    Config sled = lbs_tangential_test(10.0, seed);
+    sled.effects.sled_friction_N = 0.03 * m;
+    sled.effects.slip_hardening_per_m = h;
+    Config compliance = lbs_tangential_test(10.0, seed);
+    compliance.effects.tangential_compliance_m_per_N = 1.2e-7 * m;
+    compliance.effects.slip_hardening_per_m = -h;
+    for (const auto& [c, partner, truth] :
+         {std::tuple{sled, std::string("sled_friction_N"), sled.effects.sled_friction_N},
+          std::tuple{compliance, std::string("tangential_compliance_m_per_N"),
+                     compliance.effects.tangential_compliance_m_per_N}}) {
+      const auto r = diagnose(simulate_apparatus(c).log);
+      ASSERT_TRUE(r.usable) << r.message;
+      ++total;
+      const auto* p = r.after.find(partner);
+      const bool ok = r.effects_found.size() == 2 && r.effects_found.front() == "slip_hardening" && p != nullptr;
+      named += ok;
+      if (ok) sized += std::abs(p->value / truth - 1.0) < 0.3;
+      if (!ok) misses += "\n  " + partner + " seed " + std::to_string(seed) + ": found [" + found(r) + "] " + r.unexplained_where;
+      EXPECT_NEAR(mu_of(r.after), c.grain.mu, 0.01) << partner << " seed " << seed;
+      const auto* hp = r.after.find("slip_hardening_per_m");
+      ASSERT_NE(hp, nullptr) << partner << " seed " << seed;
+      EXPECT_NEAR(hp->value / c.effects.slip_hardening_per_m, 1.0, 0.05) << partner << " seed " << seed;
+    }
+  }
+  EXPECT_GE(named, 10) << named << " of " << total << misses;
+  EXPECT_GE(sized, named - 1) << sized << " of " << named << " within 30 % of the truth";
+  std::printf("slip hardening partners: %d of %d named, %d within 30 %% of the truth%s\n", named, total, sized,
+              misses.c_str());
 }

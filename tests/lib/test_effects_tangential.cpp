@@ -77,3 +77,29 @@ TEST(EffectsTangential, SledFrictionMovesAnExtrapolatedOriginToWhereTheRampReads
   for (double x : {0.5e-6, 2e-6, 20e-6})
     EXPECT_NEAR(at(SledFriction<MindlinBase>{}, p, shear(x), d), virgin(x - s / k, 0.21, 5.0, 3e-6) + s, 1e-12) << x;
 }
+
+TEST(EffectsTangential, SlipHardeningAfterAReversalScalesTheStickStateAndTheSlipDisplacementWithMu) {
+  // Mindlin at fixed N: δ_slip ∝ μ, and the stick state is τ = T/(μN). A first leg slides
+  // 40 µm − δs0 with h < 0, so the return leg starts at μr < μ0 with δ_slip(μr); once it
+  // slides again the reading is −μ(s)N, not Tr − 2μ(s)N.
+  const double mu0 = 0.21, ds0 = 3e-6, h = -800, N = 5.0, travel = 40e-6;
+  const double mu_r = mu0 + h * (travel - ds0), ds_r = ds0 * mu_r / mu0;
+  Data d = one_leg(0.0);
+  d.legs[0].end_force_N = mu_r * N;
+  LegInfo back;
+  back.origin_disp_m = travel;
+  back.origin_force_N = mu_r * N;
+  back.normal_force_N = N;
+  back.direction = -1;
+  back.virgin = false;
+  back.travel_m = travel;
+  d.legs.push_back(back);
+  const double p[] = {mu0, ds0, h};
+  Row r = shear(travel - 1e-6);  // elastic return: Masing on δ_slip(μr)
+  r.leg = 1;
+  const double masing = mu_r * N - 2 * mu_r * N * (1 - std::pow(1 - 0.5e-6 / ds_r, 1.5));
+  EXPECT_NEAR(at(SlipHardening<MindlinBase>{}, p, r, d), masing, 1e-12);
+  r.x = 10e-6;  // sliding back: slid 30 µm − 2δ_slip(μr) more
+  const double mu = mu_r + h * (travel - r.x - 2 * ds_r);
+  EXPECT_NEAR(at(SlipHardening<MindlinBase>{}, p, r, d), -mu * N, 1e-12);
+}

@@ -131,3 +131,53 @@ TEST(FitAnalyticJacobian, TangentialFitAgreesWithAutodiff) {
     EXPECT_NEAR(pa->std_error / pb->std_error, 1.0, 1e-4) << name;
   }
 }
+
+// The compressed residuals (FitOptions::compress_residuals: p + 1 rows with the same JᵀJ,
+// Jᵀr and rᵀr) against the N rows themselves: the same trust-region steps, so the same
+// iterations and the same minimum to rounding; also with parameters held fixed.
+TEST(FitAnalyticJacobian, CompressedResidualsTakeTheSameStepsAsAllRows) {
+  const auto run = apparatus::simulate_apparatus(apparatus::lbs_normal_test(7));
+  const auto fast = fit::fit_normal_test(run.log);
+  ASSERT_TRUE(fast.summary.usable) << fast.summary.message;
+  fit::HertzPlasticOffsetModel model;
+  model.poisson = fast.poisson;
+  model.R_star_m = fast.R_star_m;
+  const auto& desc = laws::hertz_plastic_offset_parameters();
+  for (const bool hold_offset : {false, true}) {
+    std::vector<fit::FitParameterSpec> specs;
+    for (std::size_t i = 0; i < 4; ++i) {
+      const auto& fp = fast.summary.parameters[i];
+      const double lo = i == 2 ? fp.value - 5e-6 : desc[i].lower, hi = i == 2 ? fp.value + 5e-6 : desc[i].upper;
+      specs.push_back({fp.name, fp.unit, fp.value * (i == 2 ? 1.0 : 1.1), lo, hi, desc[i].scale, false});
+    }
+    if (hold_offset) specs[1].initial = 0, specs[1].fixed = true, specs[3].fixed = true;  // pure Hertz
+    const fit::FitProblem<fit::HertzPlasticOffsetModel> problem(model, specs, fast.samples);
+    fit::FitOptions rows = fit::lean_pass_options({}, true), compressed = rows;
+    rows.compress_residuals = false;
+    const auto a = problem.solve(compressed);
+    const auto b = problem.solve(rows);
+    ASSERT_TRUE(a.converged && b.converged) << a.message << " / " << b.message;
+    EXPECT_EQ(a.iterations, b.iterations) << "hold_offset " << hold_offset;
+    EXPECT_NEAR(a.goodness.rss_weighted / b.goodness.rss_weighted, 1.0, 1e-12);
+    for (std::size_t i = 0; i < 4; ++i) {
+      const double sigma = b.parameters[i].fixed ? 1.0 : b.parameters[i].std_error;
+      EXPECT_NEAR(a.parameters[i].value, b.parameters[i].value, 1e-6 * sigma) << specs[i].name;
+      if (!b.parameters[i].fixed) {
+        EXPECT_NEAR(a.parameters[i].std_error / b.parameters[i].std_error, 1.0, 1e-9) << specs[i].name;
+      }
+    }
+  }
+  // Whole tangential fits (three re-weighted passes per leg, the Masing leg's origin held).
+  const auto shear = apparatus::simulate_apparatus(apparatus::lbs_tangential_test(10.0, 3));
+  fit::TangentialFitSettings all_rows;
+  all_rows.options.compress_residuals = false;
+  const auto a = fit::fit_tangential_test(shear.log);
+  const auto b = fit::fit_tangential_test(shear.log, all_rows);
+  ASSERT_EQ(a.legs.size(), b.legs.size());
+  ASSERT_TRUE(a.combined.usable && b.combined.usable) << a.combined.message;
+  for (const char* name : {"mu", "delta_slip_m", "kt0_N_per_m"}) {
+    const auto *pa = a.combined.find(name), *pb = b.combined.find(name);
+    EXPECT_NEAR(pa->value, pb->value, 1e-6 * pb->std_error) << name;
+    EXPECT_NEAR(pa->std_error / pb->std_error, 1.0, 1e-8) << name;
+  }
+}

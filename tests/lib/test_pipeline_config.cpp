@@ -44,6 +44,12 @@ TEST(PipelineConfig, DefaultsAndPoints) {
   EXPECT_EQ(c.target.G_MPa.size(), 2u);
   EXPECT_TRUE(c.rough_dem);
   EXPECT_FALSE(parse_pipeline_config(kLogs + kTarget + kDem + "[calibration]\nrough_dem = false\n", kExample).rough_dem);
+  EXPECT_EQ(c.rough_dem_start, "prepared");
+  EXPECT_TRUE(c.uncertainty_friction);
+  const auto g = parse_pipeline_config(
+      kLogs + kTarget + kDem + "[calibration]\nrough_dem_start = \"gas\"\n[uncertainty]\nfriction = false\n", kExample);
+  EXPECT_EQ(g.rough_dem_start, "gas");
+  EXPECT_FALSE(g.uncertainty_friction);
 }
 
 TEST(PipelineConfig, ErrorsNameLineColumnAndKey) {
@@ -62,5 +68,11 @@ TEST(PipelineConfig, ErrorsNameLineColumnAndKey) {
   EXPECT_NE(error_of(kLogs + kTarget + kDem + "[uncertainty]\nmode = \"sometimes\"\n").find("uncertainty.mode"),
             std::string::npos);
   EXPECT_NE(error_of(kLogs + kTarget + kDem + "[calibration]\nrough_dem = 1\n").find("calibration.rough_dem: expected true or false"),
+            std::string::npos);
+  EXPECT_NE(error_of(kLogs + kTarget + kDem + "[calibration]\nrough_dem_start = \"lab\"\n")
+                .find("calibration.rough_dem_start: expected \"prepared\" or \"gas\""),
+            std::string::npos);
+  EXPECT_NE(error_of(kLogs + kTarget + kDem + "[uncertainty]\nfriction = \"yes\"\n")
+                .find("uncertainty.friction: expected true or false"),
             std::string::npos);
 }

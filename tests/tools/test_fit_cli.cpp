@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 
 #include "data_formats/store/store.hpp"
@@ -122,8 +123,8 @@ TEST(FitCli, PlotsAreWritten) {
 }
 
 // --store: each log's fit document lands in the HDF5 store under /fits/<sha256>/fit, the
-// same JSON as <log>.fit.json; a second run over the same logs replaces each document with
-// an identical one (the store's bytes may differ: HDF5 does not reclaim replaced space).
+// same JSON as <log>.fit.json; a second run over the same logs finds each document equal
+// and writes nothing, so the store keeps its bytes exactly.
 TEST(FitCli, StoreGetsEachFitDocumentAndRerunIsIdempotent) {
   const fs::path out = fresh_dir("store");
   const fs::path store_path = out / "fits.h5";
@@ -149,6 +150,13 @@ TEST(FitCli, StoreGetsEachFitDocumentAndRerunIsIdempotent) {
   ASSERT_TRUE(fs::exists(store_path));
   const auto first = documents();
   ASSERT_EQ(first.size(), 2u);
+  auto bytes = [&] {
+    std::ifstream in(store_path, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  const std::string first_bytes = bytes();
+  ASSERT_FALSE(first_bytes.empty());
   ASSERT_EQ(run(args, out / "stdout2.txt"), 0) << std::ifstream(out / "stdout2.txt").rdbuf();
   EXPECT_EQ(documents(), first) << "second run changed a stored fit";
+  EXPECT_TRUE(bytes() == first_bytes) << "an identical rerun changed the store's bytes";
 }

@@ -1,6 +1,7 @@
-// graincal pipeline end to end on a tiny config (3 logs, 300 spheres, 2 then 3 pressures):
-// the JSON keys, the resume (unchanged stages skipped; a longer pressure list prepares
-// only the new pressure), and a report that links only files inside DIR that exist.
+// graincal pipeline end to end on tiny configs (2–4 logs, 300 spheres): the JSON keys, the
+// loop closed in the DEM, the calibrated parameter file, the E and μ band, a report that
+// links only files inside DIR that exist; the resume (unchanged stages skipped; a longer
+// pressure list prepares only the new pressure).
 // And a real kill: SIGKILL during the DEM stage (after the first pressure's checkpoint),
 // rerun, and the result equals an uninterrupted run's bit for bit.
 #include <gtest/gtest.h>
@@ -9,6 +10,7 @@
 #include <unistd.h>
 
 #include "tests/tools/run_command.hpp"
+#include "data_formats/params/dem_params.hpp"
 
 #include <cstdio>
 #include <cstdlib>
@@ -33,15 +35,30 @@ std::string run(const std::string& cmd, int* rc) {
   return r.output;
 }
 
-fs::path write_config(const fs::path& dir, const std::string& pressures) {
+// Two tangential tests, so that μ has a between-test spread to draw the band from.
+fs::path write_config(const fs::path& dir) {
   fs::create_directories(dir);
   const fs::path cfg = dir / "tiny.toml";
   std::ofstream(cfg) << "[logs]\nfiles = [\"" << (kLogs / "normal/PX-N01.csv").string() << "\", \""
                      << (kLogs / "normal/PX-N03.csv").string() << "\", \""
+                     << (kLogs / "tangential/PX-T02.csv").string() << "\", \""
                      << (kLogs / "tangential/PX-T05.csv").string() << "\"]\n"
                      << "[target]\nkind = \"hardin\"\nA = 6908\nB = 2.17\nn = 0.5\n"
-                     << "[dem]\npressures_kPa = " << pressures << "\nparticles = 300\nseed = 3\nthreads = 1\nmax_steps = 100000\ngas_strain_per_step = 6e-5\n"
+                     << "[dem]\npressures_kPa = [100, 300]\nparticles = 300\nseed = 5\nthreads = 1\nmax_steps = 100000\ngas_strain_per_step = 6e-5\n"
                      << "[calibration]\nmax_evaluations = 15\n[uncertainty]\ndraws = 2\nmode = \"per_particle\"\n";
+  return cfg;
+}
+
+// The smooth DEM only (no rough rerun, no band): what the resume checks need.
+fs::path write_smooth_config(const fs::path& dir, const std::string& pressures) {
+  fs::create_directories(dir);
+  const fs::path cfg = dir / "smooth.toml";
+  std::ofstream(cfg) << "[logs]\nfiles = [\"" << (kLogs / "normal/PX-N01.csv").string() << "\", \""
+                     << (kLogs / "tangential/PX-T05.csv").string() << "\"]\n"
+                     << "[target]\nkind = \"hardin\"\nA = 6908\nB = 2.17\nn = 0.5\n"
+                     << "[dem]\npressures_kPa = " << pressures
+                     << "\nparticles = 300\nseed = 5\nthreads = 1\nmax_steps = 100000\ngas_strain_per_step = 6e-5\n"
+                     << "[calibration]\nmax_evaluations = 8\nrough_dem = false\n[uncertainty]\ndraws = 0\n";
   return cfg;
 }
 
@@ -81,13 +98,13 @@ nlohmann::json read_json(const fs::path& p) {
 
 }  // namespace
 
-TEST(PipelineCli, RunsResumesAndWritesASelfContainedReport) {
+TEST(PipelineCli, ClosesTheLoopDrawsTheBandAndWritesASelfContainedReport) {
   const fs::path work = fs::temp_directory_path() / "graincal_pipeline_cli_test";
   fs::remove_all(work);
   const fs::path out = work / "out";
   const std::string exe = GRAINCAL_EXE;
   int rc = 0;
-  const std::string first = run(exe + " pipeline " + write_config(work, "[100, 300]").string() + " --out " + out.string(), &rc);
+  const std::string first = run(exe + " pipeline " + write_config(work).string() + " --out " + out.string(), &rc);
   ASSERT_EQ(rc, 0) << first;
   const auto j = read_json(out / "pipeline.json");
   for (const char* k : {"stages", "logs", "params", "dem", "target", "gmax", "sample_scale_loop", "uncertainty"})
@@ -98,31 +115,40 @@ TEST(PipelineCli, RunsResumesAndWritesASelfContainedReport) {
   EXPECT_GT(loop["dem_evaluations"].get<int>(), 2);
   // the calibration is never worse (E, δ_r = 0 is in the bounds)
   EXPECT_LE(loop["error_after_force_matched"].get<double>(), loop["error_before"].get<double>());
-  // the DEM rerun with the engine's rough law: its own packing, so not the same numbers, but
-  // the same law: G_max within sample-to-sample scatter of the force-matched evaluation
+  // the DEM rerun: each smooth sample re-equilibrated under the engine's rough law, so the
+  // fabric is the one the force-matched evaluation used and only the contact forces move:
+  // the engine's G_max within 5 % of the force-matched value at every pressure
   ASSERT_TRUE(loop.contains("rough_dem")) << first;
+  EXPECT_EQ(loop["rough_dem_start"], "prepared");
   const auto& fm = loop["rough_calibrated"]["G_sim_Pa"];
   const auto& dyn = loop["rough_dem"]["G_sim_Pa"];
   ASSERT_EQ(fm.size(), dyn.size());
   for (std::size_t k = 0; k < fm.size(); ++k)
-    EXPECT_LT(std::abs(std::log(dyn[k].get<double>() / fm[k].get<double>())), 0.15) << k;
+    EXPECT_LT(std::abs(std::log(dyn[k].get<double>() / fm[k].get<double>())), 0.05) << k;
   EXPECT_EQ(j["dem"]["samples"].size(), 2u);
-  EXPECT_EQ(j["uncertainty"]["G_low_Pa"].size(), 2u);
   EXPECT_EQ(j["stages"]["dem"], "ran");
 
-  // rerun: nothing changed, every stage that has a hash is skipped
-  const std::string second = run(exe + " pipeline " + (work / "tiny.toml").string() + " --out " + out.string(), &rc);
-  ASSERT_EQ(rc, 0) << second;
-  const auto j2 = read_json(out / "pipeline.json");
-  for (const char* s : {"import", "fit", "diagnose", "params", "dem"}) EXPECT_EQ(j2["stages"][s], "skipped") << s;
-  EXPECT_EQ(j2["sample_scale_loop"]["error_after"], loop["error_after"]);  // same inputs, same numbers
+  // the calibrated law as a parameter file the DEM reads back: the loop's E and δ_r
+  const auto cal = graincal::formats::read_dem_params((out / "params_calibrated.toml").string());
+  EXPECT_EQ(loop["law_after_file"], "params_calibrated.toml");
+  EXPECT_EQ(cal.normal.law, "rough_hertz");
+  EXPECT_DOUBLE_EQ(cal.normal.roughness_m, loop["law_after"]["roughness_m"].get<double>());
+  EXPECT_NEAR(cal.E.mean_Pa / loop["law_after"]["E_Pa"].get<double>(), 1.0, 1e-12);
 
-  // one more pressure: the first two samples are reused, only the new one is prepared
-  const std::string third =
-      run(exe + " pipeline " + write_config(work, "[100, 300, 600]").string() + " --out " + out.string(), &rc);
-  ASSERT_EQ(rc, 0) << third;
-  EXPECT_NE(third.find("1 of 3 pressures prepared"), std::string::npos) << third;
-  EXPECT_EQ(read_json(out / "pipeline.json")["dem"]["samples"].size(), 3u);
+  // the band: two draws of E and of μ, μ inside the fitted mean ± 2 between-test σ
+  const auto& u = j["uncertainty"];
+  ASSERT_EQ(u["mu"]["mode"], "per_sample") << u.dump(1);
+  const double mu0 = j["params"]["mu"], s_mu = u["mu"]["between_test_std"];
+  EXPECT_GT(s_mu, 0.0);
+  ASSERT_EQ(u["mu"]["draws"].size(), 2u);
+  for (const auto& m : u["mu"]["draws"]) EXPECT_LE(std::abs(m.get<double>() - mu0), 2 * s_mu + 1e-15);
+  ASSERT_EQ(u["G_low_Pa"].size(), 2u);
+  for (std::size_t k = 0; k < 2; ++k) {
+    ASSERT_EQ(u["G_draws_Pa"][k].size(), 2u);
+    EXPECT_LE(u["G_low_Pa"][k].get<double>(), u["G_median_Pa"][k].get<double>());
+    EXPECT_LE(u["G_median_Pa"][k].get<double>(), u["G_high_Pa"][k].get<double>());
+  }
+  EXPECT_TRUE(fs::exists(out / "band_d1/sample_p1.h5"));  // each draw's re-equilibrated state
 
   // the report: only relative links to files inside DIR, all present
   std::ifstream in(out / "index.html");
@@ -142,6 +168,33 @@ TEST(PipelineCli, RunsResumesAndWritesASelfContainedReport) {
   }
   EXPECT_GE(files, 8);
   EXPECT_NE(h.find("plots/gmax_p.png"), std::string::npos);
+}
+
+TEST(PipelineCli, ARerunSkipsUnchangedStagesAndANewPressureIsPreparedAlone) {
+  const fs::path work = fs::temp_directory_path() / "graincal_pipeline_cli_resume";
+  fs::remove_all(work);
+  const fs::path out = work / "out";
+  const std::string exe = GRAINCAL_EXE;
+  int rc = 0;
+  const std::string first =
+      run(exe + " pipeline " + write_smooth_config(work, "[100, 300]").string() + " --out " + out.string(), &rc);
+  ASSERT_EQ(rc, 0) << first;
+  const auto j = read_json(out / "pipeline.json");
+  EXPECT_EQ(j["stages"]["dem"], "ran");
+
+  // rerun: nothing changed, every stage that has a hash is skipped
+  const std::string second = run(exe + " pipeline " + (work / "smooth.toml").string() + " --out " + out.string(), &rc);
+  ASSERT_EQ(rc, 0) << second;
+  const auto j2 = read_json(out / "pipeline.json");
+  for (const char* s : {"import", "fit", "diagnose", "params", "dem"}) EXPECT_EQ(j2["stages"][s], "skipped") << s;
+  EXPECT_EQ(j2["sample_scale_loop"]["error_after"], j["sample_scale_loop"]["error_after"]);  // same numbers
+
+  // one more pressure: the first two samples are reused, only the new one is prepared
+  const std::string third =
+      run(exe + " pipeline " + write_smooth_config(work, "[100, 300, 600]").string() + " --out " + out.string(), &rc);
+  ASSERT_EQ(rc, 0) << third;
+  EXPECT_NE(third.find("1 of 3 pressures prepared"), std::string::npos) << third;
+  EXPECT_EQ(read_json(out / "pipeline.json")["dem"]["samples"].size(), 3u);
 }
 
 TEST(PipelineCli, ABadConfigSaysWhereAndWhat) {

@@ -19,6 +19,7 @@
 #include "dem_core/prepare/grading.hpp"
 #include "dem_core/prepare/isotropic_compression.hpp"
 #include "dem_core/prepare/loose_gas.hpp"
+#include "dem_core/prepare/contact_change.hpp"
 #include "dem_core/prepare/system_state.hpp"
 #include "lib/calibration/parameter_ranges.hpp"
 #include "tools/commands/command.hpp"
@@ -102,10 +103,7 @@ int run_continue(const PrepareOptions& opt) {
   };
   const double mu_old = st.mu.empty() ? run_or("mu", -1) : st.mu.front();
   const double mu = opt.mu_given ? opt.mu : mu_old;
-  if (opt.mu_given) {
-    st.run["mu"] = mu;
-    for (double& m : st.mu) m = mu;
-  }
+  if (opt.mu_given) dem::apply_contact_change(st, {std::nullopt, std::nullopt, mu});
   dem::System sys = dem::system_from_state(st, opt.threads);
   std::printf("graincal dem prepare --from %s: %zu spheres, mu %.4g -> %.4g, dt %.4g s\n", opt.from.c_str(),
               st.particles(), mu_old, mu, sys.time_step());

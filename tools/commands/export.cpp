@@ -10,6 +10,7 @@
 //    printing a GRAINCAL_CONTACT line with the normal and tangential force.
 // What an engine cannot express is said on stderr and in the deck's comment block, with
 // the nearest that was written (lib/calibration/engine_mapping.hpp).
+#include <cstdio>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -63,6 +64,11 @@ calibration::Engine engine_of(const std::string& name) {
 int run_export(const ExportOptions& o) {
   const formats::DemParams params = formats::read_dem_params(o.params);
   const calibration::Engine engine = engine_of(o.engine);
+  if (params.normal.law != "hertz")
+    std::fprintf(stderr,
+                 "graincal export: %s: [normal] law = \"%s\" is not exported: the %s deck uses smooth Hertz (the "
+                 "engine has no such law); run that law in graincal's own DEM (graincal dem prepare --params)\n",
+                 o.params.c_str(), params.normal.law.c_str(), o.engine.c_str());
   std::filesystem::create_directories(o.out);
   const double E_max = params.E.is_fixed() ? params.E.mean_Pa
                        : std::isfinite(params.E.max_Pa) ? params.E.max_Pa

@@ -59,7 +59,8 @@ struct GmaxOptions {
 nlohmann::json timings_json(const dem::SolveTimings& t) {
   return {{"assembly_s", t.assembly_s}, {"factorisation_s", t.factorisation_s}, {"solve_s", t.solve_s},
           {"iterations", t.iterations}, {"factorisations", t.factorisations},
-          {"factor_entries", t.factor_entries}, {"solver", t.solver}};
+          {"factor_entries", t.factor_entries}, {"factor_nonzeros", t.factor_nonzeros},
+          {"factor_flops", t.factor_flops}, {"solver", t.solver}};
 }
 
 // The last preparation stage recorded in the state: converged and creep-free?
@@ -126,7 +127,7 @@ Point measure(const formats::DemState& st, const GmaxOptions& o, const std::stri
                    {"active_timings", timings_json(lr.active_timings)}};
     std::printf("  solver: %s; stick: assembly %.3g s, factorisation %.3g s (nnz(L) %zu), solves %.3g s (%ld iterations); zero modes %zu\n",
                 lr.stick_timings.solver.c_str(), lr.stick_timings.assembly_s, lr.stick_timings.factorisation_s,
-                lr.stick_timings.factor_entries, lr.stick_timings.solve_s, lr.stick_timings.iterations,
+                lr.stick_timings.factor_nonzeros, lr.stick_timings.solve_s, lr.stick_timings.iterations,
                 lr.zero_modes_stick);
     std::printf("  linear response (%zu dof, %.2f s): G stick %.4g MPa  active set %s  affine %.4g MPa  K %.4g MPa\n",
                 lr.dofs, lr.seconds, lr.stick.G_triaxial_Pa / 1e6,

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -43,6 +44,7 @@
 #include "tools/pipeline/dem_samples.hpp"
 #include "tools/pipeline/pipeline_report.hpp"
 #include "tools/pipeline/sample_gmax.hpp"
+#include "tools/progress/progress.hpp"
 
 namespace graincal::cli {
 namespace {
@@ -316,43 +318,60 @@ int run_pipeline(const PipelineOptions& o) {
   ss.gas_strain_per_step = cfg.dem.gas_strain_per_step;
   ss.psd = cfg.dem.psd;
 
-  // One DEM preparation (stage "dem": the smooth law; "dem_rough": the calibrated rough law),
-  // each pressure committed to the store with the hash of everything it depends on.
-  auto run_samples = [&](const pipeline_tool::SampleSettings& set, const std::string& stage, int& ran) {
+  // The DEM stages: "dem" prepares the smooth-law sample through the pressures; "dem_rough"
+  // (the calibrated rough law) and "band" (draws of μ) re-equilibrate prepared samples under
+  // changed contact settings. Each pressure is committed to the store with the hash of
+  // everything it depends on, so a rerun skips it and a killed run resumes there.
+  auto sample_hash = [&](const pipeline_tool::SampleSettings& set, const std::string& stage, std::size_t k) {
+    std::vector<double> upto(set.pressures_Pa.begin(), set.pressures_Pa.begin() + long(k) + 1);
+    return hash_of({stage, set.particles, upto, set.E_Pa, set.poisson, set.mu, set.density_kg_m3, set.seed,
+                    set.inertial_number, set.max_steps, set.attempts, set.gas_strain_per_step, set.psd.string(),
+                    dem::to_string(set.normal_law.kind), set.normal_law.roughness_m,
+                    set.normal_law.roughness_force_N});
+  };
+  struct StartFrom {
+    std::string stage;                                   // the samples re-equilibrated
+    std::function<std::string(std::size_t)> key_hash;  // that stage's hash at pressure k
+    dem::ContactChange change;
+    std::string change_key;
+  };
+  auto run_samples = [&](const pipeline_tool::SampleSettings& set, const std::string& stage, int& ran,
+                         const std::optional<StartFrom>& from) {
     auto key_hash = [&](std::size_t k) {
-      std::vector<double> upto(set.pressures_Pa.begin(), set.pressures_Pa.begin() + long(k) + 1);
-      return hash_of({stage, set.particles, upto, set.E_Pa, set.poisson, set.mu, set.density_kg_m3, set.seed,
-                      set.inertial_number, set.max_steps, set.attempts, set.gas_strain_per_step, set.psd.string(),
-                      dem::to_string(set.normal_law.kind), set.normal_law.roughness_m,
-                      set.normal_law.roughness_force_N});
+      return from ? hash_of({stage, from->key_hash(k), from->change_key, set.max_steps, set.attempts})
+                  : sample_hash(set, stage, k);
     };
-    return pipeline_tool::prepare_samples(
-        set, dir / stage,
-        [&](std::size_t k) -> std::optional<pipeline_tool::SampleAtPressure> {
-          if (o.force) return std::nullopt;
-          auto d = cached(store_path, stage, "p" + std::to_string(k), key_hash(k),
-                          "/pipeline/" + stage + "/p" + std::to_string(k), "network");
-          if (!d) return std::nullopt;
-          return pipeline_tool::network_from_json(*d);
-        },
-        [&](std::size_t k, const pipeline_tool::SampleAtPressure& s) {
-          commit(store_path, stage, "p" + std::to_string(k), key_hash(k), "/pipeline/" + stage + "/p" + std::to_string(k),
-                 "network", pipeline_tool::network_to_json(s));
-          ++ran;
-          const bool ready = s.report.value("converged", false);
-          const int attempts = s.report.value("attempts", 1);
-          const std::string why = ready ? "" : ": " + s.report.value("failure", std::string());
-          std::printf("      %s: sample at p' %.0f kPa: %s, e %.4f, Z %.3f, %zu contacts, %ld steps (%d attempt%s)%s\n",
-                      stage.c_str(), s.p_target_Pa / 1e3, ready ? "READY" : "NOT READY", s.void_ratio,
-                      s.report.value("Z", 0.0), s.network.contacts.size(), s.report.value("steps", 0L), attempts,
-                      attempts > 1 ? "s" : "", why.c_str());
-          std::fflush(stdout);
-        },
-        [](double, const std::string&) {});
+    auto cached_k = [&](std::size_t k) -> std::optional<pipeline_tool::SampleAtPressure> {
+      if (o.force) return std::nullopt;
+      auto d = cached(store_path, stage, "p" + std::to_string(k), key_hash(k),
+                      "/pipeline/" + stage + "/p" + std::to_string(k), "network");
+      if (!d) return std::nullopt;
+      return pipeline_tool::network_from_json(*d);
+    };
+    auto done_k = [&](std::size_t k, const pipeline_tool::SampleAtPressure& s) {
+      commit(store_path, stage, "p" + std::to_string(k), key_hash(k), "/pipeline/" + stage + "/p" + std::to_string(k),
+             "network", pipeline_tool::network_to_json(s));
+      ++ran;
+      const bool ready = s.report.value("converged", false);
+      const int attempts = s.report.value("attempts", 1);
+      const std::string why = ready ? "" : ": " + s.report.value("failure", std::string());
+      std::printf("      %s: sample at p' %.0f kPa: %s, e %.4f, Z %.3f, %zu contacts, %ld steps (%d attempt%s)%s\n",
+                  stage.c_str(), s.p_target_Pa / 1e3, ready ? "READY" : "NOT READY", s.void_ratio,
+                  s.report.value("Z", 0.0), s.network.contacts.size(), s.report.value("steps", 0L), attempts,
+                  attempts > 1 ? "s" : "", why.c_str());
+      std::fflush(stdout);
+    };
+    // a bar with an ETA within the stage, on a terminal only (tools/progress)
+    tools::ProgressBar bar(stage, 1.0);
+    auto progress = [&](double f, const std::string& note) { bar.update(f, note); };
+    const fs::path state_dir = dir / stage;
+    return from ? pipeline_tool::reequilibrate_samples(set, dir / from->stage, from->change, state_dir, cached_k,
+                                                       done_k, progress)
+                : pipeline_tool::prepare_samples(set, state_dir, cached_k, done_k, progress);
   };
   int dem_ran = 0;
   const auto t_dem = std::chrono::steady_clock::now();
-  R.samples = run_samples(ss, "dem", dem_ran);
+  R.samples = run_samples(ss, "dem", dem_ran, std::nullopt);
   R.dem_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_dem).count();
   R.particles = particles;
   R.stages["dem"] = dem_ran ? "ran" : "skipped";
@@ -548,6 +567,25 @@ int run_pipeline(const PipelineOptions& o) {
         "the normal tests give no asperity offset (plastic_offset_m, soft_start_force_N): no softening to add";
   }
   R.gmax_evaluations = evaluations;
+  // The calibrated law as a parameter file that `graincal dem prepare --params` runs as is:
+  // the grain tests' file with E moved to the calibrated value (its fitted relative spread
+  // kept) and [normal] the calibrated rough law.
+  if (R.loop_available) {
+    formats::DemParams cp = params;
+    const double scale = R.rough_parameters.E_Pa / params.E.mean_Pa;
+    cp.E.mean_Pa *= scale, cp.E.std_Pa *= scale, cp.E.min_Pa *= scale;
+    if (std::isfinite(cp.E.max_Pa)) cp.E.max_Pa *= scale;
+    cp.normal.law = "rough_hertz";
+    cp.normal.roughness_m = R.rough_parameters.roughness_m;
+    cp.normal.roughness_force_N = R.rough_parameters.roughness_force_N;
+    cp.provenance.notes.push_back("calibrated to the G_max target by graincal pipeline (NLopt, " +
+                                  std::to_string(R.calibration.evaluations) + " evaluations): E and [normal] "
+                                  "roughness_m; roughness_force_N is the grain tests' soft-start force");
+    if (R.calibration.parameters.size() > 0 && R.calibration.parameters[0].at_upper_bound)
+      cp.provenance.notes.push_back("E sits on the upper bound of the grain tests' range: not a finding");
+    formats::write_dem_params((dir / "params_calibrated.toml").string(), cp);
+    R.calibrated_params_file = "params_calibrated.toml";
+  }
   clock.done("loop", R.loop_available ? "rough Hertz: n " + std::to_string(R.rough->n_sim).substr(0, 5) +
                                             ", RMS ln G error " + std::to_string(R.rough->rms_log_error).substr(0, 6) +
                                             " after " + std::to_string(evaluations) + " G_max evaluations"
@@ -565,7 +603,16 @@ int run_pipeline(const PipelineOptions& o) {
     rs.normal_law.roughness_force_N = R.rough_parameters.roughness_force_N;
     int rough_ran = 0;
     const auto t0 = std::chrono::steady_clock::now();
-    R.rough_samples = run_samples(rs, "dem_rough", rough_ran);
+    std::optional<StartFrom> from;
+    if (cfg.rough_dem_start == "prepared") {
+      // the smooth samples, each re-equilibrated at its p′ with the rough law: the same
+      // fabric, so the difference is the law's alone
+      from = StartFrom{"dem", [&](std::size_t k) { return sample_hash(ss, "dem", k); },
+                       dem::ContactChange{rs.normal_law, rs.E_Pa, std::nullopt},
+                       hash_of({"rough_hertz", rs.E_Pa, rs.normal_law.roughness_m, rs.normal_law.roughness_force_N})};
+    }
+    R.rough_dem_start = cfg.rough_dem_start;
+    R.rough_samples = run_samples(rs, "dem_rough", rough_ran, from);
     R.rough_dem_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::vector<double> p_r, e_r, G_r;
     for (const auto& smp : R.rough_samples) {
@@ -587,7 +634,12 @@ int run_pipeline(const PipelineOptions& o) {
     clock.done("dem_rough", R.loop_available ? "off ([calibration] rough_dem = false)" : "no rough law to rerun with");
   }
 
-  // --- uncertainty: E drawn from its fitted distribution → a G_max band
+  // --- uncertainty: E and μ drawn from their fitted distributions → a G_max band.
+  // E per particle or per sample (config); μ per sample: every contact of draw d has μ_d, and
+  // each smooth sample is re-equilibrated at its p′ with μ_d (as the seed re-equilibrates at a
+  // new μ) before the calibrated law is evaluated force-matched on it, as the calibration did.
+  // μ is drawn per sample, not per particle, because the tests measure μ per grain PAIR and
+  // the engine gives a pair min(μ_i, μ_j), which would shift the contacts' μ below the fits'.
   if (cfg.uncertainty_draws >= 2) {
     const pipeline::StiffnessParameters base = R.loop_available ? R.rough_parameters : smooth;
     formats::ModulusDistribution dist = params.E;
@@ -597,18 +649,36 @@ int run_pipeline(const PipelineOptions& o) {
     if (std::isfinite(dist.max_Pa)) dist.max_Pa *= scale;
     R.band_mode = cfg.uncertainty_mode;
     R.band_E_distribution = dist;
+    const formats::RangeSummary mu_range = params.ranges.count("mu") ? params.ranges.at("mu") : formats::RangeSummary{};
+    R.band_mu_std = calibration::between_test_std(mu_range);
+    R.band_mu_mode = cfg.uncertainty_friction && R.band_mu_std > 0 ? "per_sample" : "off";
+    if (!cfg.uncertainty_friction) R.band_mu_note = "off in the config ([uncertainty] friction = false)";
+    else if (!(R.band_mu_std > 0))
+      R.band_mu_note = mu_range.n < 2 ? "fewer than two tangential tests: mu is not drawn"
+                                      : "the tangential tests' mu scatter is within their fits' own error: mu is not drawn";
     const std::size_t np = R.samples.size();
     std::vector<std::vector<double>> draws(np);
+    int band_ran = 0;
     for (int d = 0; d < cfg.uncertainty_draws; ++d) {
       formats::ModulusDistribution dd = dist;
       dd.seed = dist.seed + std::uint64_t(d) + 1;
+      std::vector<pipeline_tool::SampleAtPressure> drawn;
+      const std::vector<pipeline_tool::SampleAtPressure>* samples = &R.samples;
+      if (R.band_mu_mode == "per_sample") {
+        const double mu_d = calibration::draw_friction(mu_range, params.mu, 2.0, dd.seed, 1)[0];
+        R.band_mu.push_back(mu_d);
+        drawn = run_samples(ss, "band_d" + std::to_string(d), band_ran,
+                            StartFrom{"dem", [&](std::size_t k) { return sample_hash(ss, "dem", k); },
+                                      dem::ContactChange{std::nullopt, std::nullopt, mu_d}, hash_of({"mu", mu_d})});
+        samples = &drawn;
+      }
       for (std::size_t k = 0; k < np; ++k) {
-        const std::size_t n = R.samples[k].network.radius.size();
+        const std::size_t n = (*samples)[k].network.radius.size();
         std::vector<double> E = calibration::draw_moduli(dd, cfg.uncertainty_mode == "per_particle" ? n : 1);
         if (E.size() == 1) E.assign(n, E[0]);
         pipeline::StiffnessParameters sp = base;
         sp.particle_E_Pa = &E;
-        draws[k].push_back(pipeline_tool::sample_shear_modulus(R.samples[k].network, sp).G_Pa);
+        draws[k].push_back(pipeline_tool::sample_shear_modulus((*samples)[k].network, sp).G_Pa);
       }
     }
     for (std::size_t k = 0; k < np; ++k) {
@@ -619,7 +689,11 @@ int run_pipeline(const PipelineOptions& o) {
       R.band_median_Pa.push_back(v[v.size() / 2]);
     }
     R.band_draws = cfg.uncertainty_draws;
-    clock.done("uncertainty", std::to_string(cfg.uncertainty_draws) + " draws of E (" + cfg.uncertainty_mode + ")");
+    R.band_G_draws_Pa = draws;
+    clock.done("uncertainty", std::to_string(cfg.uncertainty_draws) + " draws of E (" + cfg.uncertainty_mode + ")" +
+                                  (R.band_mu_mode == "per_sample"
+                                       ? " and mu (per sample, " + std::to_string(band_ran) + " re-equilibrations)"
+                                       : ", mu not drawn"));
   } else {
     clock.done("uncertainty", "no band (uncertainty.draws = 0)");
   }

@@ -5,6 +5,7 @@
 #include "data_formats/state/dem_state.hpp"
 #include "data_formats/state/grading_table.hpp"
 #include "dem_core/gmax/linear_response.hpp"
+#include "dem_core/prepare/contact_change.hpp"
 #include "dem_core/prepare/grading.hpp"
 #include "dem_core/prepare/isotropic_compression.hpp"
 #include "dem_core/prepare/loose_gas.hpp"
@@ -51,6 +52,47 @@ SampleAtPressure freeze(const dem::System& sys, double target, nlohmann::json re
 
 std::filesystem::path state_file(const std::filesystem::path& dir, std::size_t k) {
   return dir / ("sample_p" + std::to_string(k) + ".h5");
+}
+
+// Servo to p′_k (up to `attempts` times), checkpoint to `file`, continue from the file just
+// written (as a resumed run does: the same bits either way) and freeze the network.
+SampleAtPressure equilibrate(std::optional<dem::System>& sys, const SampleSettings& o, std::size_t k,
+                             const std::filesystem::path& file,
+                             const std::function<void(double, const std::string&)>& progress) {
+  const std::size_t np = o.pressures_Pa.size();
+  dem::CompressionSettings cs;
+  cs.target_pressure_Pa = o.pressures_Pa[k];
+  cs.inertial_number = o.inertial_number;
+  cs.max_steps = o.max_steps;
+  cs.gas_strain_per_step = o.gas_strain_per_step;
+  dem::CompressionReport r;
+  nlohmann::json misses = nlohmann::json::array();
+  long steps = 0;
+  double seconds = 0;
+  int attempt = 0;
+  for (; attempt < std::max(1, o.attempts); ++attempt) {
+    cs.progress = [&](double f, const std::string& stage) {
+      progress((double(k) + f) / double(np), "p' " + std::to_string(long(o.pressures_Pa[k] / 1e3)) + " kPa: " + stage);
+    };
+    r = dem::compress_isotropic(*sys, cs);
+    steps += r.steps;
+    seconds += r.seconds_wall;
+    if (r.converged || r.stopped) break;
+    misses.push_back({{"steps", r.steps}, {"failure", r.failure}, {"max_stress_error", r.max_stress_error},
+                      {"unbalanced_force_ratio", r.unbalanced_force_ratio}, {"creep_ok", r.creep_ok}});
+  }
+  nlohmann::json rep = report_json(r, o.pressures_Pa[k]);
+  rep["steps"] = steps;  // all attempts together
+  rep["seconds_wall"] = seconds;
+  rep["attempts"] = std::min(attempt + 1, std::max(1, o.attempts));
+  rep["attempts_allowed"] = std::max(1, o.attempts);
+  rep["steps_per_attempt"] = o.max_steps;
+  rep["missed_attempts"] = misses;
+  formats::DemState st = dem::checkpoint_state(*sys);
+  st.seed = o.seed;
+  formats::write_dem_state(file.string(), st);
+  sys.emplace(dem::system_from_state(formats::read_dem_state(file.string()), o.threads));
+  return freeze(*sys, o.pressures_Pa[k], std::move(rep), r.void_ratio);
 }
 
 }  // namespace
@@ -163,45 +205,33 @@ std::vector<SampleAtPressure> prepare_samples(
                 std::vector<dem::Material>{dem::Material{o.E_Pa, o.poisson, o.mu, o.density_kg_m3}}, engine);
   }
   for (std::size_t k = first; k < np; ++k) {
-    dem::CompressionSettings cs;
-    cs.target_pressure_Pa = o.pressures_Pa[k];
-    cs.inertial_number = o.inertial_number;
-    cs.max_steps = o.max_steps;
-    cs.gas_strain_per_step = o.gas_strain_per_step;
-    dem::CompressionReport r;
-    nlohmann::json misses = nlohmann::json::array();
-    long steps = 0;
-    double seconds = 0;
-    int attempt = 0;
-    for (; attempt < std::max(1, o.attempts); ++attempt) {
-      cs.progress = [&](double f, const std::string& stage) {
-        progress((double(k) + f) / double(np),
-                 "p' " + std::to_string(long(o.pressures_Pa[k] / 1e3)) + " kPa: " + stage);
-      };
-      r = dem::compress_isotropic(*sys, cs);
-      steps += r.steps;
-      seconds += r.seconds_wall;
-      if (r.converged || r.stopped) break;
-      misses.push_back({{"steps", r.steps}, {"failure", r.failure}, {"max_stress_error", r.max_stress_error},
-                        {"unbalanced_force_ratio", r.unbalanced_force_ratio}, {"creep_ok", r.creep_ok}});
+    out[k] = equilibrate(sys, o, k, state_file(state_dir, k), progress);
+    done(k, out[k]);
+  }
+  return out;
+}
+
+std::vector<SampleAtPressure> reequilibrate_samples(
+    const SampleSettings& o, const std::filesystem::path& from_dir, const dem::ContactChange& change,
+    const std::filesystem::path& state_dir, const std::function<std::optional<SampleAtPressure>(std::size_t k)>& cached,
+    const std::function<void(std::size_t k, const SampleAtPressure&)>& done,
+    const std::function<void(double fraction, const std::string& note)>& progress) {
+  std::filesystem::create_directories(state_dir);
+  std::vector<SampleAtPressure> out(o.pressures_Pa.size());
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    if (auto c = cached(k); c && std::filesystem::exists(state_file(state_dir, k))) {
+      out[k] = *c;
+      continue;
     }
-    nlohmann::json rep = report_json(r, o.pressures_Pa[k]);
-    rep["steps"] = steps;                 // all attempts together
-    rep["seconds_wall"] = seconds;
-    rep["attempts"] = std::min(attempt + 1, std::max(1, o.attempts));
-    rep["attempts_allowed"] = std::max(1, o.attempts);
-    rep["steps_per_attempt"] = o.max_steps;
-    rep["missed_attempts"] = misses;
-    formats::DemState st = dem::checkpoint_state(*sys);
-    st.seed = o.seed;
-    const auto file = state_file(state_dir, k);
-    formats::write_dem_state(file.string(), st);
-    // continue from the file just written, as a resumed run does: the same bits either way
-    sys.emplace(dem::system_from_state(formats::read_dem_state(file.string()), o.threads));
-    out[k] = freeze(*sys, o.pressures_Pa[k], std::move(rep), r.void_ratio);
+    formats::DemState st = formats::read_dem_state(state_file(from_dir, k).string());
+    dem::apply_contact_change(st, change);
+    std::optional<dem::System> sys;
+    sys.emplace(dem::system_from_state(st, o.threads));
+    out[k] = equilibrate(sys, o, k, state_file(state_dir, k), progress);
     done(k, out[k]);
   }
   return out;
 }
 
 }  // namespace graincal::pipeline_tool
+

@@ -22,6 +22,7 @@
 
 #include "dem_core/contact/normal_law_settings.hpp"
 #include "dem_core/gmax/contact_network.hpp"
+#include "dem_core/prepare/contact_change.hpp"
 
 namespace graincal::pipeline_tool {
 
@@ -54,6 +55,16 @@ struct SampleAtPressure {
 std::vector<SampleAtPressure> prepare_samples(
     const SampleSettings& settings, const std::filesystem::path& state_dir,
     const std::function<std::optional<SampleAtPressure>(std::size_t k)>& cached,
+    const std::function<void(std::size_t k, const SampleAtPressure&)>& done,
+    const std::function<void(double fraction, const std::string& note)>& progress);
+
+// The samples prepare_samples left in `from_dir`, each re-equilibrated at its own p′ under
+// `change` (another normal law, E or μ: dem_core/prepare/contact_change.hpp) with its own
+// checkpoint in state_dir. Each pressure starts from the prepared fabric at that pressure, as
+// the seed re-equilibrates a prepared sample at a new μ; resume as for prepare_samples.
+std::vector<SampleAtPressure> reequilibrate_samples(
+    const SampleSettings& settings, const std::filesystem::path& from_dir, const dem::ContactChange& change,
+    const std::filesystem::path& state_dir, const std::function<std::optional<SampleAtPressure>(std::size_t k)>& cached,
     const std::function<void(std::size_t k, const SampleAtPressure&)>& done,
     const std::function<void(double fraction, const std::string& note)>& progress);
 

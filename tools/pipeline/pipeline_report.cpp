@@ -250,8 +250,10 @@ json results_json(const PipelineResults& r) {
     const pipeline::GmaxComparison& after = r.rough_dynamic ? *r.rough_dynamic : *r.rough;
     loop["error_after"] = after.rms_log_error;
     loop["n_after"] = after.n_sim;
-    loop["after_from"] = r.rough_dynamic ? "rough_hertz in the dynamic DEM (samples prepared with it)"
-                                         : "rough_hertz force-matched on the smooth samples";
+    loop["after_from"] = !r.rough_dynamic ? "rough_hertz force-matched on the smooth samples"
+                         : r.rough_dem_start == "gas"
+                             ? "rough_hertz in the dynamic DEM (new samples prepared with it from the loose gas)"
+                             : "rough_hertz in the dynamic DEM (each smooth sample re-equilibrated at its p' with it)";
     loop["error_after_force_matched"] = r.rough->rms_log_error;
     loop["n_after_force_matched"] = r.rough->n_sim;
     if (r.rough_dynamic) {
@@ -265,9 +267,11 @@ json results_json(const PipelineResults& r) {
         rs.push_back(e);
       }
       loop["rough_dem_samples"] = rs;
+      loop["rough_dem_start"] = r.rough_dem_start;
       loop["rough_dem_seconds_this_run"] = r.rough_dem_seconds;
     }
     loop["law_after"] = stiffness_json(r.rough_parameters);
+    loop["law_after_file"] = r.calibrated_params_file;
     loop["rough_with_measured_roughness"] = comparison_json(r.rough_measured);
     loop["rough_calibrated"] = comparison_json(*r.rough);
     loop["calibration"] = calibration_json(r.calibration);
@@ -312,9 +316,18 @@ json results_json(const PipelineResults& r) {
                                       "the band is the spread over draws"
                                     : "one E per sample drawn from the between-grain distribution: an upper bound of "
                                       "the band (a real sample averages its grains)"},
-                        {"not_propagated", "mu: with the packing frozen, G_max by linear response does not depend "
-                                           "on mu (no sliding at small strain); mu enters through the fabric, which "
-                                           "would need one DEM preparation per draw"}};
+                        {"G_draws_Pa", r.band_G_draws_Pa},
+                        {"mu", {{"mode", r.band_mu_mode},
+                                {"draws", r.band_mu},
+                                {"between_test_std", r.band_mu_std},
+                                {"note", r.band_mu_note},
+                                {"why", "mu is drawn per sample: the tests measure mu per grain pair and the engine "
+                                        "gives a pair min(mu_i, mu_j), so per-particle draws would shift the "
+                                        "contacts' mu below the fits'. A frozen packing's G_max (no sliding at small "
+                                        "strain) does not depend on mu; mu acts through the fabric, so every draw "
+                                        "re-equilibrates the smooth samples at its p' with its mu (as the seed "
+                                        "re-equilibrates at a new mu) and the calibrated law is evaluated "
+                                        "force-matched on them"}}}};
   else
     j["uncertainty"] = {{"draws", 0}, {"available", false}};
   return j;
@@ -374,10 +387,18 @@ void write_results(const PipelineResults& r) {
     s.tables.push_back(st);
     if (!r.loop_available) s.paragraphs.push_back("Sample-scale loop unavailable: " + r.loop_unavailable_reason);
     if (r.loop_available) s.paragraphs.push_back("Reading of the calibration: " + calibration_reading(r));
+    if (!r.calibrated_params_file.empty())
+      s.paragraphs.push_back("The calibrated law is written to " + r.calibrated_params_file +
+                             " beside this page: graincal dem prepare --params " + r.calibrated_params_file +
+                             " runs it in graincal's DEM (the LAMMPS, LIGGGHTS and YADE decks have no rough law).");
     if (r.band_draws >= 2)
-      s.paragraphs.push_back("The G_max band draws E only (" + r.band_mode +
-                             "); mu is NOT in it: G_max of a frozen packing does not depend on mu, mu acts "
-                             "through the fabric, which would need one DEM preparation per draw.");
+      s.paragraphs.push_back(
+          "The G_max band draws E (" + r.band_mode + ")" +
+          (r.band_mu_mode == "per_sample"
+               ? " and mu (one per sample, between-test std " + fmt(r.band_mu_std, 3) +
+                     "): each draw re-equilibrates the smooth samples at its p' with its mu, because G_max of a "
+                     "frozen packing does not depend on mu and mu acts through the fabric."
+               : "; mu is not drawn: " + r.band_mu_note + "."));
     (void)L;
     sections.push_back(s);
   }
@@ -499,7 +520,9 @@ void write_results(const PipelineResults& r) {
         "G_max of each DEM sample by linear response of its frozen contact network; target: " +
         (r.target.name.empty() ? std::string("config [target]") : r.target.name) +
         ", evaluated at each sample's void ratio. The band: E drawn from its fitted distribution (" + r.band_mode +
-        ", " + std::to_string(r.band_draws) + " draws) with the calibrated law.");
+        ", " + std::to_string(r.band_draws) + " draws)" +
+        (r.band_mu_mode == "per_sample" ? " and mu (per sample, each draw re-equilibrated)" : "") +
+        " with the calibrated law.");
     std::vector<double> pk;
     for (double p : r.smooth.p_Pa) pk.push_back(p / 1e3);
     auto mpa = [](const std::vector<double>& v) {
@@ -544,7 +567,10 @@ void write_results(const PipelineResults& r) {
                         r.band_draws >= 2 ? fmt(r.band_low_Pa[k] / 1e6) + " .. " + fmt(r.band_high_Pa[k] / 1e6) : "-"});
     s.tables.push_back(t);
     if (r.rough_dynamic) {
-      report::Table tr{"DEM rerun with the calibrated rough law (engine normal law rough_hertz)",
+      report::Table tr{std::string("DEM rerun with the calibrated rough law (engine normal law rough_hertz; ") +
+                           (r.rough_dem_start == "gas" ? "new samples from the loose gas"
+                                                       : "each smooth sample re-equilibrated at its p' under it") +
+                           ")",
                        {"p' (kPa)", "sample", "e", "Z", "G target (MPa)", "G rough DEM (MPa)"}, {}, "pipeline.json"};
       for (std::size_t k = 0; k < r.rough_samples.size(); ++k)
         tr.rows.push_back({fmt(r.rough_dynamic->p_Pa[k] / 1e3), ready_text(r.rough_samples[k].report),

@@ -55,6 +55,11 @@ struct PipelineResults {
   int band_draws = 0;
   formats::ModulusDistribution band_E_distribution;
   std::vector<double> band_low_Pa, band_high_Pa, band_median_Pa;
+  std::vector<std::vector<double>> band_G_draws_Pa;  // [pressure][draw]
+  std::string band_mu_mode = "off";                  // "per_sample" | "off"
+  std::string band_mu_note;                          // why μ is not drawn, when it is not
+  double band_mu_std = 0;                            // between-test std of μ
+  std::vector<double> band_mu;                       // μ of each draw
   nlohmann::json cross_check = nlohmann::json::array();
   // roughness mapping check: reversible part of each normal test's asperity layer
   nlohmann::json reversibility = nlohmann::json::array();
@@ -64,6 +69,8 @@ struct PipelineResults {
   calibration::GmaxCalibrationResult E_free_calibration;
   // the loop closed in the dynamic DEM: samples prepared with the calibrated rough law
   std::vector<SampleAtPressure> rough_samples;
+  std::string rough_dem_start;
+  std::string calibrated_params_file;  // relative to out_dir; empty when the loop did not run  // "prepared" (re-equilibrated smooth samples) | "gas"
   std::optional<pipeline::GmaxComparison> rough_dynamic;
   double rough_dem_seconds = 0;  // E over 0.5..3x: what the target wants  // network G vs dem_core/gmax linear response
 };
