@@ -1,5 +1,7 @@
 #include "lib/diagnosis/stack_fit.hpp"
 
+#include "lib/fit/goodness.hpp"
+
 #include <ceres/ceres.h>
 
 #include <Eigen/QR>
@@ -86,34 +88,13 @@ StackFit fit_n(const effects::Layer& layer, const std::vector<fit::FitParameterS
     double* jblocks[] = {jac.data()};
     cost->Evaluate(blocks, wr.data(), options.compute_covariance ? jblocks : nullptr);
   }
-  double chi2 = 0, sq = 0;
   summary.residuals.resize(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    const double r = wr[k] * samples[k].sigma;
-    summary.residuals[k] = r;
-    sq += r * r;
-    chi2 += wr[k] * wr[k];
-  }
-  auto& g = summary.goodness;
-  g.n_points = n;
-  g.n_parameters = p;
-  g.rss_weighted = chi2;
-  g.rmse = n ? std::sqrt(sq / double(n)) : 0;
+  for (std::size_t k = 0; k < n; ++k) summary.residuals[k] = wr[k] * samples[k].sigma;
+  // no robust loss here: s² = χ²/(N − p)
+  fit::fill_goodness(summary.goodness, summary.residuals, samples, std::size_t(p), std::nullopt,
+                     options.autocorrelation_correction);
+  const auto& g = summary.goodness;
   const double dof = double(n) - double(p);
-  g.reduced_chi2 = dof > 0 ? chi2 / dof : std::nan("");
-  g.residual_scale = dof > 0 ? chi2 / dof : std::nan("");  // 2·cost = χ² (no robust loss)
-  {
-    double num = 0, den = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      den += wr[i] * wr[i];
-      if (i + 1 < n && samples[i + 1].group == samples[i].group) num += wr[i] * wr[i + 1];
-    }
-    g.residual_lag1_autocorrelation = den > 0 ? num / den : 0.0;
-    const double rho = std::clamp(g.residual_lag1_autocorrelation, 0.0, 0.95);
-    g.variance_inflation = options.autocorrelation_correction ? (1 + rho) / (1 - rho) : 1.0;
-  }
-  g.aic = double(n) * std::log(chi2 / double(n)) + 2.0 * double(p);
-  g.bic = double(n) * std::log(chi2 / double(n)) + double(p) * std::log(double(n));
   for (int i = 0; i < N; ++i) {
     fit::FittedParameter fp;
     fp.name = specs[std::size_t(i)].name;

@@ -52,6 +52,7 @@
 #include <vector>
 
 #include "lib/fit/fit_summary.hpp"
+#include "lib/fit/goodness.hpp"
 
 namespace graincal::fit {
 
@@ -221,7 +222,6 @@ class FitProblem {
 
     const std::size_t n = samples_.size();
     const std::size_t p = free_index.size();
-    double chi2 = 0, ss = 0;
     summary.residuals.reserve(n);
     std::array<double, kP> phys{};
     for (int i = 0; i < kP; ++i) phys[i] = z[i] * specs_[i].scale;
@@ -254,32 +254,12 @@ class FitProblem {
       const Sample& s = samples_[k];
       const double r = weighted_residuals.empty() ? s.y - model_(phys.data(), s) : weighted_residuals[k] * s.sigma;
       summary.residuals.push_back(r);
-      ss += r * r;
-      chi2 += (r / s.sigma) * (r / s.sigma);
     }
-    auto& g = summary.goodness;
-    g.n_points = n;
-    g.n_parameters = p;
-    g.rss_weighted = chi2;
-    g.rmse = n ? std::sqrt(ss / double(n)) : 0;
-    const double dof = double(n) - double(p);
-    g.reduced_chi2 = dof > 0 ? chi2 / dof : std::nan("");
     // s² from the solver's cost (robust losses included), as the brief for this fit states.
-    g.residual_scale = dof > 0 ? 2.0 * solver_summary.final_cost / dof : std::nan("");
-    {
-      double num = 0, den = 0;
-      for (std::size_t i = 0; i < n; ++i) {
-        const double wi = summary.residuals[i] / samples_[i].sigma;
-        den += wi * wi;
-        if (i + 1 < n && samples_[i + 1].group == samples_[i].group)
-          num += wi * summary.residuals[i + 1] / samples_[i + 1].sigma;
-      }
-      g.residual_lag1_autocorrelation = den > 0 ? num / den : 0.0;
-      const double rho = std::clamp(g.residual_lag1_autocorrelation, 0.0, 0.95);
-      g.variance_inflation = options.autocorrelation_correction ? (1 + rho) / (1 - rho) : 1.0;
-    }
-    g.aic = double(n) * std::log(chi2 / double(n)) + 2.0 * double(p);
-    g.bic = double(n) * std::log(chi2 / double(n)) + double(p) * std::log(double(n));
+    fill_goodness(summary.goodness, summary.residuals, samples_, std::size_t(p), 2.0 * solver_summary.final_cost,
+                  options.autocorrelation_correction);
+    const auto& g = summary.goodness;
+    const double dof = double(n) - double(p);
 
     for (int i = 0; i < kP; ++i) {
       FittedParameter fp;
