@@ -3,6 +3,7 @@
 #include <iostream>
 #include <map>
 
+#include "lib/fit/blas_threads.hpp"
 #include "tools/commands/registry.hpp"
 
 int main(int argc, char** argv) {
@@ -16,6 +17,10 @@ int main(int argc, char** argv) {
     actions[sub] = command.configure(*sub);
   }
   CLI11_PARSE(app, argc, argv);
+  // OpenBLAS (CHOLMOD's BLAS) starts a worker pool when it is loaded that spins for ~0.1 s:
+  // it doubled the CPU time of short commands (fit, diagnose). It comes back, full size, on the
+  // next threaded BLAS call, so the G_max factorisations keep both cores (lib/fit/blas_threads.hpp).
+  graincal::fit::release_idle_blas_threads();
   try {
     for (const auto& [sub, action] : actions)
       if (sub->parsed()) return action();

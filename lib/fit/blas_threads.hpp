@@ -11,8 +11,8 @@
 // (blas_thread_shutdown_, the one its fork handler uses), looked up at run time so nothing
 // links against OpenBLAS. OpenBLAS re-creates the pool, full size, on the next threaded BLAS
 // call (exec_blas_async re-initialises it when it is down), so CHOLMOD in the DEM and G_max
-// paths keeps its threads. Call it where no other thread is inside BLAS (at the start of a
-// command). Returns false when no OpenBLAS with that entry is loaded (nothing to do).
+// paths keeps its threads. Call it where no other thread is inside BLAS: graincal's main()
+// calls it before every command, bench_fit and bench_diagnosis at their start. Returns false when no OpenBLAS with that entry is loaded (nothing to do).
 namespace graincal::fit {
 
 bool release_idle_blas_threads();

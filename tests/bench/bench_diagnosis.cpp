@@ -18,11 +18,13 @@
 
 #include "lib/apparatus/virtual_apparatus.hpp"
 #include "lib/diagnosis/diagnosis.hpp"
+#include "lib/fit/blas_threads.hpp"
 
 using namespace graincal;
 
 int main(int argc, char** argv) {
   FLAGS_minloglevel = 3;
+  graincal::fit::release_idle_blas_threads();  // as graincal's main does
   int logs = 1000, threads = 2, singles = 15;
   for (int i = 1; i + 1 < argc; ++i) {
     if (!std::strcmp(argv[i], "--logs")) logs = std::atoi(argv[i + 1]);

@@ -16,7 +16,6 @@
 #include <sstream>
 
 #include "data_formats/store/store.hpp"
-#include "lib/fit/blas_threads.hpp"
 #include "lib/fit/fit_json.hpp"
 #include "lib/fit/normal_fit.hpp"
 #include "lib/fit/slip_scaling.hpp"
@@ -82,9 +81,6 @@ Action configure_fit(CLI::App& sub) {
     // (tests/bench/bench_fit.cpp does the same; --trim-heap there shows the difference).
     mallopt(M_TRIM_THRESHOLD, 256 << 20);
     mallopt(M_TOP_PAD, 16 << 20);
-    // OpenBLAS (loaded for CHOLMOD) would otherwise spin a worker for its first ~0.1 s,
-    // doubling this command's CPU time; fits use no BLAS (lib/fit/blas_threads.hpp).
-    fit::release_idle_blas_threads();
     fs::create_directories(options->out);
     fit::FitOptions fo;
     fo.loss = options->robust == "huber" ? fit::RobustLoss::huber
