@@ -84,16 +84,26 @@ double sample_noise(const std::vector<double>& x, double resolution) {
   return std::max(sigma, 0.5 * resolution);
 }
 
-// Prefix sums of x (measured from x[0]) and of x·i, in long double: the window slopes
-// below are differences of these sums. Computed once per arm, shared by every window size.
+// Prefix sums of x (measured from x[0]) and of x·i, each as a double plus the running sum of
+// its rounding errors (Knuth's TwoSum): a window's sum is the difference of two prefixes, and
+// the compensation keeps it accurate to rounding of the WINDOW's value however long the log
+// (a plain double prefix would carry ε·|s| per row, which on a 10⁶-row log reaches a window's
+// noise-level slope). Double pairs instead of long double: the slopes vectorise. Computed once
+// per arm, shared by every window size.
 struct SlopeSums {
-  std::vector<long double> s0, s1;
-  explicit SlopeSums(const std::vector<double>& x) : s0(x.size() + 1, 0.0L), s1(x.size() + 1, 0.0L) {
-    const long double origin = x.empty() ? 0.0L : x[0];
+  std::vector<double> s0, c0, s1, c1;  // value and compensation
+  explicit SlopeSums(const std::vector<double>& x)
+      : s0(x.size() + 1, 0.0), c0(x.size() + 1, 0.0), s1(x.size() + 1, 0.0), c1(x.size() + 1, 0.0) {
+    const double origin = x.empty() ? 0.0 : x[0];
+    auto add = [](double sum, double v, double& out_sum) {  // returns the rounding error
+      out_sum = sum + v;
+      const double bb = out_sum - sum;
+      return (sum - (out_sum - bb)) + (v - bb);
+    };
     for (std::size_t i = 0; i < x.size(); ++i) {
-      const long double v = x[i] - origin;
-      s0[i + 1] = s0[i] + v;
-      s1[i + 1] = s1[i] + v * static_cast<long double>(i);
+      const double v = x[i] - origin;
+      c0[i + 1] = c0[i] + add(s0[i], v, s0[i + 1]);
+      c1[i + 1] = c1[i] + add(s1[i], v * static_cast<double>(i), s1[i + 1]);
     }
   }
 };
@@ -101,18 +111,16 @@ struct SlopeSums {
 // Least-squares slope (per row) of x over [i-w, i+w] clipped to the log, from prefix sums.
 void window_slope(const SlopeSums& sums, std::size_t n, std::size_t w, std::vector<double>& slope) {
   slope.assign(n, 0.0);
-  const std::vector<long double>& s0 = sums.s0;
-  const std::vector<long double>& s1 = sums.s1;
   for (std::size_t i = 0; i < n; ++i) {
     const std::size_t a = i > w ? i - w : 0;
     const std::size_t b = std::min(n - 1, i + w);
-    const long double m = static_cast<long double>(b - a + 1);
     if (b <= a) continue;
-    const long double mean_index = 0.5L * static_cast<long double>(a + b);
-    const long double sum = s0[b + 1] - s0[a];
-    const long double sum_ix = s1[b + 1] - s1[a];
-    const long double sxx = m * (m * m - 1.0L) / 12.0L;
-    slope[i] = static_cast<double>((sum_ix - mean_index * sum) / sxx);
+    const double m = static_cast<double>(b - a + 1);
+    const double mean_index = 0.5 * static_cast<double>(a + b);
+    const double sum = (sums.s0[b + 1] - sums.s0[a]) + (sums.c0[b + 1] - sums.c0[a]);
+    const double sum_ix = (sums.s1[b + 1] - sums.s1[a]) + (sums.c1[b + 1] - sums.c1[a]);
+    const double sxx = m * (m * m - 1.0) / 12.0;
+    slope[i] = (sum_ix - mean_index * sum) / sxx;
   }
 }
 

@@ -117,19 +117,26 @@ TEST(FitAnalyticJacobian, NormalFitAgreesWithAutodiffAndDefaultSolver) {
   EXPECT_NEAR(fast.summary.parameters[0].value, b.parameters[0].value, 1e-3 * b.parameters[0].std_error);
 }
 
-TEST(FitAnalyticJacobian, TangentialFitAgreesWithAutodiff) {
+// A tangential fit of the same log with the default settings against `reference`: the same
+// legs, μ, δ_slip and k_t0 within value_sigmas of the reference's standard error, and
+// standard errors within stderr_ratio of its.
+static void expect_same_tangential_fit(const fit::TangentialFitSettings& reference, double value_sigmas, double stderr_ratio) {
   const auto run = apparatus::simulate_apparatus(apparatus::lbs_tangential_test(10.0, 3));
-  fit::TangentialFitSettings autodiff;
-  autodiff.options.analytic_jacobian = false;
   const auto a = fit::fit_tangential_test(run.log);
-  const auto b = fit::fit_tangential_test(run.log, autodiff);
+  const auto b = fit::fit_tangential_test(run.log, reference);
   ASSERT_EQ(a.legs.size(), b.legs.size());
   ASSERT_TRUE(a.combined.usable && b.combined.usable) << a.combined.message;
   for (const char* name : {"mu", "delta_slip_m", "kt0_N_per_m"}) {
     const auto *pa = a.combined.find(name), *pb = b.combined.find(name);
-    EXPECT_NEAR(pa->value, pb->value, 1e-3 * pb->std_error) << name;
-    EXPECT_NEAR(pa->std_error / pb->std_error, 1.0, 1e-4) << name;
+    EXPECT_NEAR(pa->value, pb->value, value_sigmas * pb->std_error) << name;
+    EXPECT_NEAR(pa->std_error / pb->std_error, 1.0, stderr_ratio) << name;
   }
+}
+
+TEST(FitAnalyticJacobian, TangentialFitAgreesWithAutodiff) {
+  fit::TangentialFitSettings autodiff;
+  autodiff.options.analytic_jacobian = false;
+  expect_same_tangential_fit(autodiff, 1e-3, 1e-4);
 }
 
 // The compressed residuals (FitOptions::compress_residuals: p + 1 rows with the same JᵀJ,
@@ -168,16 +175,7 @@ TEST(FitAnalyticJacobian, CompressedResidualsTakeTheSameStepsAsAllRows) {
     }
   }
   // Whole tangential fits (three re-weighted passes per leg, the Masing leg's origin held).
-  const auto shear = apparatus::simulate_apparatus(apparatus::lbs_tangential_test(10.0, 3));
   fit::TangentialFitSettings all_rows;
   all_rows.options.compress_residuals = false;
-  const auto a = fit::fit_tangential_test(shear.log);
-  const auto b = fit::fit_tangential_test(shear.log, all_rows);
-  ASSERT_EQ(a.legs.size(), b.legs.size());
-  ASSERT_TRUE(a.combined.usable && b.combined.usable) << a.combined.message;
-  for (const char* name : {"mu", "delta_slip_m", "kt0_N_per_m"}) {
-    const auto *pa = a.combined.find(name), *pb = b.combined.find(name);
-    EXPECT_NEAR(pa->value, pb->value, 1e-6 * pb->std_error) << name;
-    EXPECT_NEAR(pa->std_error / pb->std_error, 1.0, 1e-8) << name;
-  }
+  expect_same_tangential_fit(all_rows, 1e-6, 1e-8);
 }
