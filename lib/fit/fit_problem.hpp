@@ -47,6 +47,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -147,11 +148,22 @@ class FitProblem {
   static constexpr int kP = Model::kParameters;
 
   FitProblem(Model model, std::vector<FitParameterSpec> specs, std::vector<Sample> samples)
-      : model_(std::move(model)), specs_(std::move(specs)), samples_(std::move(samples)) {}
+      : model_(std::move(model)), specs_(std::move(specs)), samples_(std::move(samples)) {
+    if constexpr (HasAnalyticBatch<Model>) batch_cache_.emplace(model_, samples_);
+  }
 
   const std::vector<Sample>& samples() const { return samples_; }
-  std::vector<Sample>& samples() { return samples_; }
+  std::vector<Sample>& samples() {
+    batch_cache_.reset();  // the caller may change anything, x included
+    return samples_;
+  }
   const std::vector<FitParameterSpec>& specs() const { return specs_; }
+
+  // For re-weighted passes over the same data: new weights or new starting values and
+  // bounds, keeping what the analytic batch precomputed from the samples' x (it does not
+  // depend on σ or on the specs), so a pass does not copy and prepare the data again.
+  void set_sigma(std::size_t k, double sigma) { samples_[k].sigma = sigma; }
+  void set_specs(std::vector<FitParameterSpec> specs) { specs_ = std::move(specs); }
   const Model& model() const { return model_; }
 
   // Solves, then computes the covariance. The summary's parameters are in spec order;
@@ -171,10 +183,14 @@ class FitProblem {
     // The analytic batch when used; it also evaluates the N residuals and the full
     // Jacobian at the solution when Ceres sees only the compressed ones.
     const AnalyticBatchCost* analytic_cost = nullptr;
+    std::optional<typename BatchOf<Model>::type> local_batch;
     if (batched) {
       if constexpr (HasAnalyticBatch<Model>) {
         if (options.analytic_jacobian) {
-          auto* cost = new AnalyticBatchCost(this, options.compress_residuals);
+          // The problem's precomputed batch, or one for this solve if samples() was handed out.
+          if (!batch_cache_) local_batch.emplace(model_, samples_);
+          auto* cost = new AnalyticBatchCost(this, batch_cache_ ? &*batch_cache_ : &*local_batch,
+                                             options.compress_residuals);
           analytic_cost = cost;
           batch_cost = cost;
         }
@@ -340,8 +356,8 @@ class FitProblem {
   // the N rows themselves, or (compressed) the p + 1 rows of the header comment.
   class AnalyticBatchCost final : public ceres::CostFunction {
    public:
-    AnalyticBatchCost(const FitProblem* owner, bool compressed)
-        : owner_(owner), batch_(owner->model_, owner->samples_), compressed_(compressed) {
+    AnalyticBatchCost(const FitProblem* owner, const typename Model::AnalyticBatch* batch, bool compressed)
+        : owner_(owner), batch_(*batch), compressed_(compressed) {
       const std::vector<Sample>& samples = owner->samples_;
       set_num_residuals(compressed ? kP + 1 : static_cast<int>(samples.size()));
       mutable_parameter_block_sizes()->push_back(kP);
@@ -468,7 +484,7 @@ class FitProblem {
     }
 
     const FitProblem* owner_;
-    typename Model::AnalyticBatch batch_;
+    const typename Model::AnalyticBatch& batch_;  // the problem's cache
     bool compressed_;
     std::array<double, kP> scale_{}, column_factor_{};
     std::array<int, kP> free_{};
@@ -513,9 +529,21 @@ class FitProblem {
     return std::min(std::max(s.initial, s.lower), s.upper);
   }
 
+  // The analytic batch's per-sample constants, built with the problem from the samples' x
+  // (not their σ); dropped when samples() hands out the samples to change.
+  template <class M, bool = HasAnalyticBatch<M>>
+  struct BatchOf {
+    using type = char;  // no batch
+  };
+  template <class M>
+  struct BatchOf<M, true> {
+    using type = typename M::AnalyticBatch;
+  };
+
   Model model_;
   std::vector<FitParameterSpec> specs_;
   std::vector<Sample> samples_;
+  std::optional<typename BatchOf<Model>::type> batch_cache_;
 };
 
 }  // namespace graincal::fit

@@ -198,12 +198,15 @@ NormalFitResult fit_normal_test(const ApparatusLog& log, const NormalFitSettings
   model.R_star_m = result.R_star_m;
 
   // Two passes: weights from the initial values, then from the first solution.
+  // One problem for every pass: only the weights and the starting values change.
   FitSummary summary;
+  FitProblem<HertzPlasticOffsetModel> problem(model, specs, samples);
   for (int pass = 0; pass < 2; ++pass) {
     double p[4];
     for (int i = 0; i < 4; ++i) p[i] = specs[i].initial;
     set_weights(samples, model, p, noise);
-    FitProblem<HertzPlasticOffsetModel> problem(model, specs, samples);
+    for (std::size_t k = 0; k < samples.size(); ++k) problem.set_sigma(k, samples[k].sigma);
+    problem.set_specs(specs);
     summary = problem.solve(lean_pass_options(settings.options, pass == 1));
     for (int i = 0; i < 4; ++i) specs[i].initial = summary.parameters[i].value;
   }
@@ -211,7 +214,7 @@ NormalFitResult fit_normal_test(const ApparatusLog& log, const NormalFitSettings
   if (summary.parameters[1].at_bound && summary.parameters[1].value <= 1e-12) {
     specs[1].initial = 0, specs[1].fixed = true;
     specs[3].fixed = true;
-    FitProblem<HertzPlasticOffsetModel> problem(model, specs, samples);
+    problem.set_specs(specs);
     summary = problem.solve(lean_pass_options(settings.options, true));
     summary.message += std::string(summary.message.empty() ? "" : "; ") +
                        "no plastic offset detected: plastic_offset_m held at 0, pure Hertz from the contact point";

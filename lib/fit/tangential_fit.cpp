@@ -96,6 +96,8 @@ FitSummary fit_legs(const std::vector<ShearLeg>& legs, double N, double N_stderr
   // the plateau get their own σ, the RMS of their pass-1 residuals: a quantised load cell
   // reading a constant plateau force returns the same step row after row, so the plateau
   // scatter says nothing about the noise on the rise, where δ_slip is decided.
+  // One problem for every pass: only the weights and the starting values change.
+  FitProblem<MindlinLegModel> problem(model, specs, samples);
   for (int pass = 0; pass < 3; ++pass) {
     if (pass == 0) {
       set_weights(samples, model, specs[0].initial, specs[1].initial, force_sigma, disp_sigma);
@@ -116,7 +118,8 @@ FitSummary fit_legs(const std::vector<ShearLeg>& legs, double N, double N_stderr
       for (int r = 0; r < 2; ++r) sigma[r] = n[r] > 5 ? std::max(std::sqrt(ss[r] / double(n[r])), floor) : force_sigma;
       for (std::size_t i = 0; i < samples.size(); ++i) samples[i].sigma = sigma[region[i]];
     }
-    FitProblem<MindlinLegModel> problem(model, specs, samples);
+    for (std::size_t k = 0; k < samples.size(); ++k) problem.set_sigma(k, samples[k].sigma);
+    problem.set_specs(specs);
     summary = problem.solve(lean_pass_options(settings.options, pass == 2), &cov, &free_index);
     for (int k = 0; k < 3; ++k) specs[k].initial = summary.parameters[k].value;
   }
