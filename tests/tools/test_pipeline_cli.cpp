@@ -149,6 +149,7 @@ TEST(PipelineCli, ClosesTheLoopDrawsTheBandAndWritesASelfContainedReport) {
     EXPECT_LE(u["G_median_Pa"][k].get<double>(), u["G_high_Pa"][k].get<double>());
   }
   EXPECT_TRUE(fs::exists(out / "band_d1/sample_p1.h5"));  // each draw's re-equilibrated state
+  EXPECT_EQ(u["mu"]["samples_not_ready"], 0) << first;  // every re-equilibrated sample met the criteria
 
   // the report: only relative links to files inside DIR, all present
   std::ifstream in(out / "index.html");

@@ -671,6 +671,7 @@ int run_pipeline(const PipelineOptions& o) {
                             StartFrom{"dem", [&](std::size_t k) { return sample_hash(ss, "dem", k); },
                                       dem::ContactChange{std::nullopt, std::nullopt, mu_d}, hash_of({"mu", mu_d})});
         samples = &drawn;
+        for (const auto& smp : drawn) R.band_not_ready += !smp.report.value("converged", false);
       }
       for (std::size_t k = 0; k < np; ++k) {
         const std::size_t n = (*samples)[k].network.radius.size();
@@ -692,7 +693,9 @@ int run_pipeline(const PipelineOptions& o) {
     R.band_G_draws_Pa = draws;
     clock.done("uncertainty", std::to_string(cfg.uncertainty_draws) + " draws of E (" + cfg.uncertainty_mode + ")" +
                                   (R.band_mu_mode == "per_sample"
-                                       ? " and mu (per sample, " + std::to_string(band_ran) + " re-equilibrations)"
+                                       ? " and mu (per sample, " + std::to_string(band_ran) + " re-equilibrations" +
+                                             (R.band_not_ready ? ", " + std::to_string(R.band_not_ready) + " NOT READY" : "") +
+                                             ")"
                                        : ", mu not drawn"));
   } else {
     clock.done("uncertainty", "no band (uncertainty.draws = 0)");

@@ -320,6 +320,7 @@ json results_json(const PipelineResults& r) {
                         {"mu", {{"mode", r.band_mu_mode},
                                 {"draws", r.band_mu},
                                 {"between_test_std", r.band_mu_std},
+                                {"samples_not_ready", r.band_not_ready},
                                 {"note", r.band_mu_note},
                                 {"why", "mu is drawn per sample: the tests measure mu per grain pair and the engine "
                                         "gives a pair min(mu_i, mu_j), so per-particle draws would shift the "

@@ -60,6 +60,7 @@ struct PipelineResults {
   std::string band_mu_note;                          // why μ is not drawn, when it is not
   double band_mu_std = 0;                            // between-test std of μ
   std::vector<double> band_mu;                       // μ of each draw
+  int band_not_ready = 0;                            // re-equilibrated band samples that missed a criterion
   nlohmann::json cross_check = nlohmann::json::array();
   // roughness mapping check: reversible part of each normal test's asperity layer
   nlohmann::json reversibility = nlohmann::json::array();
