@@ -88,22 +88,37 @@ TEST(FitAnalyticJacobian, MindlinLegBatchMatchesJetsOnVirginMasingAndCoulombRows
 
 // A whole normal fit: analytic derivatives + lean settings against autodiff + Ceres'
 // defaults (projected line search, Jacobi scaling, tight tolerance in every pass).
+// A virtual-apparatus normal test fitted by the default path, its model, and parameter specs
+// started `factor` × off the fitted values (the contact point, index 2, kept, bounded ±5 µm).
+struct FittedNormalTest {
+  fit::NormalFitResult fast;
+  fit::HertzPlasticOffsetModel model;
+  std::vector<fit::FitParameterSpec> specs_started_off(double factor) const {
+    const auto& desc = laws::hertz_plastic_offset_parameters();
+    std::vector<fit::FitParameterSpec> specs;
+    for (std::size_t i = 0; i < 4; ++i) {
+      const auto& fp = fast.summary.parameters[i];
+      const double lo = i == 2 ? fp.value - 5e-6 : desc[i].lower, hi = i == 2 ? fp.value + 5e-6 : desc[i].upper;
+      specs.push_back({fp.name, fp.unit, fp.value * (i == 2 ? 1.0 : factor), lo, hi, desc[i].scale, false});
+    }
+    return specs;
+  }
+};
+
+static FittedNormalTest fitted_normal_test() {
+  FittedNormalTest t{fit::fit_normal_test(apparatus::simulate_apparatus(apparatus::lbs_normal_test(7)).log), {}};
+  t.model.poisson = t.fast.poisson;
+  t.model.R_star_m = t.fast.R_star_m;
+  return t;
+}
+
 TEST(FitAnalyticJacobian, NormalFitAgreesWithAutodiffAndDefaultSolver) {
-  const auto run = apparatus::simulate_apparatus(apparatus::lbs_normal_test(7));
-  const auto fast = fit::fit_normal_test(run.log);
+  const FittedNormalTest t = fitted_normal_test();
+  const auto& fast = t.fast;
   ASSERT_TRUE(fast.summary.usable) << fast.summary.message;
   // Same weighted samples, started 5 % off the solution, solved both ways.
-  fit::HertzPlasticOffsetModel model;
-  model.poisson = fast.poisson;
-  model.R_star_m = fast.R_star_m;
-  const auto& desc = laws::hertz_plastic_offset_parameters();
-  std::vector<fit::FitParameterSpec> specs;
-  for (std::size_t i = 0; i < 4; ++i) {
-    const auto& fp = fast.summary.parameters[i];
-    const double lo = i == 2 ? fp.value - 5e-6 : desc[i].lower, hi = i == 2 ? fp.value + 5e-6 : desc[i].upper;
-    specs.push_back({fp.name, fp.unit, fp.value * (i == 2 ? 1.0 : 1.05), lo, hi, desc[i].scale, false});
-  }
-  const fit::FitProblem<fit::HertzPlasticOffsetModel> problem(model, specs, fast.samples);
+  const auto specs = t.specs_started_off(1.05);
+  const fit::FitProblem<fit::HertzPlasticOffsetModel> problem(t.model, specs, fast.samples);
   fit::FitOptions reference;  // Ceres defaults
   reference.analytic_jacobian = false;
   const auto a = problem.solve(fit::lean_pass_options({}, true));
@@ -143,22 +158,12 @@ TEST(FitAnalyticJacobian, TangentialFitAgreesWithAutodiff) {
 // Jᵀr and rᵀr) against the N rows themselves: the same trust-region steps, so the same
 // iterations and the same minimum to rounding; also with parameters held fixed.
 TEST(FitAnalyticJacobian, CompressedResidualsTakeTheSameStepsAsAllRows) {
-  const auto run = apparatus::simulate_apparatus(apparatus::lbs_normal_test(7));
-  const auto fast = fit::fit_normal_test(run.log);
-  ASSERT_TRUE(fast.summary.usable) << fast.summary.message;
-  fit::HertzPlasticOffsetModel model;
-  model.poisson = fast.poisson;
-  model.R_star_m = fast.R_star_m;
-  const auto& desc = laws::hertz_plastic_offset_parameters();
+  const FittedNormalTest t = fitted_normal_test();
+  ASSERT_TRUE(t.fast.summary.usable) << t.fast.summary.message;
   for (const bool hold_offset : {false, true}) {
-    std::vector<fit::FitParameterSpec> specs;
-    for (std::size_t i = 0; i < 4; ++i) {
-      const auto& fp = fast.summary.parameters[i];
-      const double lo = i == 2 ? fp.value - 5e-6 : desc[i].lower, hi = i == 2 ? fp.value + 5e-6 : desc[i].upper;
-      specs.push_back({fp.name, fp.unit, fp.value * (i == 2 ? 1.0 : 1.1), lo, hi, desc[i].scale, false});
-    }
+    auto specs = t.specs_started_off(1.1);
     if (hold_offset) specs[1].initial = 0, specs[1].fixed = true, specs[3].fixed = true;  // pure Hertz
-    const fit::FitProblem<fit::HertzPlasticOffsetModel> problem(model, specs, fast.samples);
+    const fit::FitProblem<fit::HertzPlasticOffsetModel> problem(t.model, specs, t.fast.samples);
     fit::FitOptions rows = fit::lean_pass_options({}, true), compressed = rows;
     rows.compress_residuals = false;
     const auto a = problem.solve(compressed);
