@@ -11,6 +11,7 @@
 #include "lib/laws/contact_geometry.hpp"
 #include "lib/laws/hertz.hpp"
 #include "lib/laws/mindlin.hpp"
+#include "tests/dem/two_spheres.hpp"
 
 using namespace graincal;
 using namespace graincal::dem;
@@ -19,27 +20,30 @@ namespace {
 
 constexpr double kE = 50e9, kNu = 0.12, kRho = 2650, kR = 1.0e-3;
 
+// One contact's state for equal quartz spheres (E, ν above, μ 0.23) of effective radius R*.
+PairState quartz_pair(double R_star) {
+  PairState s{};
+  s.R_star = R_star;
+  s.E_star = effective_modulus(kE, kNu);
+  s.G_star = effective_shear_modulus(kE, kNu);
+  s.mu = 0.23;
+  return s;
+}
+
 struct Impact {
   double duration_s = 0, restitution = 0;
 };
 
 // Two equal spheres approaching head-on at relative speed v in a large periodic cell.
 Impact head_on(double v, bool damping, double e, double dt, bool polynomial = false) {
-  Particles p;
-  p.resize(2);
-  const double L = 20e-3;
-  p.x = {5e-3, 5e-3 + 2 * kR + 0.5 * v * 2e-6};
-  p.y = {10e-3, 10e-3};
-  p.z = {10e-3, 10e-3};
-  p.radius = {kR, kR};
-  p.vx = {0.5 * v, -0.5 * v};
+  const Particles p = pair_setup::two_spheres_along_x(kR, kR, 2 * kR + 0.5 * v * 2e-6, v);
   EngineSettings s;
   s.time_step_s = dt;
   s.contact_damping = damping;
   s.restitution = e;
   s.lammps_tsuji_polynomial = polynomial;
   s.threads = 1;
-  System sys(PeriodicCell::cuboid(L, L, L), p, {Material{kE, kNu, 0.23, kRho}}, s);
+  System sys(pair_setup::two_sphere_cell(), p, {Material{kE, kNu, 0.23, kRho}}, s);
   long in_contact = 0;
   bool started = false;
   for (long k = 0; k < 200000; ++k) {
@@ -89,11 +93,7 @@ TEST(DemHertzMindlinContact, DampingGivesTheSetRestitution) {
 }
 
 TEST(DemHertzMindlinContact, NormalForceIsTheHertzLaw) {
-  PairState s{};
-  s.R_star = 0.4e-3;
-  s.E_star = effective_modulus(kE, kNu);
-  s.G_star = effective_shear_modulus(kE, kNu);
-  s.mu = 0.23;
+  const PairState s = quartz_pair(0.4e-3);
   const double n[3] = {0, 0, 1}, vr[3] = {0, 0, 0};
   for (double delta : {1e-9, 1e-7, 1e-5}) {
     PairState c = s;
@@ -109,11 +109,7 @@ TEST(DemHertzMindlinContact, NormalForceIsTheHertzLaw) {
 // closed form's initial slope 3μN/(2δ_slip)), reaches μN at (2/3) δ_slip (the MD curve
 // softens and reaches it only at δ_slip), slides at μN, and unloads elastically.
 TEST(DemHertzMindlinContact, MindlinTangentialLoopAgainstClosedForm) {
-  PairState s{};
-  s.R_star = 0.5e-3;
-  s.E_star = effective_modulus(kE, kNu);
-  s.G_star = effective_shear_modulus(kE, kNu);
-  s.mu = 0.23;
+  PairState s = quartz_pair(0.5e-3);
   const double delta = 2e-6;
   const double N = laws::hertz_force(delta, s.E_star, s.R_star);
   const double a = laws::hertz_contact_radius(delta, s.R_star);

@@ -24,6 +24,7 @@
 #include "lib/laws/contact_geometry.hpp"
 #include "lib/laws/hertz.hpp"
 #include "lib/laws/rough_hertz.hpp"
+#include "tests/dem/two_spheres.hpp"
 
 using namespace graincal;
 using namespace graincal::dem;
@@ -43,19 +44,12 @@ NormalLawSettings rough_law(double dr = kRough, double fr = kRoughF) {
 
 // Two spheres along x at overlap δ, at rest, in a large periodic cell.
 System pair_at_overlap(double delta, const NormalLawSettings& law, double approach_speed = 0.0) {
-  Particles p;
-  p.resize(2);
-  const double L = 20e-3;
-  p.x = {5e-3, 5e-3 + kR1 + kR2 - delta};
-  p.y = {10e-3, 10e-3};
-  p.z = {10e-3, 10e-3};
-  p.radius = {kR1, kR2};
-  p.vx = {0.5 * approach_speed, -0.5 * approach_speed};
+  const Particles p = pair_setup::two_spheres_along_x(kR1, kR2, kR1 + kR2 - delta, approach_speed);
   EngineSettings s;
   s.contact_damping = false;
   s.threads = 1;
   s.normal_law = law;
-  return System(PeriodicCell::cuboid(L, L, L), p, {Material{kE, kNu, 0.23, kRho}}, s);
+  return System(pair_setup::two_sphere_cell(), p, {Material{kE, kNu, 0.23, kRho}}, s);
 }
 
 // |F| on the sphere of id 0 (the engine's contact force, repulsive along −x).
