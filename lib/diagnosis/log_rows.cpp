@@ -194,26 +194,29 @@ PreparedLog prepare_tangential(const ApparatusLog& log, const std::string& base_
     if (leg.virgin && leg.begin < 10 && leg.end > leg.begin + 12) {
       // A log that starts with the sled already moving (LBS-T10: first reading 0.05 um,
       // 0.02 N): T = To + f(d - do) from that reading puts To into the plateau and a
-      // constant offset on the whole rising branch. The contact left rest where the
-      // initial ramp, extrapolated in time, reads zero force: take the origin there.
-      // (A line through the first 10 rows of the concave Mindlin start puts that zero
-      // ~7 nm early at delta_slip = 2 um; a parabola through 20 rows removes that but was
-      // worse for logs with a tangential compliance, whose ramp is not Mindlin's: kept
-      // linear, see the diagnosis README on LBS-T02.)
+      // constant offset on the whole rising branch. The contact left rest, at zero force,
+      // somewhere before the first row: that displacement is fitted with the law
+      // (first_leg_origin_m, lib/effects/tangential_base.hpp). The initial ramp,
+      // extrapolated in time to a zero reading, only starts it: a line through the first
+      // 10 rows of the concave Mindlin start reaches zero 26 nm before the fitted origin on
+      // LBS-T02, and held fixed that offset made a series compliance "significant".
+      // The start is kept within [-3, +0.5] rows of the first reading: a sled friction s
+      // puts the zero reading s/k_t0 before the contact's origin (3.5 rows at 75 mN,
+      // 10 N), and the fit moves the origin from there.
       const auto& T = log.tangential_force_N;
       const auto& D = log.tangential_disp_m;
       const auto& tt = log.time_s;
       double f0, f1, d0, d1, c00, c01, c11, ss;
       const std::size_t b = leg.begin, e = leg.begin + 10;
-      if (gsl_fit_linear(tt.data() + b, 1, T.data() + b, 1, e - b, &f0, &f1, &c00, &c01, &c11, &ss) == 0 &&
-          gsl_fit_linear(tt.data() + b, 1, D.data() + b, 1, e - b, &d0, &d1, &c00, &c01, &c11, &ss) == 0 &&
-          std::abs(f1) > 0) {
-        const double t_rest = -f0 / f1, dt = tt[b + 1] - tt[b];
-        if (t_rest <= tt[b] + 0.5 * dt && t_rest >= tt[b] - 3 * dt && std::abs(d1) > 0) {
-          info.origin_disp_m = d0 + d1 * t_rest;
-          info.origin_force_N = 0.0;
-          info.origin_ramp_N_per_m = f1 / d1;  // sled friction moves this origin (effect_model.hpp)
-        }
+      if (gsl_fit_linear(tt.data() + b, 1, D.data() + b, 1, e - b, &d0, &d1, &c00, &c01, &c11, &ss) == 0) {
+        const double dt = tt[b + 1] - tt[b];
+        double t_rest = tt[b];
+        if (gsl_fit_linear(tt.data() + b, 1, T.data() + b, 1, e - b, &f0, &f1, &c00, &c01, &c11, &ss) == 0 &&
+            std::abs(f1) > 0 && std::isfinite(-f0 / f1))
+          t_rest = std::clamp(-f0 / f1, tt[b] - 3 * dt, tt[b] + 0.5 * dt);
+        info.origin_disp_m = d0 + d1 * t_rest;  // starting value of first_leg_origin_m
+        info.origin_force_N = 0.0;
+        info.origin_fitted = true;
       }
     }
     if (leg.virgin && leg.begin >= 10) {
@@ -243,7 +246,8 @@ PreparedLog prepare_tangential(const ApparatusLog& log, const std::string& base_
     info.direction = leg.direction;
     info.virgin = leg.virgin;
     info.origin_moving = !leg.virgin || leg.begin < 10;  // rest rows before the first leg: sled idle
-    info.travel_m = leg.samples.empty() ? 0 : std::abs(leg.samples.back().x - leg.origin_disp_m);
+    info.end_disp_m = leg.samples.empty() ? leg.origin_disp_m : leg.samples.back().x;
+    info.travel_m = std::abs(info.end_disp_m - leg.origin_disp_m);
     if (!leg.samples.empty()) {
       const std::size_t m = std::min<std::size_t>(10, leg.samples.size());
       double sum = 0;
@@ -287,7 +291,14 @@ PreparedLog prepare_tangential(const ApparatusLog& log, const std::string& base_
   const auto& desc = laws::mindlin_deresiewicz_parameters();
   out.base_specs = {{"mu", "1", std::clamp(mu0, 2e-3, 2.9), desc[0].lower, desc[0].upper, 0.1, false},
                     {"delta_slip_m", "m", ds0, desc[1].lower, desc[1].upper, 1e-6, false}};
-  out.base_layer = effects::erase(effects::MindlinBase{});
+  const bool fitted_origin = !data->legs.empty() && data->legs.front().origin_fitted;
+  if (fitted_origin) {
+    // Where the contact left rest: within a micrometre of the extrapolated ramp (tens of
+    // rows at 0.1 um/s); the scale of a few nanometres is the size of the question.
+    const double o = data->legs.front().origin_disp_m;
+    out.base_specs.push_back({"first_leg_origin_m", "m", o, o - 1e-6, o + 1e-6, 1e-8, false});
+  }
+  out.base_layer = effects::erase(effects::MindlinBase{fitted_origin});
   for (std::size_t k = 0; k < data->rows.size(); ++k) {
     fit::Sample s;
     s.x = data->rows[k].x;

@@ -55,11 +55,12 @@ struct LegInfo {
   double end_force_N = 0;     // measured force at the leg's end (mean of its last rows):
                               // the frame's share C·|end − origin force| of travel_m is not slip
   bool origin_moving = true;  // the origin reading was taken with the sled moving
-  // A first leg whose record starts with the sled already moving: the origin is where the
-  // initial ramp, extrapolated back, reads origin_force_N (0); origin_ramp_N_per_m is that
-  // ramp's measured dT/dδ (0: origin not extrapolated). A layer that shifts the readings by
-  // s (sled friction) moves the extrapolated origin by s/origin_ramp_N_per_m.
-  double origin_ramp_N_per_m = 0;
+  // A first leg whose record starts with the sled already moving: no reading shows where
+  // the contact left rest, so that displacement is a parameter of the base law
+  // (first_leg_origin_m, lib/effects/tangential_base.hpp) and origin_disp_m is only its
+  // starting value; the contact force there is origin_force_N = 0.
+  bool origin_fitted = false;
+  double end_disp_m = 0;  // measured displacement at the leg's last row (travel from a fitted origin)
 };
 
 struct Row {

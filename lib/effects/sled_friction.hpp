@@ -4,11 +4,12 @@
 //   shear rows:  T_measured = T_contact + s·direction
 // A leg's origin reading carries it too when the sled was moving there (every reversal
 // point; the first leg's origin when it has no rest rows before it). A first leg whose
-// origin was extrapolated back along the initial ramp to a zero reading (the record
-// starts in motion) began where the ramp reads s: its origin moves by s/(dT/dδ of the ramp).
+// origin is fitted (the record starts in motion: LegInfo::origin_fitted) has no origin
+// reading: the contact left rest at T = 0 where the base law's first_leg_origin_m puts
+// it, and s is only added to the readings.
 // Plausible: max(2 mN, res_F/4) ≤ |s| ≤ 0.5 N (linear bearings of a micro-mechanical
 // bench: friction coefficients 1e-3..1e-2 under the arm's weight, tens of mN; below a
-// quarter of the load-cell step it is not separable from the extrapolated leg origin).
+// quarter of the load-cell step it is not separable from the first leg's origin).
 #include <algorithm>
 
 #include "lib/effects/effect_model.hpp"
@@ -31,10 +32,7 @@ struct SledFriction {
     Point<T> shifted = q;
     if (!leg.virgin && k > 0) {
       shifted.origin_force_shift = q.origin_force_shift + s * double(legs[k - 1].direction);
-    } else if (leg.origin_ramp_N_per_m != 0) {
-      // Extrapolated origin: the contact left rest where the ramp reads s, not 0.
-      shifted.origin_disp_shift = q.origin_disp_shift - s * double(leg.direction) / leg.origin_ramp_N_per_m;
-    } else if (leg.origin_moving) {
+    } else if (leg.origin_moving && !leg.origin_fitted) {
       shifted.origin_force_shift = q.origin_force_shift + s * double(leg.direction);
     }
     return inner.eval(p, shifted) + s * double(leg.direction);
@@ -45,7 +43,8 @@ inline std::vector<EffectParameter> sled_friction_parameters(const Data& data) {
   // Floor: a quarter of the load cell's step (5 mN at 0.02 N). Below it the force step at
   // a reversal is lost in the quantisation, and what is left to fit is the leg origin a
   // record starting in motion extrapolates to (uncertain by ~10 nm, i.e. k_t0 x 10 nm
-  // ~ 5 mN): clean virtual logs gave "sled friction" of 2-3 mN at dBIC 35-85.
+  // ~ 5 mN): clean virtual logs gave "sled friction" of 2-3 mN at dBIC 35-85. With that
+  // origin fitted (first_leg_origin_m) a clean log still gives -1.7 mN at dBIC 20 (seed 301).
   const double floor = std::max(2e-3, 0.25 * data.force_resolution_N);
   return {{"sled_friction_N", "N", 0.0, -2.0, 2.0, 0.01, floor, 0.5,
            "bearing friction of the tangential sled, above a quarter of the load-cell step"}};

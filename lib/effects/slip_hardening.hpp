@@ -15,13 +15,15 @@
 //     Tr − 2 f, a falling μ leaves the returning plateau at (μr − 2μ(s))N instead of
 //     −μ(s)N: an error of (μr − μ(s))N that grows along the leg.
 // Lays over a base whose p[0] is mu and p[1] delta_slip_m (lib/effects/tangential_base.hpp):
-// the μ0 and δ_slip0 of the first leg's start.
+// the μ0 and δ_slip0 of the first leg's start; leg origins and travels are the base's
+// (MindlinBase::leg_origin_disp / leg_travel: a fitted first-leg origin included).
 // Plausible: 10 /m ≤ |h| ≤ 5000 /m (μ changing by 4e-4..0.2 over a 40 µm leg; Senetakis &
 // Coop 2014 saw μ of quartz change by a few hundredths over hundreds of µm).
 #include <cmath>
 
 #include "lib/effects/effect_model.hpp"
 #include "lib/effects/registry.hpp"
+#include "lib/effects/tangential_base.hpp"
 
 namespace graincal::effects {
 
@@ -41,13 +43,14 @@ struct SlipHardening {
     T slid(0);
     for (std::size_t j = 0; j < k; ++j) {
       // The contact's travel: a series compliance above took C·|ΔT| of the measured one.
-      const T travel = T(legs[j].travel_m) - q.series_compliance * std::abs(legs[j].end_force_N - legs[j].origin_force_N);
+      const T travel =
+          MindlinBase::leg_travel(p, legs[j]) - q.series_compliance * std::abs(legs[j].end_force_N - legs[j].origin_force_N);
       const T beyond = travel - reach_of(legs[j], mu0 + h * slid);
       if (beyond > T(0)) slid += beyond;
     }
     using std::abs;
     const T mu_start = mu0 + h * slid;  // held while this leg sticks
-    const T here = abs(q.x - (T(legs[k].origin_disp_m) - q.origin_disp_shift)) - reach_of(legs[k], mu_start);
+    const T here = abs(q.x - (MindlinBase::leg_origin_disp(p, legs[k]) - q.origin_disp_shift)) - reach_of(legs[k], mu_start);
     if (here > T(0)) slid += here;
     const T mu = mu0 + h * slid;
     T shifted[kMaxParameters];

@@ -4,7 +4,8 @@
 // an undeclared series compliance of the tangential arm is named on logs with a reversal
 // and mu comes out within 0.01 of the truth; every tangential effect alone and every pair
 // of them, at several seeds and magnitudes, is named (>= 90 % pooled) with mu within 0.01
-// of the truth after and biased before.
+// of the truth after and biased before; the bench's tangential logs, which carry no
+// effect (truth.json), name none, with and without screening.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -13,10 +14,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <string>
 #include <tuple>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
+#include "data_formats/log/log_reader.hpp"
 #include "lib/apparatus/virtual_apparatus.hpp"
 #include "lib/diagnosis/diagnosis.hpp"
 
@@ -40,23 +45,31 @@ class DiagnosisTangential : public ::testing::Test {
 };
 }  // namespace
 
+// At the default screening and with every candidate fitted on every row (stride 1): the
+// screen must not be what keeps a clean log clean.
 TEST_F(DiagnosisTangential, CleanLogsNameNothingAndAreWhiteDespiteForceQuantisation) {
-  int none = 0, white = 0, total = 0;
-  std::string misses;
-  for (std::uint64_t seed = 300; seed < 340; ++seed) {
-    const double N = seed % 2 ? 10.0 : 5.0;  // 10 N: with a reversal
-    const Config c = lbs_tangential_test(N, seed);
-    const auto r = diagnose(simulate_apparatus(c).log);
-    ASSERT_TRUE(r.usable) << r.message;
-    ++total;
-    none += r.effects_found.empty();
-    white += !r.unexplained_structure;
-    if (!r.effects_found.empty() || r.unexplained_structure)
-      misses += "\n  seed " + std::to_string(seed) + " found [" + found(r) + "] " + r.unexplained_where;
-    EXPECT_NEAR(mu_of(r.after), c.grain.mu, 0.005) << "seed " << seed;
+  for (std::size_t stride : {std::size_t(4), std::size_t(1)}) {
+    DiagnosisSettings settings;
+    settings.screen_stride = stride;
+    int none = 0, white = 0, total = 0;
+    std::string misses;
+    for (std::uint64_t seed = 300; seed < 340; ++seed) {
+      const double N = seed % 2 ? 10.0 : 5.0;  // 10 N: with a reversal
+      const Config c = lbs_tangential_test(N, seed);
+      const auto r = diagnose(simulate_apparatus(c).log, settings);
+      ASSERT_TRUE(r.usable) << r.message;
+      ++total;
+      none += r.effects_found.empty();
+      white += !r.unexplained_structure;
+      if (!r.effects_found.empty() || r.unexplained_structure)
+        misses += "\n  seed " + std::to_string(seed) + " found [" + found(r) + "] " + r.unexplained_where;
+      EXPECT_NEAR(mu_of(r.after), c.grain.mu, 0.005) << "seed " << seed << " stride " << stride;
+    }
+    EXPECT_GE(double(none) / total, 0.95) << "stride " << stride << ": " << none << " of " << total << misses;
+    EXPECT_GE(double(white) / total, 0.9) << "stride " << stride << ": " << white << " of " << total << misses;
+    std::printf("clean tangential logs, stride %zu: %d of %d name nothing, %d white%s\n", stride, none, total, white,
+                misses.c_str());
   }
-  EXPECT_GE(double(none) / total, 0.95) << none << " of " << total << misses;
-  EXPECT_GE(double(white) / total, 0.9) << white << " of " << total << misses;
 }
 
 TEST_F(DiagnosisTangential, TangentialComplianceIsNamedOnReversalLogsAndMuUnbiased) {
@@ -81,6 +94,24 @@ TEST_F(DiagnosisTangential, TangentialComplianceIsNamedOnReversalLogsAndMuUnbias
   EXPECT_GE(double(right) / total, 0.9) << right << " of " << total << misses;
   EXPECT_GE(double(mu_ok) / total, 0.9) << mu_ok << " of " << total;
   if (!misses.empty()) std::printf("tangential compliance: %d of %d named%s\n", right, total, misses.c_str());
+}
+
+// The detection floor on 10 N logs with a reversal (README): 5e-8 m/N (a 2e7 N/m frame)
+// is named in 40 of 40 seeds 700..739 (4e-8: 39 of 40; 3e-8: 29 of 40). Asserted
+// at 5e-8 on 10 seeds, >= 9.
+TEST_F(DiagnosisTangential, TangentialComplianceAtItsDetectionFloorIsNamed) {
+  int named = 0;
+  std::string misses;
+  for (std::uint64_t seed = 700; seed < 710; ++seed) {
+    Config c = lbs_tangential_test(10.0, seed);
+    c.effects.tangential_compliance_m_per_N = 5e-8;
+    const auto r = diagnose(simulate_apparatus(c).log);
+    ASSERT_TRUE(r.usable) << r.message;
+    const bool ok = r.effects_found.size() == 1 && r.effects_found.front() == "tangential_compliance";
+    named += ok;
+    if (!ok) misses += "\n  seed " + std::to_string(seed) + " found [" + found(r) + "]";
+  }
+  EXPECT_GE(named, 9) << named << " of 10" << misses;
 }
 
 namespace {
@@ -213,4 +244,34 @@ TEST_F(DiagnosisTangential, SlipHardeningPartnersAreNamedWithTheirMagnitude) {
   EXPECT_GE(sized, named - 1) << sized << " of " << named << " within 30 % of the truth";
   std::printf("slip hardening partners: %d of %d named, %d within 30 %% of the truth%s\n", named, total, sized,
               misses.c_str());
+}
+
+// The bench's tangential logs (../shared/data/bench, truth.json: pure Mindlin, no effect)
+// start with the sled already moving. Each must name nothing, also with every candidate
+// fitted on every row (--screen-stride 1), and give mu and delta_slip of the truth. Before
+// the first leg's origin was fitted with the law, LBS-T02 at stride 1 named
+// tangential_compliance (delta BIC 28): the origin extrapolated by a line through the
+// concave Mindlin start was ~7 nm early and the compliance absorbed the offset.
+TEST_F(DiagnosisTangential, BenchLogsNameNoEffectWithOrWithoutScreening) {
+  const std::string dir = std::string(GRAINCAL_SHARED_DIR) + "/data/bench/";
+  nlohmann::json truth;
+  std::ifstream(dir + "truth.json") >> truth;
+  for (const char* name : {"LBS-T02.csv", "LBS-T05.csv", "LBS-T10.csv"}) {
+    const ApparatusLog log = read_apparatus_log(dir + name);
+    const double mu = truth[name]["mu"].get<double>(), ds = truth[name]["delta_slip_m"].get<double>();
+    for (std::size_t stride : {std::size_t(1), std::size_t(4)}) {
+      DiagnosisSettings settings;
+      settings.screen_stride = stride;
+      const auto r = diagnose(log, settings);
+      ASSERT_TRUE(r.usable) << name << ": " << r.message;
+      std::string trials;
+      for (const auto& t : r.steps.front().trials)
+        trials += "\n  " + t.effect + ": delta BIC " + std::to_string(t.delta_bic) + " " + t.rejected_because;
+      EXPECT_TRUE(r.effects_found.empty()) << name << " stride " << stride << " found [" << found(r) << "]" << trials;
+      EXPECT_NEAR(mu_of(r.after), mu, 0.005) << name << " stride " << stride;
+      const auto* fitted_ds = r.after.find("delta_slip_m");
+      ASSERT_NE(fitted_ds, nullptr);
+      EXPECT_NEAR(fitted_ds->value / ds, 1.0, 0.05) << name << " stride " << stride;
+    }
+  }
 }

@@ -1,4 +1,5 @@
-// Tangential effects against closed forms: sled friction shifts readings and leg origins,
+// Tangential effects against closed forms: sled friction shifts readings and leg origins
+// (not a fitted first-leg origin),
 // series compliance satisfies u = s + C·T(s) (checked by substitution), slip hardening
 // raises the plateau by h·(slid distance).
 #include <gtest/gtest.h>
@@ -66,16 +67,34 @@ TEST(EffectsTangential, SlipHardeningRaisesThePlateauWithDistanceSlid) {
   EXPECT_NEAR(at(SlipHardening<MindlinBase>{}, p, shear(1e-6), d), virgin(1e-6, 0.21, 5.0, ds), 1e-12);
 }
 
-TEST(EffectsTangential, SledFrictionMovesAnExtrapolatedOriginToWhereTheRampReadsS) {
-  // A record starting in motion: the origin was extrapolated along the initial ramp
-  // (dT/dδ = k) to a zero reading; with sled friction s the contact left rest where the
-  // ramp reads s, s/k later.
+TEST(EffectsTangential, AFittedFirstLegOriginIsWhereTheVirginCurveStartsAndSledFrictionLeavesIt) {
+  // A record starting in motion: the contact left rest (T = 0) at first_leg_origin_m = p[2],
+  // not at the starting value in LegInfo. Sled friction adds s to every reading and does
+  // not move that origin (no reading was taken there).
   Data d = one_leg(0.0);
-  const double k = 4e5, s = 0.04;
-  d.legs[0].origin_ramp_N_per_m = k;
-  const double p[] = {0.21, 3e-6, s};
-  for (double x : {0.5e-6, 2e-6, 20e-6})
-    EXPECT_NEAR(at(SledFriction<MindlinBase>{}, p, shear(x), d), virgin(x - s / k, 0.21, 5.0, 3e-6) + s, 1e-12) << x;
+  d.legs[0].origin_disp_m = -1e-6;  // starting value only
+  d.legs[0].origin_fitted = true;
+  d.legs[0].end_disp_m = 40e-6;
+  const double o = 0.2e-6, s = 0.04;
+  const double p[] = {0.21, 3e-6, o, s};
+  const MindlinBase base{true};
+  EXPECT_EQ(base.parameter_count(), 3);
+  EXPECT_EQ(SledFriction<MindlinBase>{base}.parameter_count(), 4);
+  for (double x : {0.5e-6, 2e-6, 20e-6}) {
+    EXPECT_NEAR(at(base, p, shear(x), d), virgin(x - o, 0.21, 5.0, 3e-6), 1e-12) << x;
+    EXPECT_NEAR(at(SledFriction<MindlinBase>{base}, p, shear(x), d), virgin(x - o, 0.21, 5.0, 3e-6) + s, 1e-12) << x;
+  }
+  EXPECT_NEAR(MindlinBase::leg_travel(p, d.legs[0]), 40e-6 - o, 1e-18);
+}
+
+TEST(EffectsTangential, SlipHardeningCountsSlipFromAFittedOrigin) {
+  // Slid distance from the fitted origin o: x − o − δs beyond the slip displacement.
+  Data d = one_leg(0.0);
+  d.legs[0].origin_fitted = true;
+  d.legs[0].end_disp_m = 40e-6;
+  const double h = 800, ds = 3e-6, o = 0.3e-6, x = 30e-6;
+  const double p[] = {0.21, ds, o, h};
+  EXPECT_NEAR(at(SlipHardening<MindlinBase>{MindlinBase{true}}, p, shear(x), d), (0.21 + h * (x - o - ds)) * 5.0, 1e-12);
 }
 
 TEST(EffectsTangential, SlipHardeningAfterAReversalScalesTheStickStateAndTheSlipDisplacementWithMu) {
