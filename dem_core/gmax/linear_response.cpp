@@ -1,13 +1,19 @@
 #include "dem_core/gmax/linear_response.hpp"
 
+#include <algorithm>
+
 #include <chrono>
 #include <cmath>
+#include <ctime>
 
 #include <Eigen/CholmodSupport>
 #include <Eigen/Dense>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseLU>
+#include <cholmod.h>
+
+#include "dem_core/gmax/single_precision_cholesky.hpp"
 
 namespace graincal::dem {
 namespace {
@@ -202,6 +208,22 @@ Solution solve_lu(const Problem& pb, const std::vector<ContactOperator>& ops) {
 using SpMat = Eigen::SparseMatrix<double>;
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double process_cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+// wall and process-CPU time of one phase, added to the timings' fields
+struct PhaseTimer {
+  Clock::time_point t0 = Clock::now();
+  double c0 = process_cpu_s();
+  void add(double& wall, double& cpu) {
+    wall += since(t0);
+    cpu += process_cpu_s() - c0;
+    t0 = Clock::now();
+    c0 = process_cpu_s();
+  }
+};
 
 // CHOLMOD's supernodal LLᵀ with its pivots L_jj² readable (the LDLᵀ pivots of the same
 // elimination order): the tiny ones are the zero modes.
@@ -254,7 +276,8 @@ struct BlockSolve {
   bool converged = true;
 };
 
-BlockSolve block_bicgstab(const SpMat& A, const SupernodalLLT& M, const Eigen::MatrixXd& B, double tol,
+template <class Matrix, class Preconditioner>
+BlockSolve block_bicgstab(const Matrix& A, const Preconditioner& M, const Eigen::MatrixXd& B, double tol,
                           int max_iterations, double floor) {
   const Eigen::Index m = B.cols();
   BlockSolve out;
@@ -333,67 +356,212 @@ Eigen::Matrix3d spring_part(const NetworkContact& c, bool sliding, bool friction
   return S;
 }
 
-struct Assembled {
-  SpMat K, S;              // full stiffness and its symmetric spring part (same pattern)
-  Eigen::MatrixXd rhs;     // dofs × 6: −K_qE E for the unit strains
-  Eigen::VectorXd scale;   // 1/√S_ii: translations (N/m) and rotations (N·m) on one footing
+// The dof layout of the stable particles in blocks: particle k owns the global dofs
+// [first[k], first[k] + count[k]), its local components lo[k] … nd−1 (slot 0's translations
+// are pinned). The pattern of K (and of S, the same) is the particle adjacency expanded to
+// these blocks, built once; it is structurally symmetric, so K is stored by rows (for the
+// threaded product in the iteration) and S by columns on the same index arrays.
+struct BlockPattern {
+  struct Incidence { int m, side, off_a, off_b; };  // contact m seen from one of its particles
+  std::vector<int> first, count, lo, self_off;
+  std::vector<std::vector<Incidence>> incident;      // per particle, in contact order
+  std::vector<std::vector<int>> neighbours;          // per particle, sorted, self included
+  std::vector<int> outer, inner;
 };
 
-// Every 12×12 block entry is stored (zeros included) so that the pattern is the same for
-// every active set and CHOLMOD's symbolic analysis is done once.
-Assembled assemble(const Problem& pb, const std::vector<ContactOperator>& ops, const std::vector<bool>& sliding,
-                   bool frictionless) {
-  using Trip = Eigen::Triplet<double, int>;
-  std::vector<Trip> tk, ts;
-  tk.reserve(pb.contacts.size() * 144);
-  ts.reserve(pb.contacts.size() * 144);
-  Assembled a;
-  a.rhs = Eigen::MatrixXd::Zero(pb.dofs, 6);
+BlockPattern block_pattern(const Problem& pb) {
+  BlockPattern bp;
+  const long np = long(pb.slot.empty() ? 0 : *std::max_element(pb.slot.begin(), pb.slot.end()) + 1);
+  bp.first.resize(np);
+  bp.count.resize(np);
+  bp.lo.resize(np);
+  bp.self_off.resize(np);
+  bp.incident.resize(np);
+  bp.neighbours.resize(np);
+  for (long k = 0; k < np; ++k) {
+    bp.lo[k] = (k == 0) ? 3 : 0;
+    bp.count[k] = std::max(0, pb.nd - bp.lo[k]);
+    bp.first[k] = int(std::max<long>(0, pb.dof(k, bp.lo[k] < pb.nd ? bp.lo[k] : 0)));
+    bp.neighbours[k].push_back(int(k));
+  }
   for (std::size_t m = 0; m < pb.contacts.size(); ++m) {
-    const NetworkContact& c = *pb.contacts[m];
-    const ContactOperator& op = ops[m];
-    const Eigen::Matrix3d Sc = spring_part(c, sliding[m], frictionless);
-    const Eigen::Matrix<double, 12, 3> BtK = op.B.transpose() * op.Kc, BctG = op.Bc.transpose() * op.Gm;
-    const Eigen::Matrix<double, 12, 12> Kl = BtK * op.B + BctG * op.Bc;
-    const Eigen::Matrix<double, 12, 12> Sl = op.B.transpose() * Sc * op.B;
-    int g[12];
-    const long ka = pb.slot[c.a], kb = pb.slot[c.b];
-    for (int d = 0; d < 6; ++d) {
-      g[d] = d < pb.nd ? int(pb.dof(ka, d)) : -1;
-      g[6 + d] = d < pb.nd ? int(pb.dof(kb, d)) : -1;
+    const long ka = pb.slot[pb.contacts[m]->a], kb = pb.slot[pb.contacts[m]->b];
+    bp.neighbours[ka].push_back(int(kb));
+    bp.neighbours[kb].push_back(int(ka));
+  }
+  std::vector<std::vector<int>> prefix(np);
+  for (long k = 0; k < np; ++k) {
+    auto& nb = bp.neighbours[k];
+    std::sort(nb.begin(), nb.end());
+    nb.erase(std::unique(nb.begin(), nb.end()), nb.end());
+    prefix[k].resize(nb.size());
+    int off = 0;
+    for (std::size_t j = 0; j < nb.size(); ++j) { prefix[k][j] = off; off += bp.count[nb[j]]; }
+  }
+  const auto offset_in = [&](long row_particle, long of) {
+    const auto& nb = bp.neighbours[of];
+    return prefix[of][std::size_t(std::lower_bound(nb.begin(), nb.end(), int(row_particle)) - nb.begin())];
+  };
+  for (long k = 0; k < np; ++k) bp.self_off[k] = offset_in(k, k);
+  for (std::size_t m = 0; m < pb.contacts.size(); ++m) {
+    const long ka = pb.slot[pb.contacts[m]->a], kb = pb.slot[pb.contacts[m]->b];
+    bp.incident[ka].push_back({int(m), 0, offset_in(ka, ka), offset_in(kb, ka)});
+    bp.incident[kb].push_back({int(m), 1, offset_in(ka, kb), offset_in(kb, kb)});
+  }
+  bp.outer.assign(std::size_t(pb.dofs) + 1, 0);
+  for (long k = 0; k < np; ++k) {
+    int len = 0;
+    for (int r : bp.neighbours[k]) len += bp.count[r];
+    for (int d = 0; d < bp.count[k]; ++d) bp.outer[bp.first[k] + d + 1] = len;
+  }
+  for (long j = 0; j < pb.dofs; ++j) bp.outer[j + 1] += bp.outer[j];
+  bp.inner.resize(std::size_t(bp.outer[pb.dofs]));
+  for (long k = 0; k < np; ++k)
+    for (int d = 0; d < bp.count[k]; ++d) {
+      int p = bp.outer[bp.first[k] + d];
+      for (int r : bp.neighbours[k])
+        for (int e = 0; e < bp.count[r]; ++e) bp.inner[p++] = bp.first[r] + e;
     }
-    for (int k = 0; k < 12; ++k) {
-      if (g[k] < 0) continue;
-      for (int r = 0; r < 12; ++r)
-        if (g[r] >= 0) {
-          tk.emplace_back(g[r], g[k], Kl(r, k));
-          ts.emplace_back(g[r], g[k], Sl(r, k));
+  return bp;
+}
+
+// The particle adjacency as a symmetric pattern (lower triangle read) for the ordering.
+std::vector<int> particle_ordering(const BlockPattern& bp, long dofs) {
+  const long np = long(bp.neighbours.size());
+  std::vector<int> p(std::size_t(np) + 1, 0), i;
+  for (long k = 0; k < np; ++k) {
+    for (int r : bp.neighbours[k]) if (r >= k) i.push_back(r);
+    p[k + 1] = int(i.size());
+  }
+  cholmod_common c;
+  cholmod_start(&c);
+  c.print = 0;
+  cholmod_sparse a{};
+  a.nrow = a.ncol = std::size_t(np);
+  a.nzmax = i.size();
+  a.p = p.data();
+  a.i = i.data();
+  a.stype = -1;
+  a.itype = CHOLMOD_INT;
+  a.xtype = CHOLMOD_PATTERN;
+  a.dtype = CHOLMOD_DOUBLE;
+  a.sorted = 1;
+  a.packed = 1;
+  std::vector<int> order(static_cast<std::size_t>(np));
+  const int ok = cholmod_metis(&a, nullptr, 0, 0, order.data(), &c);
+  cholmod_finish(&c);
+  if (!ok) return {};
+  std::vector<int> perm;
+  perm.reserve(std::size_t(dofs));
+  for (int k : order)
+    for (int d = 0; d < bp.count[k]; ++d) perm.push_back(bp.first[k] + d);
+  return perm;
+}
+
+using RowSpMat = Eigen::SparseMatrix<double, Eigen::RowMajor>;
+
+struct Assembled {
+  RowSpMat K;              // full stiffness (by rows)
+  SpMat S;                 // its symmetric spring part (same pattern, by columns)
+  Eigen::MatrixXd rhs;     // dofs × 6: −K_qE E for the unit strains
+  Eigen::VectorXd scale;   // 1/√S_ii: translations (N/m) and rotations (N·m) on one footing
+  std::vector<int> diag;   // value index of each diagonal entry
+};
+
+template <class M>
+void share_pattern(M& A, const BlockPattern& bp, long n) {
+  A.resize(n, n);
+  A.makeCompressed();
+  A.resizeNonZeros(Eigen::Index(bp.inner.size()));
+  std::copy(bp.outer.begin(), bp.outer.end(), A.outerIndexPtr());
+  std::copy(bp.inner.begin(), bp.inner.end(), A.innerIndexPtr());
+}
+
+// Every block entry of the pattern is stored (zeros included) so that the pattern is the
+// same for every active set and the symbolic analysis is done once. Each particle's rows are
+// summed by one thread in contact order (deterministic); a contact's 12×12 block is formed
+// once from each of its two particles.
+Assembled assemble(const Problem& pb, const BlockPattern& bp, const std::vector<ContactOperator>& ops,
+                   const std::vector<bool>& sliding, bool frictionless) {
+  Assembled a;
+  share_pattern(a.K, bp, pb.dofs);
+  share_pattern(a.S, bp, pb.dofs);
+  a.rhs = Eigen::MatrixXd::Zero(pb.dofs, 6);
+  double* Kv = a.K.valuePtr();
+  double* Sv = a.S.valuePtr();
+  const long np = long(bp.first.size());
+  const int nd = pb.nd;
+  a.diag.resize(std::size_t(pb.dofs));
+#pragma omp parallel for schedule(dynamic, 64)
+  for (long k = 0; k < np; ++k) {
+    const int f = bp.first[k], lo = bp.lo[k];
+    for (int d = 0; d < bp.count[k]; ++d) {
+      std::fill(Kv + bp.outer[f + d], Kv + bp.outer[f + d + 1], 0.0);
+      std::fill(Sv + bp.outer[f + d], Sv + bp.outer[f + d + 1], 0.0);
+      a.diag[std::size_t(f + d)] = bp.outer[f + d] + bp.self_off[k] + d;
+    }
+    for (const BlockPattern::Incidence& in : bp.incident[k]) {
+      const NetworkContact& c = *pb.contacts[std::size_t(in.m)];
+      const ContactOperator& op = ops[std::size_t(in.m)];
+      const long ka = pb.slot[c.a], kb = pb.slot[c.b];
+      const int lo_a = bp.lo[ka], lo_b = bp.lo[kb];
+      const Eigen::Matrix3d Sc = spring_part(c, sliding[std::size_t(in.m)], frictionless);
+      // this particle's six rows of the contact's block: rows r0 … r0+5 of Bᵀ K B + Bcᵀ G Bc
+      const int r0 = 6 * in.side;
+      const Eigen::Matrix<double, 6, 3> BtK = op.B.middleCols<6>(r0).transpose() * op.Kc,
+                                        BctG = op.Bc.middleCols<6>(r0).transpose() * op.Gm,
+                                        BtS = op.B.middleCols<6>(r0).transpose() * Sc;
+      const Eigen::Matrix<double, 6, 12> Kl = BtK * op.B + BctG * op.Bc, Sl = BtS * op.B;
+      for (int d = lo; d < nd; ++d) {
+        const int row = f + d - lo, base = bp.outer[row];
+        for (int e = lo_a; e < nd; ++e) {
+          Kv[base + in.off_a + e - lo_a] += Kl(d, e);
+          Sv[base + in.off_a + e - lo_a] += Sl(d, e);
         }
-    }
-    for (int k = 0; k < 6; ++k) {
-      const Eigen::Vector3d e = unit_strain(k) * c.l;
-      const Eigen::Matrix<double, 12, 1> f = -(BtK * e + BctG * e);
-      for (int r = 0; r < 12; ++r)
-        if (g[r] >= 0) a.rhs(g[r], k) += f[r];
+        for (int e = lo_b; e < nd; ++e) {
+          Kv[base + in.off_b + e - lo_b] += Kl(d, 6 + e);
+          Sv[base + in.off_b + e - lo_b] += Sl(d, 6 + e);
+        }
+      }
+      for (int j = 0; j < 6; ++j) {
+        const Eigen::Vector3d el = unit_strain(j) * c.l;
+        const Eigen::Matrix<double, 6, 1> fr = -(BtK * el + BctG * el);
+        for (int d = lo; d < nd; ++d) a.rhs(f + d - lo, j) += fr[d];
+      }
     }
   }
-  a.K.resize(pb.dofs, pb.dofs);
-  a.S.resize(pb.dofs, pb.dofs);
-  a.K.setFromTriplets(tk.begin(), tk.end());
-  a.S.setFromTriplets(ts.begin(), ts.end());
   // symmetric diagonal scaling: unit diagonal of S, so that the shift and the zero-mode
   // threshold are relative to each dof's own stiffness
-  a.scale = a.S.diagonal().cwiseAbs().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
-  a.S = a.scale.asDiagonal() * a.S * a.scale.asDiagonal();
-  a.K = a.scale.asDiagonal() * a.K * a.scale.asDiagonal();
-  a.rhs = a.scale.asDiagonal() * a.rhs;
+  a.scale.resize(pb.dofs);
+  for (long j = 0; j < pb.dofs; ++j) a.scale[j] = 1.0 / std::sqrt(std::max(std::abs(Sv[a.diag[j]]), 1e-300));
+  const int* inner = bp.inner.data();
+#pragma omp parallel for schedule(static)
+  for (long j = 0; j < pb.dofs; ++j) {
+    const double sj = a.scale[j];
+    for (int p = bp.outer[j]; p < bp.outer[j + 1]; ++p) {
+      const double w = sj * a.scale[inner[p]];
+      Kv[p] *= w;
+      Sv[p] *= w;
+    }
+    a.rhs.row(j) *= sj;
+  }
   return a;
 }
 
-// Kept across the active-set iterations: the symbolic analysis of the (fixed) pattern.
+// A preconditioner's view of the two factors.
+struct SinglePrecisionSolve {
+  const SinglePrecisionCholesky& f;
+  Eigen::MatrixXd solve(const Eigen::MatrixXd& B) const { return f.solve(B); }
+};
+
+// Kept across the active-set iterations: the pattern and the symbolic analyses.
 struct CholmodState {
-  SupernodalLLT llt;
-  Eigen::Index pattern_nonzeros = -1;
+  BlockPattern pattern;
+  bool pattern_built = false;
+  SupernodalLLT llt;                 // double (fallback, and the zero-mode count near zero)
+  bool llt_analyzed = false;
+  SinglePrecisionCholesky single;    // the default preconditioner
+  bool single_failed = false;        // analysis failed: double only
 };
 
 Solution solve(const Problem& pb, const std::vector<ContactOperator>& ops, const std::vector<bool>& sliding,
@@ -407,29 +575,14 @@ Solution solve(const Problem& pb, const std::vector<ContactOperator>& ops, const
     return lu;
   }
   Solution sol;
-  auto t0 = Clock::now();
-  Assembled a = assemble(pb, ops, sliding, s.frictionless);
-  sol.timings.assembly_s = since(t0);
-  t0 = Clock::now();
-  if (cs.pattern_nonzeros != a.S.nonZeros()) {
-    cs.llt.analyzePattern(a.S);
-    cs.pattern_nonzeros = a.S.nonZeros();
+  SolveTimings& T = sol.timings;
+  PhaseTimer ph;
+  if (!cs.pattern_built) {
+    cs.pattern = block_pattern(pb);
+    cs.pattern_built = true;
   }
-  double shift = 0;
-  cs.llt.setShift(0.0);
-  cs.llt.factorize(a.S);
-  sol.timings.factorisations = 1;
-  if (!cs.llt.positive_definite()) {
-    // zero modes (local floppy modes, or a mechanism): regularise both S and K by the shift
-    shift = 1e-10;
-    cs.llt.setShift(shift);
-    cs.llt.factorize(a.S);
-    ++sol.timings.factorisations;
-  }
-  sol.timings.factorisation_s = since(t0);
-  sol.timings.factor_entries = cs.llt.factor_entries();
-  sol.timings.factor_nonzeros = cs.llt.factor_nonzeros();
-  sol.timings.factor_flops = cs.llt.factor_flops();
+  Assembled a = assemble(pb, cs.pattern, ops, sliding, s.frictionless);
+  ph.add(T.assembly_s, T.assembly_cpu_s);
   const auto fall_back = [&](const char* why) {
     const auto t1 = Clock::now();
     Solution lu = solve_lu(pb, ops);
@@ -438,22 +591,77 @@ Solution solve(const Problem& pb, const std::vector<ContactOperator>& ops, const
     lu.timings.solver = std::string("SparseLU fallback (") + why + ")";
     return lu;
   };
+  const auto finish = [&](const BlockSolve& bs, const char* solver) {
+    sol.timings.iterations += bs.iterations;
+    sol.q = a.scale.asDiagonal() * bs.X;
+    for (int k = 0; k < 6; ++k)
+      sol.C.col(k) = to_voigt(stress_increment(pb, ops, sol.q.col(k), unit_strain(k)));
+    sol.timings.solver = solver;
+  };
+  const double tol = s.relative_residual;
+
+  // 1. the single-precision factor (default): used when it is positive definite with every
+  // pivot clear of the zero-mode threshold by more than single precision's noise
+  if (s.single_precision_factor && !cs.single_failed) {
+    if (!cs.single.analyzed()) {
+      std::vector<int> perm = s.particle_ordering ? particle_ordering(cs.pattern, pb.dofs) : std::vector<int>{};
+      if (!cs.single.analyze(a.S, perm)) cs.single_failed = true;
+    }
+    ph.add(T.analysis_s, T.analysis_cpu_s);
+    bool ok = !cs.single_failed && cs.single.factorize(a.S);
+    ++sol.timings.factorisations;
+    ph.add(T.factorisation_s, T.factorisation_cpu_s);
+    if (ok) {
+      sol.timings.factor_entries = cs.single.factor_entries();
+      sol.timings.factor_nonzeros = cs.single.factor_nonzeros();
+      sol.timings.factor_flops = cs.single.factor_flops();
+      ok = cs.single.pivots().minCoeff() > 1e-4;
+    }
+    if (ok) {
+      const BlockSolve bs = block_bicgstab(a.K, SinglePrecisionSolve{cs.single}, a.rhs, tol, 300, 1e-9);
+      if (bs.converged) {
+        finish(bs, "single-precision supernodal LLT of the spring part + block BiCGSTAB");
+        ph.add(T.solve_s, T.solve_cpu_s);
+        return sol;
+      }
+      sol.timings.iterations += bs.iterations;
+      ph.add(T.solve_s, T.solve_cpu_s);
+    }
+    cs.single_failed = true;  // near-singular or slow: the double factor from here on
+  }
+
+  // 2. CHOLMOD's double factor
+  ph = PhaseTimer{};
+  if (!cs.llt_analyzed) {
+    cs.llt.analyzePattern(a.S);
+    cs.llt_analyzed = true;
+  }
+  ph.add(T.analysis_s, T.analysis_cpu_s);
+  double shift = 0;
+  cs.llt.setShift(0.0);
+  cs.llt.factorize(a.S);
+  ++sol.timings.factorisations;
+  if (!cs.llt.positive_definite()) {
+    // zero modes (local floppy modes, or a mechanism): regularise both S and K by the shift
+    shift = 1e-10;
+    cs.llt.setShift(shift);
+    cs.llt.factorize(a.S);
+    ++sol.timings.factorisations;
+  }
+  ph.add(T.factorisation_s, T.factorisation_cpu_s);
+  sol.timings.factor_entries = cs.llt.factor_entries();
+  sol.timings.factor_nonzeros = cs.llt.factor_nonzeros();
+  sol.timings.factor_flops = cs.llt.factor_flops();
   if (!cs.llt.positive_definite()) return fall_back("spring part not factorisable");
   const Eigen::VectorXd d = cs.llt.pivots();
   for (Eigen::Index i = 0; i < d.size(); ++i) sol.zero_modes += d[i] <= 1e-6;  // of the dof's stiffness
 
-  t0 = Clock::now();
   if (shift > 0)
-    for (Eigen::Index k = 0; k < a.K.outerSize(); ++k) a.K.coeffRef(k, k) += shift;
-  a.K.makeCompressed();
-  const BlockSolve bs = block_bicgstab(a.K, cs.llt, a.rhs, 1e-12, 300, 1e-9);
-  sol.timings.iterations = bs.iterations;
+    for (int j : a.diag) a.K.valuePtr()[j] += shift;
+  const BlockSolve bs = block_bicgstab(a.K, cs.llt, a.rhs, tol, 300, 1e-9);
   if (!bs.converged) return fall_back("BiCGSTAB did not converge");
-  sol.q = a.scale.asDiagonal() * bs.X;
-  for (int k = 0; k < 6; ++k)
-    sol.C.col(k) = to_voigt(stress_increment(pb, ops, sol.q.col(k), unit_strain(k)));
-  sol.timings.solve_s = since(t0);
-  sol.timings.solver = "CHOLMOD supernodal LLT of the spring part + block BiCGSTAB";
+  finish(bs, "CHOLMOD supernodal LLT of the spring part + block BiCGSTAB");
+  ph.add(T.solve_s, T.solve_cpu_s);
   return sol;
 }
 
@@ -611,8 +819,13 @@ LinearResponseResult linear_response(const ContactNetwork& net, const LinearResp
       if (!changed) break;
       cur = solve(pb, ops, sliding, s, chol);
       res.active_timings.assembly_s += cur.timings.assembly_s;
+      res.active_timings.analysis_s += cur.timings.analysis_s;
       res.active_timings.factorisation_s += cur.timings.factorisation_s;
       res.active_timings.solve_s += cur.timings.solve_s;
+      res.active_timings.assembly_cpu_s += cur.timings.assembly_cpu_s;
+      res.active_timings.analysis_cpu_s += cur.timings.analysis_cpu_s;
+      res.active_timings.factorisation_cpu_s += cur.timings.factorisation_cpu_s;
+      res.active_timings.solve_cpu_s += cur.timings.solve_cpu_s;
       res.active_timings.iterations += cur.timings.iterations;
       res.active_timings.factorisations += cur.timings.factorisations;
       res.active_timings.factor_entries = cur.timings.factor_entries;

@@ -18,10 +18,15 @@
 //   Δσ = (1/V) Σ_c [Δf ⊗ l + f ⊗ Δl] − σ tr E     (Love–Weber, compression positive)
 // so it measures what the engine's Love–Weber stress would read after the increment.
 // Solver: the symmetric spring part S = Σ Bᵀ K_s B (K_s = k_n n nᵀ + k_t P, or k_t (P − t tᵀ)
-// at a sliding contact) is positive semi-definite; CHOLMOD's supernodal LLᵀ (METIS order)
-// factorises it once, scaled to a unit diagonal (its pivots count the zero modes: < 1e-6 of
-// the dof's own stiffness; S is shifted by 1e-10 when singular, and K by the same), and S⁻¹
-// preconditions BiCGSTAB on the full K for the six unit strains, run in lockstep so that
+// at a sliding contact) is positive semi-definite; it is assembled straight into the block
+// pattern of the particle adjacency (6×6 blocks, built once), scaled to a unit diagonal, and
+// factorised once by a supernodal LLᵀ in single precision (single_precision_cholesky.hpp;
+// METIS order of the particle graph, expanded to the dofs). That factor is only the
+// preconditioner: the residuals are double, so G is the double-precision one; where a pivot
+// comes within single precision's noise of the zero-mode threshold, or the iteration does not
+// converge, CHOLMOD's double supernodal LLᵀ takes over (its pivots count the zero modes:
+// < 1e-6 of the dof's own stiffness; S is shifted by 1e-10 when singular, and K by the same).
+// S⁻¹ preconditions BiCGSTAB on the full K for the six unit strains, run in lockstep so that
 // each preconditioner application is one CHOLMOD solve with all unconverged strains as
 // right-hand sides. K is not symmetric even with every contact sticking: the engine's
 // Δk_t ξ term f_t nᵀ/(2δ) (up to μ k_n/3) and f_t turning with the plane have no transposed
@@ -48,7 +53,9 @@ using Voigt6 = Eigen::Matrix<double, 6, 6>;  // order xx yy zz yz xz xy, enginee
 
 // Where a solve's time went (seconds), and how it was solved.
 struct SolveTimings {
-  double assembly_s = 0, factorisation_s = 0, solve_s = 0;
+  double assembly_s = 0, analysis_s = 0, factorisation_s = 0, solve_s = 0;  // analysis: ordering + symbolic
+  // the same phases in process CPU time (all threads: OpenMP and OpenBLAS), s
+  double assembly_cpu_s = 0, analysis_cpu_s = 0, factorisation_cpu_s = 0, solve_cpu_s = 0;
   long iterations = 0;             // preconditioned BiCGSTAB iterations, summed over the six strains
   long factorisations = 0;         // numeric factorisations (the active set adds some)
   std::size_t factor_entries = 0;  // stored entries of the supernodal factor (dense blocks, CHOLMOD xsize)
@@ -67,6 +74,16 @@ struct LinearResponseSettings {
   int max_active_iterations = 40;
   double mechanism_ratio = 1e-3;   // G_active < ratio × G_stick: a mechanism
   int axial = 2;                   // the triaxial axis (z)
+  // The preconditioner: a single-precision supernodal factor of S (the double CHOLMOD factor
+  // takes over when a pivot is within single precision's noise of the zero-mode threshold or
+  // the iteration does not converge); the fill-reducing order from METIS on the particle
+  // graph, expanded to each particle's dofs (false: METIS on the dof graph).
+  bool single_precision_factor = true;
+  bool particle_ordering = true;
+  // BiCGSTAB stops at |r| ≤ this × |b| on the unit-diagonal system. G is a smooth functional
+  // of the relaxation: at 1e-6 it moves 7e-9 relative from its 1e-12 value on the 13,000-
+  // sphere state (13 column iterations instead of 24), 2e-11 on the 300-sphere test sample
+  double relative_residual = 1e-6;
   bool sparse_lu = false;          // the former solver (Eigen SimplicialLDLT pivots + SparseLU),
                                    // for comparison; default: CHOLMOD supernodal LLᵀ (below)
 };

@@ -6,11 +6,15 @@
 //   bench_gmax STATE.h5 [--repeat R] [--probe-steps S] [--stick] [--threads T]
 //              [--sparse-lu]   the former solver (SimplicialLDLT pivots + SparseLU) instead of CHOLMOD
 //              [--no-probe]    the linear response only (profiling)
+//              [--double-factor] CHOLMOD's double factor as the preconditioner (the former default)
+//              [--dof-ordering]  METIS on the dof graph (the former order) instead of the particle graph
+//              [--tol T]       BiCGSTAB's relative residual (default: LinearResponseSettings)
 //   bench_gmax --generate N [...]      a sample of N spheres prepared here to 100 kPa
 //                                      (E 50 GPa, ν 0.12, μ 0.23, default grading)
 // Prints one JSON object: n, the medians of R runs (s) of each method (wall and process CPU
 // time), their G (Pa), the ratio, and where the linear response's time went (last run):
-// factor_nonzeros is nnz(L), factor_entries the supernodal storage; G_linear_xy_Pa is C_66
+// factor_nonzeros is nnz(L), factor_entries the supernodal storage; stick_cpu_s the process CPU
+// seconds of assembly, analysis (ordering + symbolic), numeric factorisation and solve; G_linear_xy_Pa is C_66
 // (simple shear xy, the mode of the LAMMPS deck's probe).
 // Timings on a shared machine are noise: compare CPU seconds, or runs in the same command.
 #include <algorithm>
@@ -44,7 +48,8 @@ int main(int argc, char** argv) {
   std::size_t generate = 0;
   int repeat = 3, threads = 1;
   long probe_steps = 10000;
-  bool stick = false, sparse_lu = false, no_probe = false;
+  bool stick = false, sparse_lu = false, no_probe = false, double_factor = false, dof_ordering = false;
+  double tol = dem::LinearResponseSettings{}.relative_residual;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&] { if (i + 1 >= argc) { std::fprintf(stderr, "%s needs a value\n", a.c_str()); std::exit(2); } return std::string(argv[++i]); };
@@ -55,6 +60,9 @@ int main(int argc, char** argv) {
     else if (a == "--stick") stick = true;
     else if (a == "--sparse-lu") sparse_lu = true;
     else if (a == "--no-probe") no_probe = true;
+    else if (a == "--double-factor") double_factor = true;
+    else if (a == "--dof-ordering") dof_ordering = true;
+    else if (a == "--tol") tol = std::stod(next());
     else if (a[0] != '-') state_path = a;
     else { std::fprintf(stderr, "unknown option %s\n", a.c_str()); return 2; }
   }
@@ -86,6 +94,9 @@ int main(int argc, char** argv) {
     dem::LinearResponseSettings ls;
     ls.active_set = !stick;
     ls.sparse_lu = sparse_lu;
+    ls.single_precision_factor = !double_factor;
+    ls.particle_ordering = !dof_ordering;
+    ls.relative_residual = tol;
     last = dem::linear_response(sys, ls);
     t_lin.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     c_lin.push_back(cpu_seconds() - c0);
@@ -108,15 +119,15 @@ int main(int argc, char** argv) {
   std::printf("{\"n\": %zu, \"dofs\": %zu, \"stick\": %s, \"repeat\": %d, \"probe_steps_per_ramp\": %ld, "
               "\"linear_seconds\": %.4g, \"probe_seconds\": %.4g, \"speedup\": %.3g, "
               "\"linear_cpu_seconds\": %.4g, \"probe_cpu_seconds\": %.4g, \"cpu_speedup\": %.3g, "
-              "\"G_linear_Pa\": %.6g, \"G_active_Pa\": %.6g, \"G_probe_Pa\": %.6g, \"G_ratio_probe_linear\": %.5g, "
-              "\"solver\": \"%s\", \"stick_assembly_s\": %.3g, \"stick_factorisation_s\": %.3g, "
-              "\"stick_solve_s\": %.3g, \"stick_iterations\": %ld, \"factor_entries\": %zu, "
+              "\"G_linear_Pa\": %.10g, \"G_active_Pa\": %.6g, \"G_probe_Pa\": %.6g, \"G_ratio_probe_linear\": %.5g, "
+              "\"solver\": \"%s\", \"stick_assembly_s\": %.3g, \"stick_analysis_s\": %.3g, \"stick_factorisation_s\": %.3g, "
+              "\"stick_solve_s\": %.3g, \"stick_cpu_s\": [%.3g, %.3g, %.3g, %.3g], \"stick_iterations\": %ld, \"factor_entries\": %zu, "
               "\"factor_nonzeros\": %zu, \"factor_flops\": %.4g, \"G_linear_xy_Pa\": %.6g, "
               "\"active_iterations\": %d, \"active_seconds\": %.3g, \"zero_modes_stick\": %zu}\n",
               st.particles(), last.dofs, stick ? "true" : "false", repeat, probe_steps, ml, mp,
               no_probe ? 0.0 : mp / ml, cl, cp, no_probe ? 0.0 : cp / cl, G_lin,
               last.has_active ? last.active.G_triaxial_Pa : 0.0, G_probe, no_probe ? 0.0 : G_probe / G_lin,
-              t.solver.c_str(), t.assembly_s, t.factorisation_s, t.solve_s, t.iterations, t.factor_entries,
+              t.solver.c_str(), t.assembly_s, t.analysis_s, t.factorisation_s, t.solve_s, t.assembly_cpu_s, t.analysis_cpu_s, t.factorisation_cpu_s, t.solve_cpu_s, t.iterations, t.factor_entries,
               t.factor_nonzeros, t.factor_flops, last.stick.C(5, 5),
               last.active_iterations,
               last.active_timings.assembly_s + last.active_timings.factorisation_s + last.active_timings.solve_s,

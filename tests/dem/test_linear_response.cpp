@@ -208,7 +208,7 @@ TEST_F(LinearResponseRandom, CholmodPathAgreesWithSparseLU) {
   lu.sparse_lu = true;
   const LinearResponseResult a = linear_response(net), b = linear_response(net, lu);
   ASSERT_TRUE(a.stick.valid && b.stick.valid) << a.stick.note << " / " << b.stick.note;
-  EXPECT_NE(a.stick_timings.solver.find("CHOLMOD"), std::string::npos) << a.stick_timings.solver;
+  EXPECT_NE(a.stick_timings.solver.find("supernodal LLT"), std::string::npos) << a.stick_timings.solver;
   EXPECT_NE(b.stick_timings.solver.find("SparseLU"), std::string::npos) << b.stick_timings.solver;
   EXPECT_EQ(a.zero_modes_stick, 0u);
   const double scale = b.stick.C.cwiseAbs().maxCoeff();
@@ -222,6 +222,43 @@ TEST_F(LinearResponseRandom, CholmodPathAgreesWithSparseLU) {
   if (b.active.valid) {
     EXPECT_NEAR(a.active.G_triaxial_Pa, b.active.G_triaxial_Pa, 1e-7 * b.active.G_triaxial_Pa);
   }
+}
+
+TEST_F(LinearResponseRandom, SinglePrecisionPreconditionerAndLooseToleranceKeepG) {
+  // the default (single-precision factor, particle-graph order, |r| ≤ 1e-6 |b|) against the
+  // former path (CHOLMOD's double factor, dof-graph order, 1e-12): the factor is only the
+  // preconditioner, so driven to 1e-12 both converge to the same double-precision solution,
+  // and the loose tolerance moves G by far less than the 1e-7 a G_max needs
+  const ContactNetwork net = contact_network(*sys_);
+  LinearResponseSettings former, tight;
+  former.single_precision_factor = false;
+  former.particle_ordering = false;
+  former.relative_residual = 1e-12;
+  tight.relative_residual = 1e-12;
+  const LinearResponseResult a = linear_response(net), b = linear_response(net, former),
+                             t = linear_response(net, tight);
+  ASSERT_TRUE(a.stick.valid && b.stick.valid && t.stick.valid);
+  EXPECT_NE(a.stick_timings.solver.find("single-precision"), std::string::npos) << a.stick_timings.solver;
+  EXPECT_NE(t.stick_timings.solver.find("single-precision"), std::string::npos) << t.stick_timings.solver;
+  EXPECT_NE(b.stick_timings.solver.find("CHOLMOD"), std::string::npos) << b.stick_timings.solver;
+  EXPECT_EQ(a.zero_modes_stick, b.zero_modes_stick);
+  const double G = b.stick.G_triaxial_Pa;
+  EXPECT_NEAR(t.stick.G_triaxial_Pa, G, 1e-10 * G);
+  EXPECT_NEAR(a.stick.G_triaxial_Pa, G, 1e-7 * G);
+  const double scale = b.stick.C.cwiseAbs().maxCoeff();
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) {
+      EXPECT_NEAR(t.stick.C(i, j), b.stick.C(i, j), 1e-10 * scale) << i << "," << j;
+      EXPECT_NEAR(a.stick.C(i, j), b.stick.C(i, j), 1e-7 * scale) << i << "," << j;
+    }
+  EXPECT_LT(a.stick_timings.iterations, b.stick_timings.iterations);
+  // the active set sees the same sliding contacts and the same first-loading modulus
+  EXPECT_EQ(a.sliding_contacts, b.sliding_contacts);
+  if (b.active.valid) {
+    EXPECT_NEAR(a.active.G_triaxial_Pa, b.active.G_triaxial_Pa, 1e-6 * b.active.G_triaxial_Pa);
+  }
+  std::printf("  G stick: former %.12g Pa, single tight %.12g, default %.12g (%ld vs %ld iterations)\n", G,
+              t.stick.G_triaxial_Pa, a.stick.G_triaxial_Pa, a.stick_timings.iterations, b.stick_timings.iterations);
 }
 
 TEST_F(LinearResponseRandom, MechanismFallsBackToSparseLUAndIsStillReported) {
