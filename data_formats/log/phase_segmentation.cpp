@@ -109,19 +109,44 @@ struct SlopeSums {
 };
 
 // Least-squares slope (per row) of x over [i-w, i+w] clipped to the log, from prefix sums.
+// The rows whose window lies inside the log (all but w at each end) share one window length,
+// so they run as a separate branch-free loop that vectorises; every row gets the same
+// arithmetic as the clipped rows at the ends (the interior's mean index (a + b)/2 is i).
 void window_slope(const SlopeSums& sums, std::size_t n, std::size_t w, std::vector<double>& slope) {
-  slope.assign(n, 0.0);
-  for (std::size_t i = 0; i < n; ++i) {
+  slope.resize(n);
+  auto clipped = [&](std::size_t i) {
     const std::size_t a = i > w ? i - w : 0;
     const std::size_t b = std::min(n - 1, i + w);
-    if (b <= a) continue;
+    if (b <= a) return 0.0;
     const double m = static_cast<double>(b - a + 1);
     const double mean_index = 0.5 * static_cast<double>(a + b);
     const double sum = (sums.s0[b + 1] - sums.s0[a]) + (sums.c0[b + 1] - sums.c0[a]);
     const double sum_ix = (sums.s1[b + 1] - sums.s1[a]) + (sums.c1[b + 1] - sums.c1[a]);
     const double sxx = m * (m * m - 1.0) / 12.0;
-    slope[i] = (sum_ix - mean_index * sum) / sxx;
+    return (sum_ix - mean_index * sum) / sxx;
+  };
+  const std::size_t interior_begin = std::min(n, w), interior_end = n > w ? std::max(interior_begin, n - w) : interior_begin;
+  for (std::size_t i = 0; i < interior_begin; ++i) slope[i] = clipped(i);
+  {
+    const double m = static_cast<double>(2 * w + 1);
+    const double sxx = m * (m * m - 1.0) / 12.0;
+    const double* s0 = sums.s0.data() + 1 + w;  // s0[i + w + 1]
+    const double* c0 = sums.c0.data() + 1 + w;
+    const double* s1 = sums.s1.data() + 1 + w;
+    const double* c1 = sums.c1.data() + 1 + w;
+    const double* s0a = sums.s0.data();  // s0[i - w], offset by w below
+    const double* c0a = sums.c0.data();
+    const double* s1a = sums.s1.data();
+    const double* c1a = sums.c1.data();
+    double* out = slope.data();
+    double mean_index = static_cast<double>(interior_begin);  // = i, exact (i < 2^53)
+    for (std::size_t i = interior_begin; i < interior_end; ++i, mean_index += 1.0) {
+      const double sum = (s0[i] - s0a[i - w]) + (c0[i] - c0a[i - w]);
+      const double sum_ix = (s1[i] - s1a[i - w]) + (c1[i] - c1a[i - w]);
+      out[i] = (sum_ix - mean_index * sum) / sxx;
+    }
   }
+  for (std::size_t i = interior_end; i < n; ++i) slope[i] = clipped(i);
 }
 
 struct ArmMotion {

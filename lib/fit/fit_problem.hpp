@@ -47,6 +47,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <string>
 #include <type_traits>
@@ -369,7 +370,12 @@ class FitProblem {
         column_factor_[i] = owner->specs_[i].fixed ? 0.0 : -scale_[i];
         if (!owner->specs_[i].fixed) free_[free_count_++] = i;
       }
-      if (compressed) dvalue_.resize(samples.size() * kP);
+      if (compressed)
+        for (Slot& slot : slots_) {
+          // Not zeroed: every entry is written before it is read.
+          slot.values.reset(new double[samples.size()]);
+          slot.dvalue.reset(new double[samples.size() * kP]);
+        }
     }
 
     bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
@@ -381,6 +387,19 @@ class FitProblem {
     // The N weighted residuals r_k = (y_k − value_k)/σ_k and, when `jacobian` is given,
     // dr/dz (N × kP row-major), z = p/scale.
     bool evaluate_rows(const double* z, double* residuals, double* jacobian) const {
+      if (const Slot* slot = compressed_ ? slot_at(z) : nullptr) {
+        // The model was evaluated at this very point for the compressed rows (typically the
+        // solution, whose rows Ceres asked for): the same values, not computed again.
+        const std::vector<Sample>& samples = owner_->samples_;
+        const std::size_t n = samples.size();
+        for (std::size_t k = 0; k < n; ++k) {
+          const double inv_sigma = inverse_sigma_[k];
+          residuals[k] = (samples[k].y - slot->values[k]) * inv_sigma;
+          if (jacobian)
+            for (int i = 0; i < kP; ++i) jacobian[k * kP + i] = slot->dvalue[k * kP + i] * (-scale_[i] * inv_sigma);
+        }
+        return true;
+      }
       double p[kP];
       for (int i = 0; i < kP; ++i) p[i] = z[i] * scale_[i];
       // The model's dvalue/dp goes straight into the row-major Jacobian and is then
@@ -404,40 +423,87 @@ class FitProblem {
     // p + 1 residuals (zero-padded to kP + 1) with the same JᵀJ, Jᵀr and rᵀr over the free
     // parameters as the N rows; the fixed parameters' columns are zero (Ceres' subset
     // manifold ignores them). Without a Jacobian only the cost counts: (|r|, 0, ...).
+    //
+    // Ceres evaluates the cost alone at each candidate point and, when the step is taken,
+    // the residuals and Jacobian again at that same point. So a cost-only call computes the
+    // compressed rows as well and keeps them with their point (the last two points are
+    // kept); the Jacobian call at a bitwise-equal point returns them instead of evaluating
+    // the model a second time, and so does evaluate_rows() at the solution. Every call
+    // returns exactly what it would have computed on its own (same loops, same order), so
+    // the solver's path and the results are unchanged; a rejected candidate costs one
+    // Jacobian evaluation instead of a cost-only one.
     bool evaluate_compressed(const double* z, double* residuals, double* jacobian) const {
+      const Slot* slot = slot_at(z);
+      if (!slot) {
+        newest_ ^= 1;  // overwrite the older of the two points
+        Slot& fresh = slots_[newest_];
+        fresh.valid = true;
+        std::copy(z, z + kP, fresh.z.begin());
+        fresh.ok = compute_compressed(z, fresh);
+        slot = &fresh;
+      }
+      if (!jacobian) {
+        std::fill(residuals, residuals + kP + 1, 0.0);
+        residuals[0] = std::sqrt(slot->rr);
+        return std::isfinite(slot->rr);
+      }
+      std::copy(slot->residuals.begin(), slot->residuals.end(), residuals);
+      std::copy(slot->jacobian.begin(), slot->jacobian.end(), jacobian);
+      return slot->ok;
+    }
+
+    // The last two points evaluated in compressed form, with the model's values and
+    // derivatives there and the compressed rows (two: the solver's current point and its
+    // latest candidate, so the solution is still held when a final candidate was rejected).
+    struct Slot {
+      bool valid = false, ok = false;
+      std::array<double, kP> z{};
+      double rr = 0;
+      std::array<double, kP + 1> residuals{};
+      std::array<double, (kP + 1) * kP> jacobian{};
+      std::unique_ptr<double[]> values, dvalue;  // N and N × kP
+    };
+    const Slot* slot_at(const double* z) const {
+      for (const Slot& slot : slots_)
+        if (slot.valid && std::equal(z, z + kP, slot.z.begin())) return &slot;
+      return nullptr;
+    }
+
+    // The compressed rows at z (Jacobian (kP + 1) × kP row-major) and rᵀr.
+    bool compute_compressed(const double* z, Slot& slot) const {
+      double* residuals = slot.residuals.data();
+      double* jacobian = slot.jacobian.data();
+      double* rr_out = &slot.rr;
+      const double* values = slot.values.get();
+      const double* dvalue = slot.dvalue.get();
       double p[kP];
       for (int i = 0; i < kP; ++i) p[i] = z[i] * scale_[i];
       const std::vector<Sample>& samples = owner_->samples_;
       const std::size_t n = samples.size();
       std::fill(residuals, residuals + kP + 1, 0.0);
-      if (!jacobian) {
-        batch_.evaluate(p, values_.data(), nullptr);
-        double rr = 0;
-        for (std::size_t k = 0; k < n; ++k) {
-          const double r = (samples[k].y - values_[k]) * inverse_sigma_[k];
-          rr += r * r;
-        }
-        residuals[0] = std::sqrt(rr);
-        return std::isfinite(rr);
-      }
-      batch_.evaluate(p, values_.data(), dvalue_.data());
+      batch_.evaluate(p, slot.values.get(), slot.dvalue.get());
       // Normal equations, dr/dz_i = −dvalue/dp_i · scale_i / σ (zero for a fixed parameter),
       // over all kP columns so the loops have fixed bounds; the free block is taken below.
+      // The whole square G is accumulated (its upper triangle is what is used) and the
+      // column factors are local: the triangle alone made GCC pack j through the stack, a
+      // store-forwarding stall per sample that cost 2-3x this loop. Same sums, same order.
       const int m = free_count_;
       double G[kP][kP] = {}, g[kP] = {}, rr = 0;
+      double column_factor[kP];
+      for (int a = 0; a < kP; ++a) column_factor[a] = column_factor_[a];
       for (std::size_t k = 0; k < n; ++k) {
         const double inv_sigma = inverse_sigma_[k];
-        const double r = (samples[k].y - values_[k]) * inv_sigma;
-        const double* d = dvalue_.data() + k * kP;
+        const double r = (samples[k].y - values[k]) * inv_sigma;
+        const double* d = dvalue + k * kP;
         double j[kP];
-        for (int a = 0; a < kP; ++a) j[a] = d[a] * column_factor_[a] * inv_sigma;
+        for (int a = 0; a < kP; ++a) j[a] = d[a] * column_factor[a] * inv_sigma;
         rr += r * r;
-        for (int a = 0; a < kP; ++a) {
-          g[a] += j[a] * r;
-          for (int b = a; b < kP; ++b) G[a][b] += j[a] * j[b];
-        }
+        for (int a = 0; a < kP; ++a) g[a] += j[a] * r;
+        for (int a = 0; a < kP; ++a)
+          for (int b = 0; b < kP; ++b) G[a][b] += j[a] * j[b];
       }
       std::fill(jacobian, jacobian + (kP + 1) * kP, 0.0);
+      *rr_out = rr;
       if (m == 0) {
         residuals[0] = std::sqrt(rr);
         return std::isfinite(rr);
@@ -490,7 +556,9 @@ class FitProblem {
     std::array<int, kP> free_{};
     int free_count_ = 0;
     std::vector<double> inverse_sigma_;
-    mutable std::vector<double> values_, dvalue_;
+    mutable std::vector<double> values_;  // the model's values (evaluate_rows)
+    mutable std::array<Slot, 2> slots_;    // compressed: the last two points (evaluate_compressed)
+    mutable int newest_ = 0;
   };
 
   // All samples' residuals in one evaluation (Jets of kP derivatives through the model).

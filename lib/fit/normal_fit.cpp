@@ -240,9 +240,17 @@ NormalFitResult fit_normal_test(const ApparatusLog& log, const NormalFitSettings
     k.disp_m = d;
     k.data_N_per_m = smoothed_derivative(d, f, hw);
     const double d0 = summary.parameters[1].value, Fy = summary.parameters[3].value;
+    k.law_N_per_m.reserve(samples.size());
+    k.hertz_2Ea_N_per_m.reserve(samples.size());
     for (const Sample& s : samples) {
-      k.law_N_per_m.push_back(1.0 / laws::hertz_plastic_offset_compliance(s.x, result.E_star_Pa, result.R_star_m, d0, Fy));
+      // The Hertz overlap once per sample for both curves. Every window force is above
+      // F_lo > 1e-12 N, where hertz_plastic_offset_compliance(F) is this same expression
+      // (δ0/F_y e^{−F/F_y} + (2/3) h(F)/F) on this same h(F), so the numbers are unchanged.
       const double dh = laws::hertz_overlap_at_force(s.x, result.E_star_Pa, result.R_star_m);
+      const double compliance = s.x > 1e-12
+                                    ? d0 / Fy * std::exp(-s.x / Fy) + 2.0 / 3.0 * dh / s.x
+                                    : laws::hertz_plastic_offset_compliance(s.x, result.E_star_Pa, result.R_star_m, d0, Fy);
+      k.law_N_per_m.push_back(1.0 / compliance);
       k.hertz_2Ea_N_per_m.push_back(laws::hertz_tangent_stiffness(dh, result.E_star_Pa, result.R_star_m));
     }
   }

@@ -171,46 +171,73 @@ std::size_t plateau_points(const ShearLeg& leg, double delta_slip) {
 }  // namespace
 
 MindlinLegBatch::MindlinLegBatch(const MindlinLegModel& model, const std::vector<Sample>& samples) {
-  points_.reserve(samples.size());
-  for (const Sample& s : samples) {
-    const ShearLeg& leg = model.legs[static_cast<std::size_t>(s.group)];
-    points_.push_back({s.x, leg.origin_disp_m, leg.origin_force_N, leg.normal_force_N, leg.virgin});
+  disp_m_.reserve(samples.size());
+  for (std::size_t k = 0; k < samples.size(); ++k) {
+    const Sample& s = samples[k];
+    if (runs_.empty() || s.group != samples[k - 1].group) {
+      const ShearLeg& leg = model.legs[static_cast<std::size_t>(s.group)];
+      runs_.push_back({k, k, leg.origin_disp_m, leg.origin_force_N, leg.normal_force_N, leg.virgin});
+    }
+    disp_m_.push_back(s.x);
+    runs_.back().end = k + 1;
   }
 }
 
-void MindlinLegBatch::evaluate(const double* p, double* value, double* dvalue_dp) const {
-  const double mu = p[0], delta_slip = p[1], shift = p[2];
+namespace {
+
+// One leg's rows [begin, end): T = T_origin + gain · f(u), f the virgin curve (Mindlin–
+// Deresiewicz) of u, capped by Coulomb; the leg's constants are hoisted, `virgin` is a
+// template parameter so the loop has no per-row test of it. The arithmetic per row is the
+// reference's (laws::mindlin_leg_force), written out with its derivatives.
+template <bool kVirgin>
+void evaluate_leg(const double* disp_m, std::size_t begin, std::size_t end, double origin_disp_m,
+                  double origin_force_N, double normal_force_N, double mu, double delta_slip, double shift,
+                  double* value, double* dvalue_dp) {
   const double inv_slip = 1.0 / delta_slip;
-  for (std::size_t k = 0; k < points_.size(); ++k) {
-    const Point& pt = points_[k];
-    const double muN = mu * pt.normal_force_N;
-    // u: the virgin curve's argument; the leg force is T = base + gain · f(u).
-    const double u = pt.virgin ? pt.disp_m - (pt.origin_disp_m + shift) : 0.5 * (pt.origin_disp_m - pt.disp_m);
-    const double gain = pt.virgin ? 1.0 : -2.0;
+  const double muN = mu * normal_force_N;
+  const double origin = kVirgin ? origin_disp_m + shift : origin_disp_m;
+  constexpr double gain = kVirgin ? 1.0 : -2.0;
+  for (std::size_t k = begin; k < end; ++k) {
+    // u: the virgin curve's argument.
+    const double u = kVirgin ? disp_m[k] - origin : 0.5 * (origin - disp_m[k]);
     const double s = u < 0 ? -1.0 : 1.0;
     const double x = s * u * inv_slip;
     double f, df_dmu, df_dslip, df_du;
     if (x < 1.0) {
       const double r = 1.0 - x, root = std::sqrt(r);
       f = s * muN * (1.0 - r * root);
-      df_dmu = s * pt.normal_force_N * (1.0 - r * root);
+      df_dmu = s * normal_force_N * (1.0 - r * root);
       df_dslip = -1.5 * s * muN * root * x * inv_slip;
       df_du = 1.5 * muN * root * inv_slip;
     } else {
       f = s * muN;
-      df_dmu = s * pt.normal_force_N;
+      df_dmu = s * normal_force_N;
       df_dslip = 0.0;
       df_du = 0.0;
     }
-    double T = pt.origin_force_N + gain * f;
-    double dT[3] = {gain * df_dmu, gain * df_dslip, pt.virgin ? -df_du : 0.0};
+    double T = origin_force_N + gain * f;
+    double dT[3] = {gain * df_dmu, gain * df_dslip, kVirgin ? -df_du : 0.0};
     if (T > muN || T < -muN) {  // Coulomb
       const double side = T > muN ? 1.0 : -1.0;
       T = side * muN;
-      dT[0] = side * pt.normal_force_N, dT[1] = 0.0, dT[2] = 0.0;
+      dT[0] = side * normal_force_N, dT[1] = 0.0, dT[2] = 0.0;
     }
     value[k] = T;
     if (dvalue_dp) dvalue_dp[3 * k] = dT[0], dvalue_dp[3 * k + 1] = dT[1], dvalue_dp[3 * k + 2] = dT[2];
+  }
+}
+
+}  // namespace
+
+void MindlinLegBatch::evaluate(const double* p, double* value, double* dvalue_dp) const {
+  const double mu = p[0], delta_slip = p[1], shift = p[2];
+  for (const Run& run : runs_) {
+    if (run.virgin)
+      evaluate_leg<true>(disp_m_.data(), run.begin, run.end, run.origin_disp_m, run.origin_force_N,
+                         run.normal_force_N, mu, delta_slip, shift, value, dvalue_dp);
+    else
+      evaluate_leg<false>(disp_m_.data(), run.begin, run.end, run.origin_disp_m, run.origin_force_N,
+                          run.normal_force_N, mu, delta_slip, shift, value, dvalue_dp);
   }
 }
 

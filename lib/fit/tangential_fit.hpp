@@ -90,11 +90,15 @@ class MindlinLegBatch {
   void evaluate(const double* p, double* value, double* dvalue_dp) const;
 
  private:
-  struct Point {
-    double disp_m, origin_disp_m, origin_force_N, normal_force_N;
+  // Consecutive samples of one leg share its constants (the fits list each leg's rows
+  // together; a leg that comes back later simply starts another run).
+  struct Run {
+    std::size_t begin, end;
+    double origin_disp_m, origin_force_N, normal_force_N;
     bool virgin;
   };
-  std::vector<Point> points_;
+  std::vector<double> disp_m_;
+  std::vector<Run> runs_;
 };
 
 }  // namespace graincal::fit

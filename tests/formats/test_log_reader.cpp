@@ -2,6 +2,7 @@
 // fields, the sidecar names and the file's SHA-256.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <bit>
 #include <cstdint>
 #include <cstdlib>
@@ -189,4 +190,59 @@ TEST(LogReaderNumbers, EveryFieldIsTheCorrectlyRoundedDouble) {
           << texts[i] << (comma ? " (decimal comma)" : "");
     }
   }
+}
+
+// Plain rows are parsed in one pass straight from the buffer; every other row (spaces,
+// quotes, '+', exponents, short rows, a time that runs backwards) goes through the general
+// field splitter. Both must give the same doubles, the same line numbers in messages, and
+// treat CRLF, extra columns and columns the reader does not need alike.
+TEST(LogReaderNumbers, PlainRowPathAgreesWithGeneralPathAndKeepsLineNumbers) {
+  std::mt19937_64 rng(23);
+  std::uniform_int_distribution<int> value(-99999, 99999);
+  std::vector<std::array<std::string, 3>> rows;
+  for (int i = 0; i < 400; ++i)
+    rows.push_back({std::to_string(i) + "." + std::to_string(i % 7), std::to_string(value(rng)) + ".0" +
+                                                                         std::to_string(i % 10),
+                    std::to_string(value(rng) / 1000.0)});
+  const std::string header = "time_s,normal_disp_um,extra,normal_force_N\n";
+  std::string plain = header, general = header;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const auto& r = rows[i];
+    // plain: CRLF on odd rows, a trailing unread column on every third
+    plain += r[0] + "," + r[1] + ",x y," + r[2] + (i % 3 == 0 ? ",tail" : "") + (i % 2 ? "\r\n" : "\n");
+    // general: a space after each delimiter, quotes, a leading '+' where positive
+    const std::string force = r[2][0] == '-' ? r[2] : "+" + r[2];
+    general += r[0] + ", \"" + r[1] + "\", x y , " + force + "\n";
+  }
+  ReadOptions options;
+  options.infer_phases = false;
+  const ApparatusLog a = parse_apparatus_log(plain, "plain.csv", options);
+  const ApparatusLog b = parse_apparatus_log(general, "general.csv", options);
+  ASSERT_EQ(a.rows(), rows.size());
+  ASSERT_EQ(b.rows(), rows.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(a.time_s[i]), std::bit_cast<std::uint64_t>(b.time_s[i])) << i;
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(a.normal_disp_m[i]), std::bit_cast<std::uint64_t>(b.normal_disp_m[i])) << i;
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(a.normal_force_N[i]), std::bit_cast<std::uint64_t>(b.normal_force_N[i])) << i;
+    EXPECT_EQ(a.normal_disp_m[i], std::strtod(rows[i][1].c_str(), nullptr) * 1e-6) << i;
+  }
+
+  // Errors after plain rows: the line of the offending row (header on line 1).
+  auto message_of = [&](const std::string& text) {
+    try {
+      parse_apparatus_log(text, "bad.csv", options);
+    } catch (const LogReadError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::string head = "time_s,normal_disp_um,normal_force_N\n0,1,2\n1,1,2\r\n2,1,2\n";  // lines 1-4
+  EXPECT_EQ(message_of(head + "1.5,1,2\n"),
+            "bad.csv:5:1: time 1.5 is earlier than the time on line 4; expected time that never runs backwards");
+  EXPECT_NE(message_of(head + "3,1\n").find("bad.csv:5:4: row has 2 fields; expected at least 3"), std::string::npos);
+  EXPECT_NE(message_of(head + "# comment\n\n3,1,x\n").find("bad.csv:7:5: field 'x'"), std::string::npos);
+  EXPECT_NE(message_of(head + "3,1,2\r\r\n").find("bad.csv:5:5: field '2\r'"), std::string::npos);
+  // A last row without a newline, with and without a CR.
+  EXPECT_EQ(parse_apparatus_log(head + "3,1,2", "end.csv", options).rows(), 4u);
+  EXPECT_EQ(parse_apparatus_log(head + "3,1,2\r", "end.csv", options).rows(), 4u);
 }
