@@ -30,7 +30,11 @@ void silence_error_stack() { H5::Exception::dontPrint(); }
 
 H5::FileAccPropList file_access() {
   H5::FileAccPropList access;
-  access.setLibverBounds(H5F_LIBVER_V18, H5F_LIBVER_LATEST);
+  // Lower bound "earliest": each object gets the oldest header format that holds its features.
+  // With a 1.8 lower bound the root group (made with the file, from a default group creation
+  // list: HDF5 1.10 ignores track_times on the file creation list) gets a v2 header with
+  // four timestamps, and stores written a second apart differ in those bytes.
+  access.setLibverBounds(H5F_LIBVER_EARLIEST, H5F_LIBVER_LATEST);
   access.setFcloseDegree(H5F_CLOSE_STRONG);
   return access;
 }

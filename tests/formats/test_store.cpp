@@ -362,6 +362,9 @@ TEST_F(StoreTest, StoreUncommittedTransactionLeavesNothing) {
 
 TEST_F(StoreTest, StoreSameImportsGiveSameBytes) {
   for (const char* name : {"a.h5", "b.h5"}) {
+    // a second apart: no timestamp of any object (the root group's included) may reach the
+    // file, or stores written at different times differ
+    if (std::string(name) == "b.h5") std::this_thread::sleep_for(std::chrono::milliseconds(1100));
     StoreTransaction tx(dir_ / name);
     tx.put_log(make_log(1, 300), "v");
     tx.put_log(make_log(2, 300), "v");
