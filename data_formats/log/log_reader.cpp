@@ -399,6 +399,15 @@ std::array<Column, kQuantities> map_header(const std::vector<FieldRef>& fields, 
                                  "; expected one (use #INDEX or add the unit)");
         found = candidates.front();
       }
+      if (taken[found]) {
+        std::string other;
+        for (const auto& [q2, spec2] : options.columns->columns)
+          if (columns[slot(q2)].index == found) other = to_string(q2);
+        throw LogReadError(file, line, fields[found].column,
+                           "--column " + std::string(to_string(q)) + " and --column " + other +
+                               " both map column '" + std::string(trim(fields[found].text)) +
+                               "'; expected one column per quantity");
+      }
       const HeaderField h = split_header_field(fields[found].text);
       assign(q, found, spec.unit.empty() ? h.unit : std::string_view(spec.unit), true);
     }

@@ -207,3 +207,26 @@ TEST(LogVariantsMapping, RejectsBadSpecs) {
   EXPECT_NO_THROW(m.add("time=#3:ms"));
   EXPECT_EQ(m.columns.at(LogQuantity::time).index, 3u);
 }
+
+// Two quantities on one column would give the log two copies of one signal (and, before
+// this check, columns of different lengths when one of them took the plain-row parse).
+TEST(LogVariantsMapping, TwoQuantitiesOnOneColumnAreRefusedNamingBoth) {
+  ReadOptions options;
+  options.columns = ColumnMapping{};
+  options.columns->add("normal_disp=Depth:nm");
+  options.columns->add("normal_force=Load:uN");
+  options.columns->add("time=#2:s");  // column 2 is Load
+  options.skip_lines = 3;
+  options.encoding = "latin1";
+  options.metadata["test"] = "normal";
+  try {
+    read_apparatus_log(kForeign, options);
+    FAIL() << "two quantities were read from one column";
+  } catch (const LogReadError& e) {
+    const std::string what = e.what();
+    EXPECT_EQ(e.line, 4u);
+    EXPECT_NE(what.find("normal_force"), std::string::npos) << what;
+    EXPECT_NE(what.find("--column time"), std::string::npos) << what;
+    EXPECT_NE(what.find("one column per quantity"), std::string::npos) << what;
+  }
+}
