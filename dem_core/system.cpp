@@ -3,6 +3,9 @@
 #include "dem_core/system.hpp"
 
 #include <omp.h>
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#endif
 
 #include <algorithm>
 #include <cmath>
@@ -125,7 +128,8 @@ void System::Impl::setup() {
 
   const int T = settings.threads > 0 ? settings.threads : omp_get_max_threads();
   threads.assign(std::max(1, T), ThreadBuffer{});
-  for (std::size_t t = 1; t < threads.size(); ++t)
+  // several threads: every thread (0 too) accumulates into its own zeroed buffer
+  for (std::size_t t = 0; t < threads.size() && threads.size() > 1; ++t)
     for (auto* a : {&threads[t].fx, &threads[t].fy, &threads[t].fz, &threads[t].tx,
                     &threads[t].ty, &threads[t].tz})
       a->assign(n, 0.0);
@@ -167,6 +171,34 @@ void System::Impl::fill_list_owner() {
   list_owner.resize(list.size());
   for (std::size_t i = 0; i + 1 < list.begin.size(); ++i)
     std::fill(list_owner.begin() + list.begin[i], list_owner.begin() + list.begin[i + 1], std::uint32_t(i));
+}
+
+// Contiguous rows with about equal pair counts; a thread's foreign partners are the rows
+// j ≥ hi its pairs reach (the next thread's first bins, and for thread 0 the wrap-around
+// ones at the end): a few percent of the rows, all that needs a reduction.
+void System::Impl::partition_threads() {
+  const std::size_t n = p.size(), T = threads.size(), P = list.size();
+  std::vector<char> mark(T > 1 ? n : 0, 0);
+  std::size_t row = 0;
+  for (std::size_t t = 0; t < T; ++t) {
+    ThreadBuffer& b = threads[t];
+    b.lo = row;
+    const std::size_t target = (t + 1 == T) ? P : P * (t + 1) / T;
+    while (row < n && list.begin[row] < target) ++row;
+    if (t + 1 == T) row = n;
+    b.hi = row;
+    b.foreign.clear();
+    if (T == 1) continue;
+    for (std::size_t q = list.begin[b.lo]; q < list.begin[b.hi]; ++q) {
+      const std::uint32_t j = list.j[q];
+      if (j >= b.hi && !mark[j]) {
+        mark[j] = 1;
+        b.foreign.push_back(j);
+      }
+    }
+    std::sort(b.foreign.begin(), b.foreign.end());
+    for (std::uint32_t j : b.foreign) mark[j] = 0;
+  }
 }
 
 PairConstants System::Impl::pair_constants(std::size_t i, std::size_t j, std::size_t q) const {
@@ -271,20 +303,8 @@ void System::Impl::rebuild() {
         list.image[q] |= NeighbourList::kLive;
       }
 
-  // 4. thread partition: contiguous rows with about equal pair counts
-  const std::size_t T = threads.size(), P = list.size();
-  std::size_t row = 0;
-  for (std::size_t t = 0; t < T; ++t) {
-    ThreadBuffer& b = threads[t];
-    b.lo = row;
-    const std::size_t target = (t + 1 == T) ? P : P * (t + 1) / T;
-    while (row < n && list.begin[row] < target) ++row;
-    if (t + 1 == T) row = n;
-    b.hi = row;
-    b.touch_hi = b.hi;
-    for (std::size_t q = list.begin[b.lo]; q < list.begin[b.hi]; ++q)
-      b.touch_hi = std::max<std::size_t>(b.touch_hi, list.j[q] + 1);
-  }
+  // 4. thread partition
+  partition_threads();
 
   std::fill(dsx.begin(), dsx.end(), 0.0);
   std::fill(dsy.begin(), dsy.end(), 0.0);
@@ -295,13 +315,15 @@ void System::Impl::rebuild() {
   ++rebuilds;
 }
 
-bool System::Impl::needs_rebuild() const {
-  if (!list_valid) return true;
+double System::Impl::affine_growth() const {
   // pair distances change by the non-affine motion (≤ 2 max|Δx|) plus the affine
   // deformation since the rebuild (≤ ‖F − I‖ r_cut): rebuild before the skin is used up
   const Eigen::Matrix3d F = cell.h * h_at_rebuild.inverse() - Eigen::Matrix3d::Identity();
-  const double affine_growth = F.norm() * (2 * r_max + skin);
-  return 2.0 * std::sqrt(max_disp2) + affine_growth > skin;
+  return F.norm() * (2 * r_max + skin);
+}
+
+bool System::Impl::needs_rebuild(double disp2, double growth) const {
+  return !list_valid || 2.0 * std::sqrt(disp2) + growth > skin;
 }
 
 namespace {
@@ -402,25 +424,40 @@ double kinetic_energy_rows(const Particles& p, std::size_t lo, std::size_t hi) {
 
 }  // namespace
 
+double System::Impl::kick_drift_rows(int t) {
+  ThreadBuffer& b = threads[t];
+  PhaseClock clock(phase_timing ? &b : nullptr);
+  b.disp2_partial = kick_dispatch<true>(*this, b.lo, b.hi);
+  clock.lap(PhaseTimes::kKickDrift);
+  return b.disp2_partial;
+}
+
+double System::Impl::half_kick_rows(int t, bool measure_energy) {
+  ThreadBuffer& b = threads[t];
+  PhaseClock clock(phase_timing ? &b : nullptr);
+  kick_dispatch<false>(*this, b.lo, b.hi);
+  b.energy_partial = measure_energy ? kinetic_energy_rows(p, b.lo, b.hi) : 0.0;
+  clock.lap(PhaseTimes::kHalfKick);
+  return b.energy_partial;
+}
+
+void System::Impl::advance_cell() {
+  if (!affine) return;
+  const Eigen::Matrix3d F = Eigen::Matrix3d::Identity() + cell.velocity_gradient * dt;
+  cell.h = F * cell.h;
+}
+
 void System::Impl::half_kick(bool measure_energy) {
-  const std::size_t n = p.size();
   const int T = thread_count();
-  auto kick = [&](std::size_t lo, std::size_t hi) {
-    kick_dispatch<false>(*this, lo, hi);
-    return measure_energy ? kinetic_energy_rows(p, lo, hi) : 0.0;
-  };
   if (T == 1) {
-    threads[0].partial = kick(0, n);
+    half_kick_rows(0, measure_energy);
   } else {
 #pragma omp parallel num_threads(T)
-    {
-      const int t = omp_get_thread_num();
-      threads[t].partial = kick(n * t / T, n * (t + 1) / T);
-    }
+    half_kick_rows(omp_get_thread_num(), measure_energy);
   }
   if (!measure_energy) return;
   double e = 0;
-  for (const auto& b : threads) e += b.partial;  // fixed order: deterministic
+  for (const auto& b : threads) e += b.energy_partial;  // fixed order: deterministic
   measures.kinetic_energy_J = e;
 }
 
@@ -433,33 +470,136 @@ void System::Impl::measure_kinetic_energy() {
 }
 
 void System::Impl::kick_drift() {
-  const std::size_t n = p.size();
   const int T = thread_count();
   if (T == 1) {
-    threads[0].partial = kick_dispatch<true>(*this, 0, n);
+    kick_drift_rows(0);
   } else {
 #pragma omp parallel num_threads(T)
-    {
-      const int t = omp_get_thread_num();
-      threads[t].partial = kick_dispatch<true>(*this, n * t / T, n * (t + 1) / T);
-    }
+    kick_drift_rows(omp_get_thread_num());
   }
+  PhaseClock clock(phase_timing ? &threads[0] : nullptr);
   double m2 = 0;
-  for (const auto& b : threads) m2 = std::max(m2, b.partial);
+  for (const auto& b : threads) m2 = std::max(m2, b.disp2_partial);
   max_disp2 = m2;
-  if (affine) {
-    const Eigen::Matrix3d F = Eigen::Matrix3d::Identity() + cell.velocity_gradient * dt;
-    cell.h = F * cell.h;
-  }
+  advance_cell();
+  clock.lap(PhaseTimes::kSerial);
 }
 
 void System::Impl::step() {
   kick_drift();
-  if (needs_rebuild()) rebuild();
+  if (needs_rebuild(max_disp2, affine_growth())) {
+    PhaseClock clock(phase_timing ? &threads[0] : nullptr);
+    rebuild();
+    clock.lap(PhaseTimes::kRebuild);
+  }
   compute_forces();
   half_kick(true);
   time += dt;
   ++steps;
+}
+
+// The steps of step(), in one parallel region: fork/join once per run() instead of three
+// times a step, and two barriers a step. Thread t kicks, drifts, reduces and closes the
+// kick of its own rows [lo, hi) (those of its pairs), so between the force reduction and
+// the next step's kick-drift a thread touches only rows no other thread reads or writes;
+// the barriers are only where a thread reads another's rows: before the force loop
+// (positions and velocities of all partners) and before the reduction (all buffers).
+// Same arithmetic in the same order as step(): the same bits for a given thread count.
+void System::Impl::run_team(long n_steps) {
+  if (n_steps <= 0) return;
+  const int T = thread_count();
+  SpinBarrier barrier(T);
+  for (auto& b : threads) b.spin_budget_s = 100e-6;
+  std::exception_ptr error;
+  bool stop = false, team_short = false;
+  double growth = 0;  // affine part of the rebuild test, from thread 0 before the barrier
+#pragma omp parallel num_threads(T)
+  {
+    const int t = omp_get_thread_num();
+    double& spin = threads[t].spin_budget_s;
+    if (omp_get_num_threads() != T) {
+      if (t == 0) team_short = true;
+    } else {
+      for (long s = 0; s < n_steps; ++s) {
+        kick_drift_rows(t);
+        if (t == 0) {                // nobody reads h before the barrier
+          advance_cell();
+          growth = affine_growth();
+        }
+        barrier.wait(spin);          // positions, velocities and cell of the new step
+        double m2 = 0;               // the same values, hence the same decision, on all
+        for (const auto& b : threads) m2 = std::max(m2, b.disp2_partial);  // threads, taken
+        // (the list is valid inside run(); nothing read here is written by the rebuild)
+        const bool rebuild_now = 2.0 * std::sqrt(m2) + growth > skin;
+        if (t == 0) max_disp2 = m2;  // (read by no other thread)
+        if (rebuild_now) {
+          if (t == 0) {
+            PhaseClock clock(phase_timing ? &threads[0] : nullptr);
+            try {
+              rebuild();
+            } catch (...) {
+              error = std::current_exception();
+              stop = true;
+            }
+            clock.lap(PhaseTimes::kRebuild);
+          }
+          barrier.wait(spin);
+          if (stop) break;
+        }
+        force_rows(t, true);
+        barrier.wait(spin);          // every thread's force buffer complete
+        reduce_forces(t);
+        half_kick_rows(t, true);
+        if (t == 0) {
+          time += dt;
+          ++steps;
+        }
+      }
+    }
+  }
+  if (team_short) throw std::runtime_error("System::run: OpenMP gave fewer threads than the " +
+                                           std::to_string(T) + " the System was built for");
+  if (error) std::rethrow_exception(error);
+  // the measures of the last step (step() computes them every step; nothing in the loop
+  // reads them)
+  PhaseClock clock(phase_timing ? &threads[0] : nullptr);
+  finish_force_measures();
+  double e = 0;
+  for (const auto& b : threads) e += b.energy_partial;
+  measures.kinetic_energy_J = e;
+  clock.lap(PhaseTimes::kSerial);
+}
+
+void SpinBarrier::wait(double& spin_budget_s) {
+  const unsigned gen = generation_.load(std::memory_order_acquire);
+  if (arrived_.fetch_add(1, std::memory_order_acq_rel) + 1 == n_) {
+    arrived_.store(0, std::memory_order_relaxed);
+    generation_.store(gen + 1, std::memory_order_release);
+    generation_.notify_all();  // a no-op unless a waiter went to sleep
+    return;
+  }
+  // Spin up to the budget, then sleep on the futex. The budget adapts like an adaptive
+  // mutex: halved after a wait that outlasted it (a descheduled partner on a busy machine:
+  // spinning only burns the core it needs), grown back after waits that ended in the spin.
+  constexpr double kMin = 2e-6, kMax = 100e-6;
+  const double t0 = PhaseClock::wall_now();
+  for (unsigned spin = 1; generation_.load(std::memory_order_acquire) == gen; ++spin) {
+#if defined(__x86_64__) || defined(__i386__)
+    _mm_pause();
+#endif
+    if (spin % 32 == 0 && PhaseClock::wall_now() - t0 > spin_budget_s) {
+      spin_budget_s = std::max(kMin, 0.5 * spin_budget_s);
+      while (generation_.load(std::memory_order_acquire) == gen) generation_.wait(gen, std::memory_order_acquire);
+      return;
+    }
+  }
+  spin_budget_s = std::min(kMax, 1.25 * spin_budget_s);
+}
+
+const char* PhaseTimes::name(int phase) {
+  static const char* const names[kPhases] = {"kick_drift", "serial", "rebuild", "touch",
+                                             "pairs",      "reduce", "half_kick", "wait"};
+  return phase >= 0 && phase < kPhases ? names[phase] : "?";
 }
 
 // ---- public API ----
@@ -481,11 +621,54 @@ System::System(System&&) noexcept = default;
 System& System::operator=(System&&) noexcept = default;
 
 void System::run(long steps) {
-  if (!impl_->list_valid) {
-    impl_->rebuild();
-    impl_->compute_forces(false);
+  Impl& s = *impl_;
+  const double w0 = s.phase_timing ? PhaseClock::wall_now() : 0.0;
+  const double c0 = s.phase_timing ? PhaseClock::process_cpu_now() : 0.0;
+  if (!s.list_valid) {
+    PhaseClock clock(s.phase_timing ? &s.threads[0] : nullptr);
+    s.rebuild();
+    clock.lap(PhaseTimes::kRebuild);
+    s.compute_forces(false);
   }
-  for (long s = 0; s < steps; ++s) impl_->step();
+  if (s.thread_count() > 1 && s.settings.persistent_team)
+    s.run_team(steps);
+  else
+    for (long k = 0; k < steps; ++k) s.step();
+  if (s.phase_timing) {
+    s.timed_run_wall += PhaseClock::wall_now() - w0;
+    s.timed_process_cpu += PhaseClock::process_cpu_now() - c0;
+    s.timed_steps += std::max(0L, steps);
+  }
+}
+
+void System::set_phase_timing(bool on) {
+  Impl& s = *impl_;
+  s.phase_timing = on;
+  s.timed_run_wall = s.timed_process_cpu = 0;
+  s.timed_steps = 0;
+  for (auto& b : s.threads) {
+    std::fill(std::begin(b.phase_wall), std::end(b.phase_wall), 0.0);
+    std::fill(std::begin(b.phase_cpu), std::end(b.phase_cpu), 0.0);
+  }
+}
+
+PhaseTimes System::phase_times() const {
+  const Impl& s = *impl_;
+  PhaseTimes r;
+  r.run_wall_s = s.timed_run_wall;
+  r.process_cpu_s = s.timed_process_cpu;
+  r.steps = s.timed_steps;
+  for (const auto& b : s.threads) {
+    std::vector<double> w(b.phase_wall, b.phase_wall + PhaseTimes::kPhases);
+    std::vector<double> c(b.phase_cpu, b.phase_cpu + PhaseTimes::kPhases);
+    double busy = 0;
+    for (int k = 0; k < PhaseTimes::kWait; ++k) busy += w[k];
+    w[PhaseTimes::kWait] = std::max(0.0, r.run_wall_s - busy);  // the rest of the run
+    c[PhaseTimes::kWait] = 0.0;  // not per thread: process_cpu_s − Σ cpu_s is the waits' CPU
+    r.wall_s.push_back(std::move(w));
+    r.cpu_s.push_back(std::move(c));
+  }
+  return r;
 }
 
 void System::set_velocity_gradient(const Eigen::Matrix3d& L) {
@@ -606,20 +789,7 @@ void System::restore(const PeriodicCell& cell, const Particles& particles,
       const double sg = s.p.id[i] < s.p.id[j] ? 1.0 : -1.0;
       for (int k = 0; k < 3; ++k) st.xi[k] = sg * it->xi[k];
     }
-  // thread partition: the same rule as Impl::rebuild (contiguous rows, equal pair counts)
-  const std::size_t T = s.threads.size(), P = s.list.size();
-  std::size_t row = 0;
-  for (std::size_t t = 0; t < T; ++t) {
-    ThreadBuffer& b = s.threads[t];
-    b.lo = row;
-    const std::size_t target = (t + 1 == T) ? P : P * (t + 1) / T;
-    while (row < n && s.list.begin[row] < target) ++row;
-    if (t + 1 == T) row = n;
-    b.hi = row;
-    b.touch_hi = b.hi;
-    for (std::size_t q = s.list.begin[b.lo]; q < s.list.begin[b.hi]; ++q)
-      b.touch_hi = std::max<std::size_t>(b.touch_hi, s.list.j[q] + 1);
-  }
+  s.partition_threads();  // the same rule as Impl::rebuild
   s.dsx = rl.dsx;
   s.dsy = rl.dsy;
   s.dsz = rl.dsz;

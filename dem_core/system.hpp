@@ -51,6 +51,21 @@ struct EngineSettings {
   double density_scale = 1.0;      // mass (and inertia) scaling for quasi-static runs
   int threads = 0;                 // OpenMP threads; 0: omp_get_max_threads()
   NormalLawSettings normal_law;    // smooth Hertz (default) or rough Hertz, every pair
+  bool persistent_team = true;     // T > 1: run() keeps one parallel region for all its
+                                   // steps (two spin barriers a step); false: one region per
+                                   // phase, as before session 4 (same bits; for comparisons)
+};
+
+// Where run() spends its time, per thread and phase (System::set_phase_timing). Wall and
+// thread-CPU seconds; `wait` is the rest of the run's wall time: barriers, fork/join, and
+// the serial phases of thread 0 seen from the others — the non-parallel share (Amdahl).
+struct PhaseTimes {
+  enum Phase { kKickDrift, kSerial, kRebuild, kTouch, kPairs, kReduce, kHalfKick, kWait, kPhases };
+  static const char* name(int phase);
+  std::vector<std::vector<double>> wall_s, cpu_s;  // [thread][phase]
+  double run_wall_s = 0;             // summed over the timed run() calls
+  double process_cpu_s = 0;          // all threads, spinning included
+  long steps = 0;
 };
 
 // Structure of arrays, one entry per sphere. Filled by the caller (positions, radius,
@@ -125,6 +140,10 @@ class System {
   const StepMeasures& measures() const;     // of the last force evaluation
   PackingMeasures packing_measures() const; // O(N + C), not for every step
   long neighbour_rebuilds() const;
+  // Phase clocks for profiling (off by default; on: two clock reads per phase and thread).
+  // Turning them on resets the sums.
+  void set_phase_timing(bool on);
+  PhaseTimes phase_times() const;
 
   // Contact history for checkpoint/restart: records of every pair in contact.
   std::vector<ContactRecord> contacts() const;

@@ -1,7 +1,7 @@
 // The force loop: every listed pair once (half list), forces on both partners.
-// Threads own contiguous row ranges; thread 0 writes into the particles' arrays, the others
-// into private buffers that are added in thread order afterwards — so a given thread count
-// always gives the same bits.
+// Threads own contiguous row ranges and write forces on their own rows into the particles'
+// arrays, those on later threads' rows (a few percent) into private buffers that the
+// owners add in thread order afterwards — so a given thread count always gives the same bits.
 // Compiled with -fno-math-errno -fno-trapping-math (dem_core/CMakeLists.txt): sqrt is pure
 // and selects may evaluate both sides, so the pair loop if-converts and vectorises.
 #include <immintrin.h>
@@ -255,17 +255,27 @@ bool cpu_has_avx2() {
   return yes;
 }
 
-template <bool Commit>
+// Where a thread adds its forces: rows < hi (its own rows and partners among them) into
+// the particles' arrays, partners j ≥ hi (rows of later threads) into its buffers. Split
+// is false with one thread (every row its own).
+struct ForceTargets {
+  double* own[6];                   // fx fy fz tx ty tz
+  double* foreign[6];
+  std::uint32_t hi;
+};
+
+template <bool Commit, bool Split>
 void scatter_block(const LoopInput& in, std::size_t k0, std::size_t cnt, const BlockOut& o,
-                   double* __restrict fx, double* __restrict fy, double* __restrict fz, double* __restrict tx,
-                   double* __restrict ty, double* __restrict tz, PairHistory* __restrict hist,
-                   std::uint32_t* __restrict img) {
+                   const ForceTargets& ft, PairHistory* __restrict hist, std::uint32_t* __restrict img) {
+  double *const fx = ft.own[0], *const fy = ft.own[1], *const fz = ft.own[2], *const tx = ft.own[3],
+                *const ty = ft.own[4], *const tz = ft.own[5];
   for (std::size_t t = 0; t < cnt; ++t) {
     const std::uint32_t i = in.cand[k0 + t].i, q = in.cand[k0 + t].q, j = in.lj[q];
+    double* const* dj = (Split && j >= ft.hi) ? ft.foreign : ft.own;  // i < hi always
     fx[i] += o.f[0][t]; fy[i] += o.f[1][t]; fz[i] += o.f[2][t];
-    fx[j] -= o.f[0][t]; fy[j] -= o.f[1][t]; fz[j] -= o.f[2][t];
+    dj[0][j] -= o.f[0][t]; dj[1][j] -= o.f[1][t]; dj[2][j] -= o.f[2][t];
     tx[i] += o.ti[0][t]; ty[i] += o.ti[1][t]; tz[i] += o.ti[2][t];
-    tx[j] += o.tj[0][t]; ty[j] += o.tj[1][t]; tz[j] += o.tj[2][t];
+    dj[3][j] += o.tj[0][t]; dj[4][j] += o.tj[1][t]; dj[5][j] += o.tj[2][t];
     if constexpr (Commit) {
       hist[q].xi[0] = o.xi[0][t]; hist[q].xi[1] = o.xi[1][t]; hist[q].xi[2] = o.xi[2][t];
       img[q] |= NeighbourList::kLive;
@@ -273,9 +283,9 @@ void scatter_block(const LoopInput& in, std::size_t k0, std::size_t cnt, const B
   }
 }
 
-template <class Law, bool Affine, bool Uniform, bool Commit>
-void contact_loop(System::Impl& s, ThreadBuffer& b, std::size_t count, double* fx, double* fy, double* fz,
-                  double* tx, double* ty, double* tz, const LoopInput& in, const Law& law) {
+template <class Law, bool Affine, bool Uniform, bool Commit, bool Split>
+void contact_loop(System::Impl& s, ThreadBuffer& b, std::size_t count, const ForceTargets& ft,
+                  const LoopInput& in, const Law& law) {
   BlockIn bin;
   BlockOut out;
   double sig[9] = {};
@@ -288,7 +298,7 @@ void contact_loop(System::Impl& s, ThreadBuffer& b, std::size_t count, double* f
                               : pair_forces_base<Law, Affine, Uniform>(in, law, bin, cnt, out);
     for (int a = 0; a < 9; ++a) sig[a] += bs.s[a];
     sliding += bs.sliding;
-    scatter_block<Commit>(in, k0, cnt, out, fx, fy, fz, tx, ty, tz, s.list.state.data(), s.list.image.data());
+    scatter_block<Commit, Split>(in, k0, cnt, out, ft, s.list.state.data(), s.list.image.data());
   }
   std::copy(sig, sig + 9, b.stress);
   b.contacts = count;
@@ -296,87 +306,93 @@ void contact_loop(System::Impl& s, ThreadBuffer& b, std::size_t count, double* f
 }
 
 template <class Law, bool Affine, bool Uniform>
-void contact_loop_commit(bool commit, System::Impl& s, ThreadBuffer& b, std::size_t count, double* fx, double* fy,
-                         double* fz, double* tx, double* ty, double* tz, const LoopInput& in, const Law& law) {
-  if (commit) contact_loop<Law, Affine, Uniform, true>(s, b, count, fx, fy, fz, tx, ty, tz, in, law);
-  else contact_loop<Law, Affine, Uniform, false>(s, b, count, fx, fy, fz, tx, ty, tz, in, law);
+void contact_loop_dispatch(bool commit, bool split, System::Impl& s, ThreadBuffer& b, std::size_t count,
+                           const ForceTargets& ft, const LoopInput& in, const Law& law) {
+  if (commit) {
+    if (split) contact_loop<Law, Affine, Uniform, true, true>(s, b, count, ft, in, law);
+    else contact_loop<Law, Affine, Uniform, true, false>(s, b, count, ft, in, law);
+  } else {
+    if (split) contact_loop<Law, Affine, Uniform, false, true>(s, b, count, ft, in, law);
+    else contact_loop<Law, Affine, Uniform, false, false>(s, b, count, ft, in, law);
+  }
 }
 
 }  // namespace
 
-void System::Impl::compute_forces(bool commit) {
+// Thread t's share of the force loop: the pairs of its rows [lo, hi). Forces on rows < hi
+// go straight into the particles' arrays (the thread zeroes its own rows first: no other
+// thread writes them), those on later threads' rows into the thread's buffers, all zero
+// on entry (reduce_forces re-zeroes what it has added).
+void System::Impl::force_rows(int t, bool commit) {
   const std::size_t n = p.size();
-  Eigen::Vector3d shift[27];
-  for (std::uint32_t c = 0; c < 27; ++c) shift[c] = cell.h * image_shift_multiplier(c);
-  const ContactModel model{settings.tangential_damping_ratio, commit ? dt : 0.0};
   const int T = thread_count();
-  const bool aff = affine, uni = uniform_material;
-
+  const ContactModel model{settings.tangential_damping_ratio, commit ? dt : 0.0};
+  const bool aff = affine, uni = uniform_material, split = T > 1;
   LoopInput in{};
   in.x = p.x.data(); in.y = p.y.data(); in.z = p.z.data(); in.r = p.radius.data(); in.m = p.mass.data();
   in.vx = p.vx.data(); in.vy = p.vy.data(); in.vz = p.vz.data();
   in.wx = p.wx.data(); in.wy = p.wy.data(); in.wz = p.wz.data();
   in.lj = list.j.data(); in.img = list.image.data(); in.hist = list.state.data();
   in.pm = pair_material.data(); in.uniform = uniform_pair;
-  for (std::uint32_t c = 0; c < 27; ++c)
-    for (int a = 0; a < 3; ++a) in.sh[a][c] = shift[c][a];
+  for (std::uint32_t c = 0; c < 27; ++c) {
+    const Eigen::Vector3d shift = cell.h * image_shift_multiplier(c);
+    for (int a = 0; a < 3; ++a) in.sh[a][c] = shift[a];
+  }
   for (int a = 0; a < 9; ++a) in.L[a] = cell.velocity_gradient(a / 3, a % 3);
   in.model = model;
 
-  auto evaluate = [&](int t) {
-    ThreadBuffer& b = threads[t];
-    double *fx, *fy, *fz, *tx, *ty, *tz;
-    std::size_t zlo = b.lo, zhi = b.touch_hi;
-    if (t == 0) {
-      fx = p.fx.data(); fy = p.fy.data(); fz = p.fz.data();
-      tx = p.tx.data(); ty = p.ty.data(); tz = p.tz.data();
-      zlo = 0;
-      zhi = n;
+  ThreadBuffer& b = threads[t];
+  PhaseClock clock(phase_timing ? &b : nullptr);
+  ForceTargets ft{{p.fx.data(), p.fy.data(), p.fz.data(), p.tx.data(), p.ty.data(), p.tz.data()},
+                  {b.fx.data(), b.fy.data(), b.fz.data(), b.tx.data(), b.ty.data(), b.tz.data()},
+                  std::uint32_t(split ? b.hi : n)};
+  for (double* a : ft.own) std::fill(a + (split ? b.lo : 0), a + (split ? b.hi : n), 0.0);
+  if (b.candidates.size() < list.begin[b.hi] - list.begin[b.lo] + 1)
+    b.candidates.resize(list.begin[b.hi] - list.begin[b.lo] + 1);
+  const std::size_t k = commit ? find_touching<true>(*this, b, in.sh) : find_touching<false>(*this, b, in.sh);
+  clock.lap(PhaseTimes::kTouch);
+  in.cand = b.candidates.data();
+  with_normal_law(settings.normal_law, [&](const auto& law) {
+    using Law = std::decay_t<decltype(law)>;
+    if (aff) {
+      if (uni) contact_loop_dispatch<Law, true, true>(commit, split, *this, b, k, ft, in, law);
+      else contact_loop_dispatch<Law, true, false>(commit, split, *this, b, k, ft, in, law);
     } else {
-      fx = b.fx.data(); fy = b.fy.data(); fz = b.fz.data();
-      tx = b.tx.data(); ty = b.ty.data(); tz = b.tz.data();
+      if (uni) contact_loop_dispatch<Law, false, true>(commit, split, *this, b, k, ft, in, law);
+      else contact_loop_dispatch<Law, false, false>(commit, split, *this, b, k, ft, in, law);
     }
-    for (double* a : {fx, fy, fz, tx, ty, tz}) std::fill(a + zlo, a + zhi, 0.0);
-    if (b.candidates.size() < list.begin[b.hi] - list.begin[b.lo] + 1)
-      b.candidates.resize(list.begin[b.hi] - list.begin[b.lo] + 1);
-    const std::size_t k = commit ? find_touching<true>(*this, b, in.sh) : find_touching<false>(*this, b, in.sh);
-    LoopInput mine = in;
-    mine.cand = b.candidates.data();
-    with_normal_law(settings.normal_law, [&](const auto& law) {
-      using Law = std::decay_t<decltype(law)>;
-      if (aff) {
-        if (uni) contact_loop_commit<Law, true, true>(commit, *this, b, k, fx, fy, fz, tx, ty, tz, mine, law);
-        else contact_loop_commit<Law, true, false>(commit, *this, b, k, fx, fy, fz, tx, ty, tz, mine, law);
-      } else {
-        if (uni) contact_loop_commit<Law, false, true>(commit, *this, b, k, fx, fy, fz, tx, ty, tz, mine, law);
-        else contact_loop_commit<Law, false, false>(commit, *this, b, k, fx, fy, fz, tx, ty, tz, mine, law);
+  });
+  clock.lap(PhaseTimes::kPairs);
+}
+
+// Rows [lo, hi) of thread t: the earlier threads' contributions (their foreign partners in
+// these rows) added in thread order, each buffer entry set back to zero. With two threads
+// a row's force is S₁ + S₀, bit for bit the S₀ + S₁ of accumulating thread 0 first.
+void System::Impl::reduce_forces(int t) {
+  const int T = thread_count();
+  if (T == 1) return;
+  PhaseClock clock(phase_timing ? &threads[t] : nullptr);
+  const std::size_t lo = threads[t].lo, hi = threads[t].hi;
+  double* __restrict f[6] = {p.fx.data(), p.fy.data(), p.fz.data(), p.tx.data(), p.ty.data(), p.tz.data()};
+  for (int u = 0; u < T; ++u) {
+    if (u == t) continue;
+    ThreadBuffer& o = threads[u];
+    const auto first = std::lower_bound(o.foreign.begin(), o.foreign.end(), std::uint32_t(lo));
+    const auto last = std::lower_bound(first, o.foreign.end(), std::uint32_t(hi));
+    double* __restrict g[6] = {o.fx.data(), o.fy.data(), o.fz.data(), o.tx.data(), o.ty.data(), o.tz.data()};
+    for (auto it = first; it != last; ++it) {
+      const std::uint32_t j = *it;
+      for (int a = 0; a < 6; ++a) {
+        f[a][j] += g[a][j];
+        g[a][j] = 0.0;
       }
-    });
-  };
-  // ordered reduction of the private buffers into the particles' arrays
-  auto reduce = [&](int t) {
-    const std::size_t lo = n * t / T, hi = n * (t + 1) / T;
-    for (int u = 1; u < T; ++u) {
-      const ThreadBuffer& o = threads[u];
-      const std::size_t a0 = std::max(lo, o.lo), a1 = std::min(hi, o.touch_hi);
-      for (std::size_t i = a0; i < a1; ++i) {
-        p.fx[i] += o.fx[i]; p.fy[i] += o.fy[i]; p.fz[i] += o.fz[i];
-        p.tx[i] += o.tx[i]; p.ty[i] += o.ty[i]; p.tz[i] += o.tz[i];
-      }
-    }
-  };
-  if (T == 1) {
-    evaluate(0);
-  } else {
-#pragma omp parallel num_threads(T)
-    {
-      const int t = omp_get_thread_num();
-      evaluate(t);
-#pragma omp barrier
-      reduce(t);
     }
   }
+  clock.lap(PhaseTimes::kReduce);
+}
 
+void System::Impl::finish_force_measures() {
+  const std::size_t n = p.size();
   Eigen::Matrix3d sig = Eigen::Matrix3d::Zero();
   std::size_t contacts = 0, sliding = 0;
   for (const auto& b : threads) {
@@ -393,6 +409,24 @@ void System::Impl::compute_forces(bool commit) {
   measures.contacts = contacts;
   measures.sliding_contacts = sliding;
   measures.coordination = 2.0 * double(contacts) / double(n);
+}
+
+void System::Impl::compute_forces(bool commit) {
+  const int T = thread_count();
+  if (T == 1) {
+    force_rows(0, commit);
+  } else {
+#pragma omp parallel num_threads(T)
+    {
+      const int t = omp_get_thread_num();
+      force_rows(t, commit);
+#pragma omp barrier
+      reduce_forces(t);
+    }
+  }
+  PhaseClock clock(phase_timing ? &threads[0] : nullptr);
+  finish_force_measures();
+  clock.lap(PhaseTimes::kSerial);
 }
 
 }  // namespace graincal::dem

@@ -17,6 +17,12 @@
 //       its own dense packing: fcc sites (d_max spacing), d uniform 1–2 mm from a seed,
 //       compressed by shrinking the cell with damping to ~100 kPa (bench-only helper, not
 //       the samples servo). N is rounded to 4 n³.
+//   bench_dem ... --phases
+//       also the per-thread phase clocks of the timed run() (System::set_phase_timing) on
+//       stderr, µs per step: where the wall time goes, what is serial, what is waiting
+//   bench_dem ... --fork-join
+//       one OpenMP region per phase (EngineSettings::persistent_team = false), the engine's
+//       structure before session 4, for comparisons on one machine state (same bits)
 // Prints one JSON object per run: n, threads, steps, seconds (median of R), particle-steps/s.
 #include <omp.h>
 
@@ -210,6 +216,31 @@ State replicate(const State& s, const int k[3]) {
   return out;
 }
 
+// The phase clocks as a Markdown table on stderr: µs per step, wall and CPU per thread.
+void print_phases(const PhaseTimes& pt, int repeat_index) {
+  const double us = 1e6 / double(std::max(1L, pt.steps));
+  const std::size_t T = pt.wall_s.size();
+  std::fprintf(stderr, "\nphases, repeat %d: %ld steps, run wall %.1f us/step, process CPU %.1f us/step\n",
+               repeat_index, pt.steps, pt.run_wall_s * us, pt.process_cpu_s * us);
+  std::fprintf(stderr, "| phase |");
+  for (std::size_t t = 0; t < T; ++t) std::fprintf(stderr, " t%zu wall | t%zu CPU |", t, t);
+  std::fprintf(stderr, "\n|---|");
+  for (std::size_t t = 0; t < T; ++t) std::fprintf(stderr, "---|---|");
+  std::fprintf(stderr, "\n");
+  double cpu_sum = 0;
+  for (int k = 0; k < PhaseTimes::kPhases; ++k) {
+    std::fprintf(stderr, "| %s |", PhaseTimes::name(k));
+    for (std::size_t t = 0; t < T; ++t) {
+      cpu_sum += pt.cpu_s[t][k];
+      if (k == PhaseTimes::kWait) std::fprintf(stderr, " %.1f | – |", pt.wall_s[t][k] * us);
+      else std::fprintf(stderr, " %.1f | %.1f |", pt.wall_s[t][k] * us, pt.cpu_s[t][k] * us);
+    }
+    std::fprintf(stderr, "\n");
+  }
+  std::fprintf(stderr, "CPU outside the phases (waits: spinning, fork/join, sleeping wake-ups): %.1f us/step\n",
+               (pt.process_cpu_s - cpu_sum) * us);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -219,6 +250,7 @@ int main(int argc, char** argv) {
   long steps = 2000;
   double shear = 1.0e-3, dt = 1.0e-7;
   NormalLawSettings law;
+  bool phases = false, fork_join = false;
   for (int k = 1; k < argc; ++k) {
     const std::string a = argv[k];
     auto next = [&]() -> std::string {
@@ -240,6 +272,8 @@ int main(int argc, char** argv) {
     else if (a == "--normal-law") law.kind = normal_law_kind(next());
     else if (a == "--roughness-m") law.roughness_m = std::stod(next());
     else if (a == "--roughness-force-N") law.roughness_force_N = std::stod(next());
+    else if (a == "--phases") phases = true;
+    else if (a == "--fork-join") fork_join = true;
     else { std::cerr << "unknown option " << a << "\n"; return 2; }
   }
   if (int(!data.empty()) + int(!state_file.empty()) + int(generate != 0) != 1) {
@@ -269,7 +303,9 @@ int main(int argc, char** argv) {
       es.restitution = 0.5;
       es.lammps_tsuji_polynomial = true;  // the peer's damping, same α
       es.normal_law = law;
+      es.persistent_team = !fork_join;
       System sys(s.cell, s.p, {quartz()}, es);
+      sys.set_phase_timing(phases);
       p0 = sys.measures().mean_stress_Pa;
       Eigen::Matrix3d L = Eigen::Matrix3d::Zero();
       L(0, 1) = shear;  // v_x = γ̇ y, as LAMMPS fix deform xy erate
@@ -282,6 +318,7 @@ int main(int argc, char** argv) {
       p1 = sys.measures().mean_stress_Pa;
       z = sys.measures().coordination;
       rebuilds = sys.neighbour_rebuilds();
+      if (phases) print_phases(sys.phase_times(), r);
     }
     std::sort(times.begin(), times.end());
     std::sort(cpu.begin(), cpu.end());

@@ -13,15 +13,19 @@
 # Tiles are exact periodic packings with identical local structure, so only the size
 # changes. bench_dem's own --generate packings are NOT used: below ~10k spheres its
 # bench-only compressor does not reach a jammed state (Z 0.4 at 2k).
-#   tests/bench/run_dem_vs_lammps.sh BUILD_DIR [WORK_DIR] [--no-scaling]
+#   tests/bench/run_dem_vs_lammps.sh BUILD_DIR [WORK_DIR] [--no-scaling] [--phases]
+# --phases: also, on the same state, GrainCal's per-thread phase clocks (µs per step, on
+# stderr) on 1 and 2 threads, and on 2 threads with one OpenMP region per phase (the
+# pre-session-4 structure, --fork-join), to see what is serial and what waits.
 # Prints one line per run: engine, cores, seconds, CPU seconds, particle-steps/s.
 # Unattended: about 6 minutes on a quiet 2-core machine (plus LAMMPS' preparation on a first run).
 set -euo pipefail
 BUILD=${1:?usage: run_dem_vs_lammps.sh BUILD_DIR [WORK_DIR] [--no-scaling]}
 SCALING=1
+PHASES=0
 WORK=$BUILD/dem_vs_lammps
 for a in "${@:2}"; do
-  if [ "$a" = "--no-scaling" ]; then SCALING=0; else WORK=$a; fi
+  if [ "$a" = "--no-scaling" ]; then SCALING=0; elif [ "$a" = "--phases" ]; then PHASES=1; else WORK=$a; fi
 done
 SHARED=$(cd "$(dirname "$0")/../../../shared" && pwd)
 P2000=$(cd "$(dirname "$0")/../data/dem" && pwd)/p2000_100kPa.h5
@@ -62,6 +66,12 @@ done
 for t in 1 2; do
   OMP_WAIT_POLICY=passive "$BENCH" --lammps-data dense_100kPa.data --threads $t --steps 2000 --repeat 3 | sed "s/^/graincal cores=$t /"
 done
+if [ $PHASES = 1 ]; then
+  for opt in "--threads 1" "--threads 2" "--threads 2 --fork-join"; do
+    echo "graincal phases $opt:"
+    OMP_WAIT_POLICY=passive "$BENCH" --lammps-data dense_100kPa.data $opt --steps 2000 --repeat 1 --phases 2>&1 >/dev/null
+  done
+fi
 [ $SCALING = 1 ] || exit 0
 echo
 row() {  # JSON line of bench_dem → one Markdown row

@@ -1,5 +1,7 @@
 // The engine as a whole: energy and momentum with elastic contacts, determinism, the
-// affine load of tangential springs through the velocity gradient, history across rebuilds.
+// affine load of tangential springs through the velocity gradient, history across rebuilds,
+// and the threaded step (its force reduction against the one-thread sum, the persistent
+// team against one region per phase, a restore mid-run with several threads).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -91,7 +93,7 @@ TEST(DemSystem, ElasticGasConservesEnergyAndMomentum) {
 TEST(DemSystem, SameSeedAndThreadsGiveIdenticalBits) {
   const int n = 6;
   const double spacing = 2.05e-3, L = n * spacing;
-  for (int threads : {1, 2}) {
+  for (int threads : {1, 2, 3}) {
     std::vector<double> first;
     for (int rep = 0; rep < 2; ++rep) {
       EngineSettings es;
@@ -120,6 +122,136 @@ TEST(DemSystem, SameSeedAndThreadsGiveIdenticalBits) {
       }
     }
   }
+}
+
+namespace {
+
+// Every dynamic array of the particles, in stable-id order, and the measures of the last
+// step: what "the same bits" compares.
+std::vector<double> state_bits(const System& sys) {
+  const Particles& p = sys.particles();
+  const std::size_t n = p.size();
+  std::vector<double> s(n * 15);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double v[15] = {p.x[i], p.y[i], p.z[i], p.vx[i], p.vy[i], p.vz[i], p.wx[i], p.wy[i],
+                          p.wz[i], p.fx[i], p.fy[i], p.fz[i], p.tx[i], p.ty[i], p.tz[i]};
+    std::copy(v, v + 15, s.begin() + 15 * p.id[i]);
+  }
+  for (int a = 0; a < 9; ++a) s.push_back(sys.measures().stress_Pa(a / 3, a % 3));
+  s.push_back(sys.measures().kinetic_energy_J);
+  s.push_back(double(sys.measures().contacts));
+  s.push_back(double(sys.measures().sliding_contacts));
+  return s;
+}
+
+bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+}
+
+}  // namespace
+
+// Each thread adds the forces on its own rows in place and those on later threads' rows
+// into buffers that the owners add afterwards: a row the reduction missed, or a buffer
+// entry left non-zero for the next evaluation, would show as a force error of the order of
+// a contact force. Against the one-thread sum (a different summation order only) every
+// force must agree to round-off, on overlapping spheres and after steps with contacts made
+// and lost.
+TEST(DemSystem, ThreadedForcesEqualTheOneThreadSum) {
+  const int n = 7;
+  const double spacing = 1.96e-3, L = n * spacing;  // radii 0.9–1.0 mm: many neighbours overlap
+  std::vector<std::vector<double>> f;              // [threads][6 id-ordered arrays]
+  double scale = 0;
+  for (int threads : {1, 2, 3, 4}) {
+    EngineSettings es;
+    es.threads = threads;
+    es.skin_m = 2e-6;  // rebuilds within the run
+    System sys(PeriodicCell::cuboid(L, L, L), gas(n, spacing, 2.0, 3), {Material{}}, es);
+    Eigen::Matrix3d Lg = Eigen::Matrix3d::Zero();
+    Lg(0, 1) = 200.0;
+    sys.set_velocity_gradient(Lg);
+    for (int chunk = 0; chunk < 2; ++chunk) {
+      if (chunk == 1) sys.run(40);
+      const Particles& p = sys.particles();
+      std::vector<double> v(6 * p.size());
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        const double g[6] = {p.fx[i], p.fy[i], p.fz[i], p.tx[i], p.ty[i], p.tz[i]};
+        for (int a = 0; a < 6; ++a) v[6 * p.id[i] + a] = g[a];
+      }
+      if (threads == 1) {
+        for (std::size_t k = 0; k < v.size(); k += 6) scale = std::max(scale, std::abs(v[k]));
+        f.push_back(v);
+        if (chunk == 1) {
+          EXPECT_GT(sys.neighbour_rebuilds(), 2) << "the run must rebuild the list";
+        }
+        continue;
+      }
+      const std::vector<double>& ref = f[chunk];
+      double worst = 0;
+      for (std::size_t k = 0; k < v.size(); ++k) worst = std::max(worst, std::abs(v[k] - ref[k]) / (k % 6 < 3 ? 1.0 : 1e-3));
+      EXPECT_LT(worst, 1e-9 * scale) << threads << " threads, " << (chunk ? "after 40 steps" : "at construction");
+    }
+  }
+  EXPECT_GT(scale, 1.0) << "the packing must be loaded (N-scale contact forces)";
+}
+
+// run() keeps one parallel region for all its steps; the same steps with one region per
+// phase (EngineSettings::persistent_team = false) must give the same bits — across rebuilds
+// (done by one thread between the team's barriers) and with 2 and 3 threads.
+TEST(DemSystem, PersistentTeamGivesTheBitsOfOneRegionPerPhase) {
+  const int n = 6;
+  const double spacing = 2.0e-3, L = n * spacing;
+  for (int threads : {2, 3}) {
+    std::vector<std::vector<double>> out;
+    std::vector<long> rebuilds;
+    for (bool team : {true, false}) {
+      EngineSettings es;
+      es.threads = threads;
+      es.persistent_team = team;
+      es.skin_m = 2e-6;
+      es.local_damping = 0.1;
+      System sys(PeriodicCell::cuboid(L, L, L), gas(n, spacing, 1.0, 17), {Material{}}, es);
+      Eigen::Matrix3d Lg = Eigen::Matrix3d::Zero();
+      Lg(0, 1) = 80.0;
+      Lg(1, 1) = -40.0;
+      sys.set_velocity_gradient(Lg);
+      sys.run(80);
+      sys.run(0);
+      sys.run(1);
+      sys.run(69);
+      out.push_back(state_bits(sys));
+      rebuilds.push_back(sys.neighbour_rebuilds());
+      EXPECT_GT(sys.measures().contacts, 0u);
+    }
+    EXPECT_GT(rebuilds[0], 3);
+    EXPECT_EQ(rebuilds[0], rebuilds[1]);
+    EXPECT_TRUE(same_bits(out[0], out[1])) << threads << " threads";
+  }
+}
+
+// A System restored mid-run from particles (with the last forces), cell, contacts and list
+// continues with the bits of the uninterrupted run, with two threads (force buffers of the
+// restored System start from zero, the restored partition must be the writer's).
+TEST(DemSystem, RestoreMidRunContinuesBitIdenticallyWithTwoThreads) {
+  const int n = 6;
+  const double spacing = 2.0e-3, L = n * spacing;
+  EngineSettings es;
+  es.threads = 2;
+  es.skin_m = 2e-6;
+  Eigen::Matrix3d Lg = Eigen::Matrix3d::Zero();
+  Lg(0, 1) = 60.0;
+  Lg(2, 2) = -30.0;
+  System whole(PeriodicCell::cuboid(L, L, L), gas(n, spacing, 1.0, 23), {Material{}}, es);
+  whole.set_velocity_gradient(Lg);
+  whole.run(300);
+  System first(PeriodicCell::cuboid(L, L, L), gas(n, spacing, 1.0, 23), {Material{}}, es);
+  first.set_velocity_gradient(Lg);
+  first.run(170);
+  System second(PeriodicCell::cuboid(L, L, L), gas(n, spacing, 1.0, 23), {Material{}}, es);
+  second.restore(first.cell(), first.particles(), first.contacts(), first.restart_list());
+  second.run(130);
+  EXPECT_GT(whole.neighbour_rebuilds(), 2);
+  EXPECT_GT(whole.measures().contacts, 0u);
+  EXPECT_TRUE(same_bits(state_bits(whole), state_bits(second)));
 }
 
 // A periodic column of equal spheres along y, pre-compressed: every contact is alike, so
