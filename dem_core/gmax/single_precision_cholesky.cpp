@@ -179,37 +179,53 @@ Eigen::MatrixXd SinglePrecisionCholesky::solve(const Eigen::MatrixXd& B) const {
   Eigen::MatrixXf XT(m, n_);
   for (int k = 0; k < n_; ++k) XT.col(k) = B.row(perm_[k]).transpose().cast<float>();
   float* X = XT.data();
-  std::vector<float> W;
+  // Per supernode, its rows of X are copied out as a column-major nscol × m block T, so that
+  // the BLAS calls run with the supernode's long dimension as M and the m right-hand sides as
+  // N (OpenBLAS' kernels block M by 16: M = m = 6 left most of each block empty).
+  std::vector<float> W, T;
   const float one = 1.0f, zero = 0.0f, minus_one = -1.0f;
-  for (int k = 0; k < nsuper_; ++k) {  // L Y = B:  Y_kᵀ = Y_kᵀ L_kk⁻ᵀ, then the rows below
+  const auto copy_out = [&](int k1, int nscol) {
+    T.resize(std::size_t(nscol) * std::size_t(m));
+    const float* Xk = X + std::size_t(k1) * std::size_t(m);
+    for (int j = 0; j < nscol; ++j)
+      for (int c = 0; c < m; ++c) T[std::size_t(j) + std::size_t(c) * std::size_t(nscol)] = Xk[std::size_t(j) * std::size_t(m) + c];
+  };
+  const auto copy_in = [&](int k1, int nscol) {
+    float* Xk = X + std::size_t(k1) * std::size_t(m);
+    for (int j = 0; j < nscol; ++j)
+      for (int c = 0; c < m; ++c) Xk[std::size_t(j) * std::size_t(m) + c] = T[std::size_t(j) + std::size_t(c) * std::size_t(nscol)];
+  };
+  for (int k = 0; k < nsuper_; ++k) {  // L Y = B:  T = L_kk⁻¹ T, then the rows below −= L_below T
     const int k1 = super_[k], nscol = super_[k + 1] - k1, psi = pi_[k], nsrow = pi_[k + 1] - psi;
     const float* Lk = lx_.get() + px_[k];
-    float* Xk = X + std::size_t(k1) * std::size_t(m);
-    strsm_("R", "L", "T", "N", &m, &nscol, &one, Lk, &nsrow, Xk, &m);
+    copy_out(k1, nscol);
+    strsm_("L", "L", "N", "N", &nscol, &m, &one, Lk, &nsrow, T.data(), &nscol);
+    copy_in(k1, nscol);
     const int nr = nsrow - nscol;
     if (nr > 0) {
       W.resize(std::size_t(nr) * std::size_t(m));
-      sgemm_("N", "T", &m, &nr, &nscol, &one, Xk, &m, Lk + nscol, &nsrow, &zero, W.data(), &m);
+      sgemm_("N", "N", &nr, &m, &nscol, &one, Lk + nscol, &nsrow, T.data(), &nscol, &zero, W.data(), &nr);
       for (int i = 0; i < nr; ++i) {
         float* xr = X + std::size_t(s_[psi + nscol + i]) * std::size_t(m);
-        const float* wi = W.data() + std::size_t(i) * std::size_t(m);
-        for (int c = 0; c < m; ++c) xr[c] -= wi[c];
+        for (int c = 0; c < m; ++c) xr[c] -= W[std::size_t(i) + std::size_t(c) * std::size_t(nr)];
       }
     }
   }
-  for (int k = nsuper_ - 1; k >= 0; --k) {  // Lᵀ X = Y
+  for (int k = nsuper_ - 1; k >= 0; --k) {  // Lᵀ X = Y:  T −= L_belowᵀ X_below, T = L_kk⁻ᵀ T
     const int k1 = super_[k], nscol = super_[k + 1] - k1, psi = pi_[k], nsrow = pi_[k + 1] - psi;
     const float* Lk = lx_.get() + px_[k];
-    float* Xk = X + std::size_t(k1) * std::size_t(m);
+    copy_out(k1, nscol);
     const int nr = nsrow - nscol;
     if (nr > 0) {
       W.resize(std::size_t(nr) * std::size_t(m));
-      for (int i = 0; i < nr; ++i)
-        std::memcpy(W.data() + std::size_t(i) * std::size_t(m), X + std::size_t(s_[psi + nscol + i]) * std::size_t(m),
-                    sizeof(float) * std::size_t(m));
-      sgemm_("N", "N", &m, &nscol, &nr, &minus_one, W.data(), &m, Lk + nscol, &nsrow, &one, Xk, &m);
+      for (int i = 0; i < nr; ++i) {
+        const float* xr = X + std::size_t(s_[psi + nscol + i]) * std::size_t(m);
+        for (int c = 0; c < m; ++c) W[std::size_t(i) + std::size_t(c) * std::size_t(nr)] = xr[c];
+      }
+      sgemm_("T", "N", &nscol, &m, &nr, &minus_one, Lk + nscol, &nsrow, W.data(), &nr, &one, T.data(), &nscol);
     }
-    strsm_("R", "L", "N", "N", &m, &nscol, &one, Lk, &nsrow, Xk, &m);
+    strsm_("L", "L", "T", "N", &nscol, &m, &one, Lk, &nsrow, T.data(), &nscol);
+    copy_in(k1, nscol);
   }
   Eigen::MatrixXd out(n_, m);
   for (int k = 0; k < n_; ++k) out.row(perm_[k]) = XT.col(k).transpose().cast<double>();

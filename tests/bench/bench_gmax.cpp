@@ -16,6 +16,9 @@
 // factor_nonzeros is nnz(L), factor_entries the supernodal storage; stick_cpu_s the process CPU
 // seconds of assembly, analysis (ordering + symbolic), numeric factorisation and solve; G_linear_xy_Pa is C_66
 // (simple shear xy, the mode of the LAMMPS deck's probe).
+// system_from_state_cpu_s, contact_network_cpu_s: process CPU of building the System and the
+// network; rest_cpu_s: the CPU outside every phase (rattlers, operators, the
+// affine moduli, ...).
 // Timings on a shared machine are noise: compare CPU seconds, or runs in the same command.
 #include <algorithm>
 #include <chrono>
@@ -84,23 +87,32 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "usage: bench_gmax STATE.h5 | --generate N [--repeat R] [--probe-steps S] [--stick]\n");
     return 2;
   }
-  std::vector<double> t_lin, t_probe, c_lin, c_probe;
+  std::vector<double> t_lin, t_probe, c_lin, c_probe, c_system, c_network, c_rest;
   double G_lin = 0, G_probe = 0;
   dem::LinearResponseResult last;
   for (int r = 0; r < repeat; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
     const double c0 = cpu_seconds();
     dem::System sys = dem::system_from_state(st, threads);
+    const double c1 = cpu_seconds();
+    const dem::ContactNetwork net = dem::contact_network(sys);
+    const double c2 = cpu_seconds();
+    c_system.push_back(c1 - c0);
+    c_network.push_back(c2 - c1);
     dem::LinearResponseSettings ls;
     ls.active_set = !stick;
     ls.sparse_lu = sparse_lu;
     ls.single_precision_factor = !double_factor;
     ls.particle_ordering = !dof_ordering;
     ls.relative_residual = tol;
-    last = dem::linear_response(sys, ls);
+    last = dem::linear_response(net, ls);
     t_lin.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     c_lin.push_back(cpu_seconds() - c0);
     G_lin = last.stick.G_triaxial_Pa;
+    const dem::SolveTimings& lt = last.stick_timings;
+    c_rest.push_back(c_lin.back() - c_system.back() - c_network.back() - lt.assembly_cpu_s - lt.analysis_cpu_s -
+                     lt.factorisation_cpu_s - lt.solve_cpu_s);
+    std::fprintf(stderr, "bench_gmax: run %d: %.3f s wall, %.3f s CPU\n", r, t_lin.back(), c_lin.back());
   }
   for (int r = 0; r < (no_probe ? 0 : repeat); ++r) {
     dem::StrainProbeSettings ps;
@@ -123,7 +135,8 @@ int main(int argc, char** argv) {
               "\"solver\": \"%s\", \"stick_assembly_s\": %.3g, \"stick_analysis_s\": %.3g, \"stick_factorisation_s\": %.3g, "
               "\"stick_solve_s\": %.3g, \"stick_cpu_s\": [%.3g, %.3g, %.3g, %.3g], \"stick_iterations\": %ld, \"factor_entries\": %zu, "
               "\"factor_nonzeros\": %zu, \"factor_flops\": %.4g, \"G_linear_xy_Pa\": %.6g, "
-              "\"active_iterations\": %d, \"active_seconds\": %.3g, \"zero_modes_stick\": %zu}\n",
+              "\"active_iterations\": %d, \"active_seconds\": %.3g, \"zero_modes_stick\": %zu, "
+              "\"system_from_state_cpu_s\": %.3g, \"contact_network_cpu_s\": %.3g, \"rest_cpu_s\": %.3g}\n",
               st.particles(), last.dofs, stick ? "true" : "false", repeat, probe_steps, ml, mp,
               no_probe ? 0.0 : mp / ml, cl, cp, no_probe ? 0.0 : cp / cl, G_lin,
               last.has_active ? last.active.G_triaxial_Pa : 0.0, G_probe, no_probe ? 0.0 : G_probe / G_lin,
@@ -131,6 +144,7 @@ int main(int argc, char** argv) {
               t.factor_nonzeros, t.factor_flops, last.stick.C(5, 5),
               last.active_iterations,
               last.active_timings.assembly_s + last.active_timings.factorisation_s + last.active_timings.solve_s,
-              last.zero_modes_stick);
+              last.zero_modes_stick, median(c_system), median(c_network),
+              median(c_rest));
   return 0;
 }

@@ -57,8 +57,8 @@ struct GmaxOptions {
 };
 
 nlohmann::json timings_json(const dem::SolveTimings& t) {
-  return {{"assembly_s", t.assembly_s}, {"factorisation_s", t.factorisation_s}, {"solve_s", t.solve_s},
-          {"iterations", t.iterations}, {"factorisations", t.factorisations},
+  return {{"assembly_s", t.assembly_s}, {"analysis_s", t.analysis_s}, {"factorisation_s", t.factorisation_s},
+          {"solve_s", t.solve_s}, {"iterations", t.iterations}, {"factorisations", t.factorisations},
           {"factor_entries", t.factor_entries}, {"factor_nonzeros", t.factor_nonzeros},
           {"factor_flops", t.factor_flops}, {"solver", t.solver}};
 }
@@ -125,8 +125,9 @@ Point measure(const formats::DemState& st, const GmaxOptions& o, const std::stri
                    {"zero_modes_active", lr.zero_modes_active}, {"active_iterations", lr.active_iterations},
                    {"seconds", lr.seconds}, {"stick_timings", timings_json(lr.stick_timings)},
                    {"active_timings", timings_json(lr.active_timings)}};
-    std::printf("  solver: %s; stick: assembly %.3g s, factorisation %.3g s (nnz(L) %zu), solves %.3g s (%ld iterations); zero modes %zu\n",
-                lr.stick_timings.solver.c_str(), lr.stick_timings.assembly_s, lr.stick_timings.factorisation_s,
+    std::printf("  solver: %s; stick: assembly %.3g s, ordering %.3g s, factorisation %.3g s (nnz(L) %zu), solves %.3g s (%ld iterations); zero modes %zu\n",
+                lr.stick_timings.solver.c_str(), lr.stick_timings.assembly_s, lr.stick_timings.analysis_s,
+                lr.stick_timings.factorisation_s,
                 lr.stick_timings.factor_nonzeros, lr.stick_timings.solve_s, lr.stick_timings.iterations,
                 lr.zero_modes_stick);
     std::printf("  linear response (%zu dof, %.2f s): G stick %.4g MPa  active set %s  affine %.4g MPa  K %.4g MPa\n",
