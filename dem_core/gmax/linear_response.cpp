@@ -141,70 +141,6 @@ Eigen::Matrix3d stress_increment(const Problem& pb, const std::vector<ContactOpe
   return ds;
 }
 
-// The former path, kept as the fallback when the preconditioned iteration does not converge:
-// zero modes on the LDLᵀ pivots of the symmetric part, SparseLU on K (regularised).
-Solution solve_lu(const Problem& pb, const std::vector<ContactOperator>& ops) {
-  using Trip = Eigen::Triplet<double>;
-  std::vector<Trip> trips;
-  trips.reserve(pb.contacts.size() * 144);
-  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(pb.dofs, 6);
-  for (std::size_t m = 0; m < pb.contacts.size(); ++m) {
-    const NetworkContact& c = *pb.contacts[m];
-    const ContactOperator& op = ops[m];
-    const Eigen::Matrix<double, 12, 12> Kl =
-        op.B.transpose() * op.Kc * op.B + op.Bc.transpose() * op.Gm * op.Bc;
-    long g[12];
-    const long ka = pb.slot[c.a], kb = pb.slot[c.b];
-    for (int d = 0; d < 6; ++d) {
-      g[d] = d < pb.nd ? pb.dof(ka, d) : -1;
-      g[6 + d] = d < pb.nd ? pb.dof(kb, d) : -1;
-    }
-    for (int r = 0; r < 12; ++r) {
-      if (g[r] < 0) continue;
-      for (int k = 0; k < 12; ++k)
-        if (g[k] >= 0 && Kl(r, k) != 0.0) trips.emplace_back(g[r], g[k], Kl(r, k));
-    }
-    for (int k = 0; k < 6; ++k) {
-      const Eigen::Vector3d El = unit_strain(k) * c.l;
-      const Eigen::Matrix<double, 12, 1> f = -(op.B.transpose() * op.Kc * El + op.Bc.transpose() * op.Gm * El);
-      for (int r = 0; r < 12; ++r)
-        if (g[r] >= 0) rhs(g[r], k) += f[r];
-    }
-  }
-  Eigen::SparseMatrix<double> K(pb.dofs, pb.dofs);
-  K.setFromTriplets(trips.begin(), trips.end());
-  Solution sol;
-  // zero modes from the pivots of the symmetric part (the tangential terms that follow the
-  // engine's update make K slightly non-symmetric; they are small against k_n, k_t)
-  Eigen::SparseMatrix<double> Ks = 0.5 * (K + Eigen::SparseMatrix<double>(K.transpose()));
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt;
-  ldlt.compute(Ks);
-  if (ldlt.info() == Eigen::Success) {
-    const Eigen::VectorXd D = ldlt.vectorD();
-    const double dmax = D.cwiseAbs().maxCoeff();
-    for (Eigen::Index i = 0; i < D.size(); ++i) sol.zero_modes += D[i] <= 1e-10 * dmax;
-  } else {
-    sol.zero_modes = 1;
-  }
-  if (sol.zero_modes > 0) {
-    // regularise the zero modes (local floppy rotations) and see whether G survives
-    double diag = 0;
-    for (int k = 0; k < K.outerSize(); ++k) diag += K.coeff(k, k);
-    diag /= double(std::max<long>(1, pb.dofs));
-    Eigen::SparseMatrix<double> Id(pb.dofs, pb.dofs);
-    Id.setIdentity();
-    K += (1e-9 * diag) * Id;
-  }
-  K.makeCompressed();
-  Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>> lu;
-  lu.compute(K);
-  if (lu.info() != Eigen::Success) { sol.factored = false; return sol; }
-  sol.q = lu.solve(rhs);
-  for (int k = 0; k < 6; ++k)
-    sol.C.col(k) = to_voigt(stress_increment(pb, ops, sol.q.col(k), unit_strain(k)));
-  return sol;
-}
-
 using SpMat = Eigen::SparseMatrix<double>;
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
@@ -554,6 +490,44 @@ struct SinglePrecisionSolve {
   Eigen::MatrixXd solve(const Eigen::MatrixXd& B) const { return f.solve(B); }
 };
 
+// The former path, kept as the fallback when the preconditioned iteration does not converge:
+// zero modes on the LDLᵀ pivots of the symmetric part, SparseLU on K (regularised). It takes
+// the assembled system back to physical units: its zero-mode threshold and regularisation
+// are relative to the largest (translational) stiffness, which is what the mechanism tests
+// were established with.
+Solution solve_lu(const Problem& pb, const std::vector<ContactOperator>& ops, const Assembled& a) {
+  const Eigen::VectorXd unscale = a.scale.cwiseInverse();
+  SpMat K = unscale.asDiagonal() * SpMat(a.K) * unscale.asDiagonal();
+  const SpMat Ks = unscale.asDiagonal() * a.S * unscale.asDiagonal();
+  Solution sol;
+  // zero modes from the pivots of the symmetric part (the tangential terms that follow the
+  // engine's update make K slightly non-symmetric; they are small against k_n, k_t)
+  Eigen::SimplicialLDLT<SpMat> ldlt;
+  ldlt.compute(Ks);
+  if (ldlt.info() == Eigen::Success) {
+    const Eigen::VectorXd D = ldlt.vectorD();
+    const double dmax = D.cwiseAbs().maxCoeff();
+    for (Eigen::Index i = 0; i < D.size(); ++i) sol.zero_modes += D[i] <= 1e-10 * dmax;
+  } else {
+    sol.zero_modes = 1;
+  }
+  if (sol.zero_modes > 0) {
+    // regularise the zero modes (local floppy rotations) and see whether G survives
+    const double diag = K.diagonal().sum() / double(std::max<long>(1, pb.dofs));
+    SpMat Id(pb.dofs, pb.dofs);
+    Id.setIdentity();
+    K += (1e-9 * diag) * Id;
+  }
+  K.makeCompressed();
+  Eigen::SparseLU<SpMat, Eigen::COLAMDOrdering<int>> lu;
+  lu.compute(K);
+  if (lu.info() != Eigen::Success) { sol.factored = false; return sol; }
+  sol.q = lu.solve(unscale.asDiagonal() * a.rhs);
+  for (int k = 0; k < 6; ++k)
+    sol.C.col(k) = to_voigt(stress_increment(pb, ops, sol.q.col(k), unit_strain(k)));
+  return sol;
+}
+
 // Kept across the active-set iterations: the pattern and the symbolic analyses.
 struct CholmodState {
   BlockPattern pattern;
@@ -566,14 +540,6 @@ struct CholmodState {
 
 Solution solve(const Problem& pb, const std::vector<ContactOperator>& ops, const std::vector<bool>& sliding,
                const LinearResponseSettings& s, CholmodState& cs) {
-  if (s.sparse_lu) {
-    const auto t0 = Clock::now();
-    Solution lu = solve_lu(pb, ops);
-    lu.timings.solve_s = since(t0);
-    lu.timings.factorisations = 1;
-    lu.timings.solver = "Eigen SimplicialLDLT pivots + SparseLU (COLAMD)";
-    return lu;
-  }
   Solution sol;
   SolveTimings& T = sol.timings;
   PhaseTimer ph;
@@ -583,9 +549,19 @@ Solution solve(const Problem& pb, const std::vector<ContactOperator>& ops, const
   }
   Assembled a = assemble(pb, cs.pattern, ops, sliding, s.frictionless);
   ph.add(T.assembly_s, T.assembly_cpu_s);
+  if (s.sparse_lu) {
+    const auto t0 = Clock::now();
+    Solution lu = solve_lu(pb, ops, a);
+    lu.timings.assembly_s = T.assembly_s;
+    lu.timings.assembly_cpu_s = T.assembly_cpu_s;
+    lu.timings.solve_s = since(t0);
+    lu.timings.factorisations = 1;
+    lu.timings.solver = "Eigen SimplicialLDLT pivots + SparseLU (COLAMD)";
+    return lu;
+  }
   const auto fall_back = [&](const char* why) {
     const auto t1 = Clock::now();
-    Solution lu = solve_lu(pb, ops);
+    Solution lu = solve_lu(pb, ops, a);
     lu.timings = sol.timings;
     lu.timings.solve_s = since(t1);
     lu.timings.solver = std::string("SparseLU fallback (") + why + ")";
