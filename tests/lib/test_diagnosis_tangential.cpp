@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstdlib>
 
 #include <glog/logging.h>
 
@@ -96,22 +97,30 @@ TEST_F(DiagnosisTangential, TangentialComplianceIsNamedOnReversalLogsAndMuUnbias
   if (!misses.empty()) std::printf("tangential compliance: %d of %d named%s\n", right, total, misses.c_str());
 }
 
-// The detection floor on 10 N logs with a reversal (README): 5e-8 m/N (a 2e7 N/m frame)
-// is named in 40 of 40 seeds 700..739 (4e-8: 39 of 40; 3e-8: 29 of 40). Asserted
-// at 5e-8 on 10 seeds, >= 9.
+// The detection floor on 10 N logs with a reversal: 5e-8 m/N (a 2e7 N/m frame) is named in
+// >= 9 of seeds 700..709. The README's sweep reruns this test with
+// GRAINCAL_FLOOR_C=<m/N> GRAINCAL_FLOOR_SEEDS=40 and reads the printed count; the assertion
+// holds only at the defaults.
 TEST_F(DiagnosisTangential, TangentialComplianceAtItsDetectionFloorIsNamed) {
+  const char* c_env = std::getenv("GRAINCAL_FLOOR_C");
+  const char* n_env = std::getenv("GRAINCAL_FLOOR_SEEDS");
+  const double compliance = c_env ? std::atof(c_env) : 5e-8;
+  const int seeds = n_env ? std::atoi(n_env) : 10;
   int named = 0;
   std::string misses;
-  for (std::uint64_t seed = 700; seed < 710; ++seed) {
+  for (std::uint64_t seed = 700; seed < 700 + std::uint64_t(seeds); ++seed) {
     Config c = lbs_tangential_test(10.0, seed);
-    c.effects.tangential_compliance_m_per_N = 5e-8;
+    c.effects.tangential_compliance_m_per_N = compliance;
     const auto r = diagnose(simulate_apparatus(c).log);
     ASSERT_TRUE(r.usable) << r.message;
     const bool ok = r.effects_found.size() == 1 && r.effects_found.front() == "tangential_compliance";
     named += ok;
     if (!ok) misses += "\n  seed " + std::to_string(seed) + " found [" + found(r) + "]";
   }
-  EXPECT_GE(named, 9) << named << " of 10" << misses;
+  std::printf("tangential compliance %.3g m/N: named alone in %d of %d seeds from 700\n", compliance, named, seeds);
+  if (!c_env && !n_env) {
+    EXPECT_GE(named, 9) << named << " of 10" << misses;
+  }
 }
 
 namespace {
