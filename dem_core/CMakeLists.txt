@@ -15,5 +15,10 @@ if(GRAINCAL_OPENBLAS)
 endif()
 # The force loop (system_forces.cpp): sqrt without errno and selects that may evaluate both
 # sides, so the pair loop if-converts and vectorises. Neither flag changes a result.
+# -ffp-contract=off: GCC contracts a*b+c into an FMA by default (C++ too) wherever the target
+# has FMA, which the AVX-512 path does and the AVX2 and SSE2 paths do not; without it the
+# paths would differ in the last bits (EngineSettings::force_loop_isa promises the same bits).
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/system_forces.cpp PROPERTIES
-  COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+  COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/system.cpp PROPERTIES  # the kicks (same reason)
+  COMPILE_OPTIONS "-ffp-contract=off")

@@ -69,6 +69,13 @@ void System::Impl::setup() {
   if (!(settings.dt_safety > 0 && settings.dt_safety <= 1))
     throw std::invalid_argument("EngineSettings: dt_safety must lie in (0, 1]");
   alpha_n = damping_alpha(settings);
+  if (!cpu_supports(settings.force_loop_isa))
+    throw std::invalid_argument(std::string("EngineSettings: force_loop_isa ") + name(settings.force_loop_isa) +
+                                " is not supported by this CPU");
+  isa = settings.force_loop_isa;
+  if (isa == ForceLoopIsa::automatic)
+    isa = cpu_supports(ForceLoopIsa::avx512) ? ForceLoopIsa::avx512
+          : cpu_supports(ForceLoopIsa::avx2) ? ForceLoopIsa::avx2 : ForceLoopIsa::baseline;
   validate(settings.normal_law);
 
   const std::size_t n = p.radius.size();
@@ -174,8 +181,9 @@ void System::Impl::fill_list_owner() {
 }
 
 // Contiguous rows with about equal pair counts; a thread's foreign partners are the rows
-// j ≥ hi its pairs reach (the next thread's first bins, and for thread 0 the wrap-around
-// ones at the end): a few percent of the rows, all that needs a reduction.
+// outside [lo, hi) its pairs reach (the next thread's first bins; for the last thread,
+// across the periodic boundary, the first thread's first bins): a few percent of the rows,
+// all that needs a reduction.
 void System::Impl::partition_threads() {
   const std::size_t n = p.size(), T = threads.size(), P = list.size();
   std::vector<char> mark(T > 1 ? n : 0, 0);
@@ -191,7 +199,7 @@ void System::Impl::partition_threads() {
     if (T == 1) continue;
     for (std::size_t q = list.begin[b.lo]; q < list.begin[b.hi]; ++q) {
       const std::uint32_t j = list.j[q];
-      if (j >= b.hi && !mark[j]) {
+      if ((j < b.lo || j >= b.hi) && !mark[j]) {
         mark[j] = 1;
         b.foreign.push_back(j);
       }
@@ -329,12 +337,14 @@ bool System::Impl::needs_rebuild(double disp2, double growth) const {
 namespace {
 
 // The velocity-Verlet half kick of particles [lo, hi), with the drift fused in when Drift
-// (kick of step n+½ and drift use the same velocities, so one pass does both). Every
-// particle is independent, so the loop vectorises; the operations and their order per
-// particle are those of the separate kick and drift loops (same bits).
+// (kick of step n+½ and drift use the same velocities, so one pass does both), and with the
+// closing half kick of the step before fused in front when Close (both kicks use the same
+// forces; one pass over the rows instead of two). Every particle is independent, so the
+// loop vectorises; the operations and their order per particle are those of the separate
+// kick and drift loops (same bits).
 //   Damped: PFC local damping F −= α|F| sign(v) per component; Sllod: du/dt = F/m − L u
 //   (the streaming part is carried by the cell); Affine: x ← (I + L dt) x + u dt.
-template <bool Damped, bool Sllod, bool Drift, bool Affine>
+template <bool Damped, bool Sllod, bool Drift, bool Affine, bool Close = false>
 double kick_rows(System::Impl& s, std::size_t lo, std::size_t hi) {
   Particles& p = s.p;
   const double h = 0.5 * s.dt, dt = s.dt, alpha = s.settings.local_damping;
@@ -358,14 +368,14 @@ double kick_rows(System::Impl& s, std::size_t lo, std::size_t hi) {
   const double* __restrict tya = p.ty.data(); const double* __restrict tza = p.tz.data();
   // sign(v) ∈ {−1, 0, 1} without a branch (control flow stops the vectoriser)
   auto sgn = [](double v) { return double(v > 0) - double(v < 0); };
-#pragma omp simd
-  for (std::size_t i = lo; i < hi; ++i) {
+  // one half kick of (u, ω) by the row's force and torque, in place
+  auto kick = [&](std::size_t i, double u[3], double w[3]) __attribute__((always_inline)) {
     double f0 = fxa[i], f1 = fya[i], f2 = fza[i], t0 = txa[i], t1 = tya[i], t2 = tza[i];
-    const double a0 = vx[i], a1 = vy[i], a2 = vz[i];
+    const double a0 = u[0], a1 = u[1], a2 = u[2];
     if constexpr (Damped) {
       f0 -= alpha * std::abs(f0) * sgn(a0); f1 -= alpha * std::abs(f1) * sgn(a1);
-      f2 -= alpha * std::abs(f2) * sgn(a2); t0 -= alpha * std::abs(t0) * sgn(wx[i]);
-      t1 -= alpha * std::abs(t1) * sgn(wy[i]); t2 -= alpha * std::abs(t2) * sgn(wz[i]);
+      f2 -= alpha * std::abs(f2) * sgn(a2); t0 -= alpha * std::abs(t0) * sgn(w[0]);
+      t1 -= alpha * std::abs(t1) * sgn(w[1]); t2 -= alpha * std::abs(t2) * sgn(w[2]);
     }
     double u0 = a0 + h * f0 * im[i], u1 = a1 + h * f1 * im[i], u2 = a2 + h * f2 * im[i];
     if constexpr (Sllod) {
@@ -373,10 +383,18 @@ double kick_rows(System::Impl& s, std::size_t lo, std::size_t hi) {
       u1 -= h * (L10 * a0 + L11 * a1 + L12 * a2);
       u2 -= h * (L20 * a0 + L21 * a1 + L22 * a2);
     }
-    vx[i] = u0; vy[i] = u1; vz[i] = u2;
-    wx[i] = wx[i] + h * t0 * ii[i]; wy[i] = wy[i] + h * t1 * ii[i]; wz[i] = wz[i] + h * t2 * ii[i];
+    u[0] = u0; u[1] = u1; u[2] = u2;
+    w[0] = w[0] + h * t0 * ii[i]; w[1] = w[1] + h * t1 * ii[i]; w[2] = w[2] + h * t2 * ii[i];
+  };
+#pragma omp simd
+  for (std::size_t i = lo; i < hi; ++i) {
+    double u[3] = {vx[i], vy[i], vz[i]}, w[3] = {wx[i], wy[i], wz[i]};
+    if constexpr (Close) kick(i, u, w);
+    kick(i, u, w);
+    vx[i] = u[0]; vy[i] = u[1]; vz[i] = u[2];
+    wx[i] = w[0]; wy[i] = w[1]; wz[i] = w[2];
     if constexpr (Drift) {
-      const double ux = u0 * dt, uy = u1 * dt, uz = u2 * dt;
+      const double ux = u[0] * dt, uy = u[1] * dt, uz = u[2] * dt;
       if constexpr (Affine) {
         const double x0 = x[i], y0 = y[i], z0 = z[i];
         x[i] = F00 * x0 + F01 * y0 + F02 * z0 + ux;
@@ -403,13 +421,26 @@ double kick_rows(System::Impl& s, std::size_t lo, std::size_t hi) {
   return std::max(m2a, m2b);
 }
 
-template <bool Drift>
-double kick_dispatch(System::Impl& s, std::size_t lo, std::size_t hi) {
+template <bool Drift, bool Close>
+double kick_variants(System::Impl& s, std::size_t lo, std::size_t hi) {
   const bool damped = s.settings.local_damping > 0, sllod = s.affine;
-  if (damped) return sllod ? kick_rows<true, true, Drift, true>(s, lo, hi)
-                           : kick_rows<true, false, Drift, false>(s, lo, hi);
-  return sllod ? kick_rows<false, true, Drift, true>(s, lo, hi)
-               : kick_rows<false, false, Drift, false>(s, lo, hi);
+  if (damped) return sllod ? kick_rows<true, true, Drift, true, Close>(s, lo, hi)
+                           : kick_rows<true, false, Drift, false, Close>(s, lo, hi);
+  return sllod ? kick_rows<false, true, Drift, true, Close>(s, lo, hi)
+               : kick_rows<false, false, Drift, false, Close>(s, lo, hi);
+}
+// the same loops compiled for AVX-512 (8 lanes; this file is built with -ffp-contract=off,
+// so the same bits as the baseline build)
+template <bool Drift, bool Close>
+[[gnu::target("avx512f,avx512dq,avx512vl,prefer-vector-width=512"), gnu::flatten]] double kick_variants_avx512(
+    System::Impl& s, std::size_t lo, std::size_t hi) {
+  return kick_variants<Drift, Close>(s, lo, hi);
+}
+
+template <bool Drift, bool Close = false>
+double kick_dispatch(System::Impl& s, std::size_t lo, std::size_t hi) {
+  return s.isa == ForceLoopIsa::avx512 ? kick_variants_avx512<Drift, Close>(s, lo, hi)
+                                       : kick_variants<Drift, Close>(s, lo, hi);
 }
 
 // Fluctuation kinetic energy of [lo, hi), summed in index order (deterministic).
@@ -428,6 +459,14 @@ double System::Impl::kick_drift_rows(int t) {
   ThreadBuffer& b = threads[t];
   PhaseClock clock(phase_timing ? &b : nullptr);
   b.disp2_partial = kick_dispatch<true>(*this, b.lo, b.hi);
+  clock.lap(PhaseTimes::kKickDrift);
+  return b.disp2_partial;
+}
+
+double System::Impl::close_kick_drift_rows(int t) {
+  ThreadBuffer& b = threads[t];
+  PhaseClock clock(phase_timing ? &b : nullptr);
+  b.disp2_partial = kick_dispatch<true, true>(*this, b.lo, b.hi);
   clock.lap(PhaseTimes::kKickDrift);
   return b.disp2_partial;
 }
@@ -501,7 +540,9 @@ void System::Impl::step() {
 // The steps of step(), in one parallel region: fork/join once per run() instead of three
 // times a step, and two barriers a step. Thread t kicks, drifts, reduces and closes the
 // kick of its own rows [lo, hi) (those of its pairs), so between the force reduction and
-// the next step's kick-drift a thread touches only rows no other thread reads or writes;
+// the next step's kick-drift a thread touches only rows no other thread reads or writes —
+// one pass does both (close_kick_drift_rows), and the kinetic energy is summed on the last
+// step only (measures() is read after run());
 // the barriers are only where a thread reads another's rows: before the force loop
 // (positions and velocities of all partners) and before the reduction (all buffers).
 // Same arithmetic in the same order as step(): the same bits for a given thread count.
@@ -520,8 +561,8 @@ void System::Impl::run_team(long n_steps) {
     if (omp_get_num_threads() != T) {
       if (t == 0) team_short = true;
     } else {
+      kick_drift_rows(t);            // later steps open in the previous step's last pass
       for (long s = 0; s < n_steps; ++s) {
-        kick_drift_rows(t);
         if (t == 0) {                // nobody reads h before the barrier
           advance_cell();
           growth = affine_growth();
@@ -549,7 +590,10 @@ void System::Impl::run_team(long n_steps) {
         force_rows(t, true);
         barrier.wait(spin);          // every thread's force buffer complete
         reduce_forces(t);
-        half_kick_rows(t, true);
+        if (s + 1 < n_steps)
+          close_kick_drift_rows(t);  // this step's closing kick, the next one's kick + drift
+        else
+          half_kick_rows(t, true);
         if (t == 0) {
           time += dt;
           ++steps;
@@ -630,7 +674,7 @@ void System::run(long steps) {
     clock.lap(PhaseTimes::kRebuild);
     s.compute_forces(false);
   }
-  if (s.thread_count() > 1 && s.settings.persistent_team)
+  if (s.settings.persistent_team)  // one thread too: the fused kicks
     s.run_team(steps);
   else
     for (long k = 0; k < steps; ++k) s.step();

@@ -37,6 +37,13 @@ struct Material {
   double density_kg_m3 = 2650.0;
 };
 
+// Instruction set of the force loop's vector paths (chosen once, at construction). Every
+// path computes the same IEEE operations in the same order (no FMA, no approximate
+// reciprocals), so they give the same bits; `automatic` takes the widest the CPU has.
+enum class ForceLoopIsa { automatic, avx512, avx2, baseline };
+const char* name(ForceLoopIsa isa);
+bool cpu_supports(ForceLoopIsa isa);  // automatic and baseline: always
+
 struct EngineSettings {
   double time_step_s = 0.0;        // 0: dt = dt_safety × Rayleigh dt of the smallest sphere
   double dt_safety = 0.17;
@@ -51,6 +58,7 @@ struct EngineSettings {
   double density_scale = 1.0;      // mass (and inertia) scaling for quasi-static runs
   int threads = 0;                 // OpenMP threads; 0: omp_get_max_threads()
   NormalLawSettings normal_law;    // smooth Hertz (default) or rough Hertz, every pair
+  ForceLoopIsa force_loop_isa = ForceLoopIsa::automatic;  // one the CPU lacks: refused
   bool persistent_team = true;     // T > 1: run() keeps one parallel region for all its
                                    // steps (two spin barriers a step); false: one region per
                                    // phase, as before session 4 (same bits; for comparisons)

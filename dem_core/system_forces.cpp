@@ -1,6 +1,6 @@
 // The force loop: every listed pair once (half list), forces on both partners.
 // Threads own contiguous row ranges and write forces on their own rows into the particles'
-// arrays, those on later threads' rows (a few percent) into private buffers that the
+// arrays, those on other threads' rows (a few percent) into private buffers that the
 // owners add in thread order afterwards — so a given thread count always gives the same bits.
 // Compiled with -fno-math-errno -fno-trapping-math (dem_core/CMakeLists.txt): sqrt is pure
 // and selects may evaluate both sides, so the pair loop if-converts and vectorises.
@@ -101,13 +101,61 @@ template <bool Commit>
   return find_touching_rows<Commit>(s, sh, q, q1, out, k);
 }
 
-bool cpu_has_avx2();
+[[gnu::target("avx512f,avx512vl")]] inline __m512d gather8(const double* base, __m256i index) {
+  return _mm512_mask_i32gather_pd(_mm512_setzero_pd(), __mmask8(0xff), index, base, 8);  // (as gather4)
+}
+
+// The same test, eight entries at a time (AVX-512F gathers and a compare into a mask).
+template <bool Commit>
+[[gnu::target("avx512f,avx512vl")]] std::size_t find_touching_avx512(System::Impl& s, const double (*sh)[32],
+                                                                     std::size_t q0, std::size_t q1,
+                                                                     Candidate* __restrict out) {
+  const Particles& p = s.p;
+  const double *x = p.x.data(), *y = p.y.data(), *z = p.z.data(), *r = p.radius.data();
+  const std::uint32_t* lj = s.list.j.data();
+  const std::uint32_t* li = s.list_owner.data();
+  const std::uint32_t* img = s.list.image.data();
+  const __m256i code_mask = _mm256_set1_epi32(31), live_bit = _mm256_set1_epi32(int(NeighbourList::kLive));
+  std::size_t k = 0, q = q0;
+  for (; q + 8 <= q1; q += 8) {
+    const __m256i jj = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(lj + q));
+    const __m256i ii = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(li + q));
+    const __m256i im = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(img + q));
+    const __m256i code = _mm256_and_si256(im, code_mask);
+    const __m512d dx = _mm512_sub_pd(_mm512_add_pd(gather8(x, jj), gather8(sh[0], code)),
+                                     gather8(x, ii));
+    const __m512d dy = _mm512_sub_pd(_mm512_add_pd(gather8(y, jj), gather8(sh[1], code)),
+                                     gather8(y, ii));
+    const __m512d dz = _mm512_sub_pd(_mm512_add_pd(gather8(z, jj), gather8(sh[2], code)),
+                                     gather8(z, ii));
+    const __m512d d2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), _mm512_mul_pd(dz, dz));
+    const __m512d rs = _mm512_add_pd(gather8(r, ii), gather8(r, jj));
+    const unsigned touch = _mm512_cmp_pd_mask(d2, _mm512_mul_pd(rs, rs), _CMP_LT_OQ);
+    if (Commit) {
+      const unsigned live = _mm256_test_epi32_mask(im, live_bit);
+      if (live & ~touch & 0xffu) {  // a contact of these eight was lost: the scalar form releases it
+        k = find_touching_rows<Commit>(s, sh, q, q + 8, out, k);
+        continue;
+      }
+    }
+    alignas(32) std::uint32_t iv[8];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(iv), ii);
+    for (int l = 0; l < 8; ++l) {
+      out[k] = Candidate{iv[l], std::uint32_t(q + l)};
+      k += (touch >> l) & 1;
+    }
+  }
+  return find_touching_rows<Commit>(s, sh, q, q1, out, k);
+}
 
 template <bool Commit>
 std::size_t find_touching(System::Impl& s, ThreadBuffer& b, const double (*sh)[32]) {
   const std::size_t q0 = s.list.begin[b.lo], q1 = s.list.begin[b.hi];
-  if (cpu_has_avx2()) return find_touching_avx2<Commit>(s, sh, q0, q1, b.candidates.data());
-  return find_touching_rows<Commit>(s, sh, q0, q1, b.candidates.data(), 0);
+  switch (s.isa) {
+    case ForceLoopIsa::avx512: return find_touching_avx512<Commit>(s, sh, q0, q1, b.candidates.data());
+    case ForceLoopIsa::avx2: return find_touching_avx2<Commit>(s, sh, q0, q1, b.candidates.data());
+    default: return find_touching_rows<Commit>(s, sh, q0, q1, b.candidates.data(), 0);
+  }
 }
 
 // Pass 2: the touching pairs, in blocks of kBlock, in three stages.
@@ -118,10 +166,11 @@ std::size_t find_touching(System::Impl& s, ThreadBuffer& b, const double (*sh)[3
 //   stage A2 (pair_forces): every pair of the block independently on those arrays —
 //     geometry, pair constants (R*, m*), the contact law — into contiguous outputs. No
 //     gathers and no pair reads what another writes, so with a vectorisable normal law
-//     (smooth Hertz) GCC vectorises it (AVX2 when the CPU has it, chosen once at run time;
-//     SSE2 otherwise; the file is compiled with -fno-math-errno -fno-trapping-math so that
-//     sqrt and the selects if-convert). No FMA contraction (ISO C++ mode): a pair's force
-//     has the same bits on either path and as the scalar kernel.
+//     (smooth Hertz) GCC vectorises it: AVX-512 (8 lanes) or AVX2 when the CPU has it,
+//     SSE2 otherwise, chosen once at construction (EngineSettings::force_loop_isa); the
+//     file is compiled with -fno-math-errno -fno-trapping-math so that sqrt and the selects
+//     if-convert. No FMA contraction (-ffp-contract=off for this file): a pair's force has
+//     the same bits on every path and as the scalar kernel.
 //   stage B (scatter_block): the forces and torques added to both partners and the spring
 //     written back, in candidate order — the same sequence of additions per particle as
 //     the plain pair loop (deterministic for a thread count).
@@ -245,23 +294,26 @@ template <class Law, bool Affine, bool Uniform>
                                                    std::size_t cnt, BlockOut& out) {
   return pair_forces<Law, Affine, Uniform>(in, law, b, cnt, out);
 }
+// flatten: the law's kernels are inlined into this clone too (without it GCC calls the
+// generic contact_force per pair, and the loop does not vectorise)
+template <class Law, bool Affine, bool Uniform>
+[[gnu::target("avx512f,avx512dq,avx512vl,prefer-vector-width=512"), gnu::flatten]] BlockSums pair_forces_avx512(
+    const LoopInput& in, const Law& law, const BlockIn& b, std::size_t cnt, BlockOut& out) {
+  return pair_forces<Law, Affine, Uniform>(in, law, b, cnt, out);
+}
 template <class Law, bool Affine, bool Uniform>
 BlockSums pair_forces_base(const LoopInput& in, const Law& law, const BlockIn& b, std::size_t cnt, BlockOut& out) {
   return pair_forces<Law, Affine, Uniform>(in, law, b, cnt, out);
 }
 
-bool cpu_has_avx2() {
-  static const bool yes = __builtin_cpu_supports("avx2");
-  return yes;
-}
 
-// Where a thread adds its forces: rows < hi (its own rows and partners among them) into
-// the particles' arrays, partners j ≥ hi (rows of later threads) into its buffers. Split
-// is false with one thread (every row its own).
+// Where a thread adds its forces: its own rows [lo, hi) (the pairs' rows i, and partners
+// among them) into the particles' arrays, partners outside (other threads' rows) into its
+// buffers. Split is false with one thread (every row its own).
 struct ForceTargets {
   double* own[6];                   // fx fy fz tx ty tz
   double* foreign[6];
-  std::uint32_t hi;
+  std::uint32_t lo, hi;
 };
 
 template <bool Commit, bool Split>
@@ -271,7 +323,7 @@ void scatter_block(const LoopInput& in, std::size_t k0, std::size_t cnt, const B
                 *const ty = ft.own[4], *const tz = ft.own[5];
   for (std::size_t t = 0; t < cnt; ++t) {
     const std::uint32_t i = in.cand[k0 + t].i, q = in.cand[k0 + t].q, j = in.lj[q];
-    double* const* dj = (Split && j >= ft.hi) ? ft.foreign : ft.own;  // i < hi always
+    double* const* dj = (Split && j - ft.lo >= ft.hi - ft.lo) ? ft.foreign : ft.own;  // i is own
     fx[i] += o.f[0][t]; fy[i] += o.f[1][t]; fz[i] += o.f[2][t];
     dj[0][j] -= o.f[0][t]; dj[1][j] -= o.f[1][t]; dj[2][j] -= o.f[2][t];
     tx[i] += o.ti[0][t]; ty[i] += o.ti[1][t]; tz[i] += o.ti[2][t];
@@ -290,12 +342,13 @@ void contact_loop(System::Impl& s, ThreadBuffer& b, std::size_t count, const For
   BlockOut out;
   double sig[9] = {};
   std::size_t sliding = 0;
-  const bool avx2 = cpu_has_avx2();
+  const ForceLoopIsa isa = s.isa;
   for (std::size_t k0 = 0; k0 < count; k0 += kBlock) {
     const std::size_t cnt = std::min(kBlock, count - k0);
     gather_block<Uniform>(in, k0, cnt, bin);
-    const BlockSums bs = avx2 ? pair_forces_avx2<Law, Affine, Uniform>(in, law, bin, cnt, out)
-                              : pair_forces_base<Law, Affine, Uniform>(in, law, bin, cnt, out);
+    const BlockSums bs = isa == ForceLoopIsa::avx512 ? pair_forces_avx512<Law, Affine, Uniform>(in, law, bin, cnt, out)
+                         : isa == ForceLoopIsa::avx2 ? pair_forces_avx2<Law, Affine, Uniform>(in, law, bin, cnt, out)
+                                                     : pair_forces_base<Law, Affine, Uniform>(in, law, bin, cnt, out);
     for (int a = 0; a < 9; ++a) sig[a] += bs.s[a];
     sliding += bs.sliding;
     scatter_block<Commit, Split>(in, k0, cnt, out, ft, s.list.state.data(), s.list.image.data());
@@ -319,9 +372,30 @@ void contact_loop_dispatch(bool commit, bool split, System::Impl& s, ThreadBuffe
 
 }  // namespace
 
+const char* name(ForceLoopIsa isa) {
+  switch (isa) {
+    case ForceLoopIsa::automatic: return "automatic";
+    case ForceLoopIsa::avx512: return "avx512";
+    case ForceLoopIsa::avx2: return "avx2";
+    case ForceLoopIsa::baseline: return "baseline";
+  }
+  return "?";
+}
+
+bool cpu_supports(ForceLoopIsa isa) {
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  static const bool avx512 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+                             __builtin_cpu_supports("avx512vl");
+  switch (isa) {
+    case ForceLoopIsa::avx512: return avx512;
+    case ForceLoopIsa::avx2: return avx2;
+    default: return true;
+  }
+}
+
 // Thread t's share of the force loop: the pairs of its rows [lo, hi). Forces on rows < hi
 // go straight into the particles' arrays (the thread zeroes its own rows first: no other
-// thread writes them), those on later threads' rows into the thread's buffers, all zero
+// thread writes them), those on other threads' rows into the thread's buffers, all zero
 // on entry (reduce_forces re-zeroes what it has added).
 void System::Impl::force_rows(int t, bool commit) {
   const std::size_t n = p.size();
@@ -345,7 +419,7 @@ void System::Impl::force_rows(int t, bool commit) {
   PhaseClock clock(phase_timing ? &b : nullptr);
   ForceTargets ft{{p.fx.data(), p.fy.data(), p.fz.data(), p.tx.data(), p.ty.data(), p.tz.data()},
                   {b.fx.data(), b.fy.data(), b.fz.data(), b.tx.data(), b.ty.data(), b.tz.data()},
-                  std::uint32_t(split ? b.hi : n)};
+                  std::uint32_t(split ? b.lo : 0), std::uint32_t(split ? b.hi : n)};
   for (double* a : ft.own) std::fill(a + (split ? b.lo : 0), a + (split ? b.hi : n), 0.0);
   if (b.candidates.size() < list.begin[b.hi] - list.begin[b.lo] + 1)
     b.candidates.resize(list.begin[b.hi] - list.begin[b.lo] + 1);
@@ -365,9 +439,9 @@ void System::Impl::force_rows(int t, bool commit) {
   clock.lap(PhaseTimes::kPairs);
 }
 
-// Rows [lo, hi) of thread t: the earlier threads' contributions (their foreign partners in
-// these rows) added in thread order, each buffer entry set back to zero. With two threads
-// a row's force is S₁ + S₀, bit for bit the S₀ + S₁ of accumulating thread 0 first.
+// Rows [lo, hi) of thread t: the other threads' contributions (their foreign partners in
+// these rows) added in thread order, each buffer entry set back to zero: the same order for
+// a given thread count, hence the same bits.
 void System::Impl::reduce_forces(int t) {
   const int T = thread_count();
   if (T == 1) return;

@@ -28,7 +28,7 @@ struct Candidate {
 struct alignas(64) ThreadBuffer {
   std::vector<double> fx, fy, fz, tx, ty, tz;
   std::size_t lo = 0, hi = 0;       // rows i of this thread (pair loop, kicks, reduction)
-  // Partners j ≥ hi of this thread's pairs (sorted, distinct): rows of later threads. The
+  // Partners j ∉ [lo, hi) of this thread's pairs (sorted, distinct): other threads' rows. The
   // thread adds forces on its own rows straight into the particles' arrays and only these
   // into its buffers fx..tz, which the rows' owners add and re-zero (reduce_forces).
   std::vector<std::uint32_t> foreign;
@@ -94,6 +94,7 @@ struct System::Impl {
   std::vector<Material> materials;
   EngineSettings settings;
 
+  ForceLoopIsa isa = ForceLoopIsa::baseline;  // resolved from settings (never automatic)
   bool uniform_material = true;
   std::vector<double> inv_mass, inv_inertia;
   double dt = 0, dt_rayleigh = 0, skin = 0, r_max = 0, time = 0;
@@ -133,6 +134,7 @@ struct System::Impl {
   void finish_force_measures();             // stress, p', q, Z from the threads' sums
   double half_kick_rows(int t, bool measure_energy);  // closing half kick of t's rows
   double kick_drift_rows(int t);            // opening half kick + drift; max |Δs|²
+  double close_kick_drift_rows(int t);      // closing half kick, then kick_drift_rows' work
   void advance_cell();                      // h ← (I + L dt) h after the drift
   void half_kick(bool measure_energy);
   void kick_drift();                 // half kick + drift in one pass (same bits)

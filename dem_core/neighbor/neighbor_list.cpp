@@ -79,8 +79,10 @@ void build_half_list(const PeriodicCell& cell, const BinGrid& grid, const double
           const std::uint32_t code = std::uint32_t((m0 + 1) + 3 * (m1 + 1) + 9 * (m2 + 1));
           const Eigen::Vector3d& sh = shift[code];
           const int cb = c0 + n0 * (c1 + n1 * c2);
-          for (std::uint32_t j = std::max<std::uint32_t>(start[cb], std::uint32_t(i + 1));
+          if (m2 < 0) continue;  // listed from the partner's row (listed_from_row)
+          for (std::uint32_t j = m2 > 0 ? start[cb] : std::max<std::uint32_t>(start[cb], std::uint32_t(i + 1));
                j < start[cb + 1]; ++j) {
+            if (j == i) continue;
             const double dx = x[j] + sh[0] - x[i], dy = y[j] + sh[1] - y[i],
                          dz = z[j] + sh[2] - z[i];
             const double rc = radius[i] + radius[j] + skin;

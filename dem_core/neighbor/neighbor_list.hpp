@@ -3,9 +3,16 @@
 //   Bins are a regular grid in FRACTIONAL coordinates with n_k = ⌊d_k / r_cut⌋ bins along
 //   edge k (d_k the cell's plane spacing), so two points in non-adjacent bins are farther
 //   apart than r_cut; n_k ≥ 3 makes the 27-bin stencil visit each image of a partner once.
-//   A pair (i, j) is kept once, with j > i (Newton's third law), when
-//   |x_j + h n − x_i| < r_i + r_j + skin; n ∈ {−1,0,1}³ is stored as an image code so that
-//   the shift h n follows the deforming cell between rebuilds.
+//   A pair (i, j) with image n ∈ {−1,0,1}³ is kept once (Newton's third law) when
+//   |x_j + h n − x_i| < r_i + r_j + skin; n is stored as an image code so that the shift h n
+//   follows the deforming cell between rebuilds. Which row keeps it (listed_from_row):
+//   across the periodic boundary of the third cell vector (n₂ ≠ 0) the row that sees its
+//   partner at n₂ = +1 — the top layer of bins lists the bottom layer —, otherwise the lower
+//   row (j > i). Rows are sorted by bin with the third index slowest, so the threads'
+//   contiguous row ranges are slabs along the third vector: with j > i everywhere, the
+//   first slab would also reach the last one and only the first thread would read another
+//   thread's rows (at both of its faces), while the last thread paid for both; this way
+//   every thread reads its neighbour's rows at one face.
 // Reference: Allen & Tildesley (2017) Computer Simulation of Liquids §5.3 (Verlet lists,
 // cell structures).
 #include <cstdint>
@@ -32,6 +39,12 @@ struct NeighbourList {
   std::vector<PairHistory> state;
   std::size_t size() const { return j.size(); }
 };
+
+// The rule above, for row i, partner j and image code c (n₂ = c / 9 − 1).
+inline bool listed_from_row(std::size_t i, std::size_t j, std::uint32_t code) {
+  const int n2 = int(code / 9) - 1;
+  return n2 == 0 ? j > i : n2 > 0 && j != i;
+}
 
 inline Eigen::Vector3d image_shift_multiplier(std::uint32_t code) {
   return Eigen::Vector3d(double(int(code % 3) - 1), double(int(code / 3 % 3) - 1),

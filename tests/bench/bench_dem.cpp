@@ -20,6 +20,9 @@
 //   bench_dem ... --phases
 //       also the per-thread phase clocks of the timed run() (System::set_phase_timing) on
 //       stderr, µs per step: where the wall time goes, what is serial, what is waiting
+//   bench_dem ... --isa automatic|avx512|avx2|baseline
+//       the force loop's vector path (EngineSettings::force_loop_isa); the JSON's "digest"
+//       (FNV-1a of the final positions, velocities and spins) is the same on every path
 //   bench_dem ... --fork-join
 //       one OpenMP region per phase (EngineSettings::persistent_team = false), the engine's
 //       structure before session 4, for comparisons on one machine state (same bits)
@@ -27,6 +30,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <cstring>
 #include <chrono>
 #include <ctime>
 #include <cmath>
@@ -243,6 +247,18 @@ void print_phases(const PhaseTimes& pt, int repeat_index) {
 
 }  // namespace
 
+// FNV-1a over the bits of the final positions, velocities and spins
+std::uint64_t state_digest(const Particles& p) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (const auto* a : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz})
+    for (double v : *a) {
+      std::uint64_t b;
+      std::memcpy(&b, &v, 8);
+      for (int k = 0; k < 8; ++k) h = (h ^ ((b >> (8 * k)) & 0xffu)) * 1099511628211ull;
+    }
+  return h;
+}
+
 int main(int argc, char** argv) {
   std::string data, state_file;
   std::size_t generate = 0;
@@ -251,6 +267,7 @@ int main(int argc, char** argv) {
   double shear = 1.0e-3, dt = 1.0e-7;
   NormalLawSettings law;
   bool phases = false, fork_join = false;
+  ForceLoopIsa isa = ForceLoopIsa::automatic;
   for (int k = 1; k < argc; ++k) {
     const std::string a = argv[k];
     auto next = [&]() -> std::string {
@@ -274,6 +291,13 @@ int main(int argc, char** argv) {
     else if (a == "--roughness-force-N") law.roughness_force_N = std::stod(next());
     else if (a == "--phases") phases = true;
     else if (a == "--fork-join") fork_join = true;
+    else if (a == "--isa") {
+      const std::string v = next();
+      bool known = false;
+      for (ForceLoopIsa c : {ForceLoopIsa::automatic, ForceLoopIsa::avx512, ForceLoopIsa::avx2, ForceLoopIsa::baseline})
+        if (v == name(c)) { isa = c; known = true; }
+      if (!known) { std::cerr << "--isa: automatic, avx512, avx2 or baseline, got " << v << "\n"; return 2; }
+    }
     else { std::cerr << "unknown option " << a << "\n"; return 2; }
   }
   if (int(!data.empty()) + int(!state_file.empty()) + int(generate != 0) != 1) {
@@ -296,6 +320,7 @@ int main(int argc, char** argv) {
     };
     double p0 = 0, p1 = 0, z = 0;
     long rebuilds = 0;
+    std::uint64_t digest = 0;
     for (int r = 0; r < repeat; ++r) {
       EngineSettings es;
       es.time_step_s = dt;
@@ -304,6 +329,7 @@ int main(int argc, char** argv) {
       es.lammps_tsuji_polynomial = true;  // the peer's damping, same α
       es.normal_law = law;
       es.persistent_team = !fork_join;
+      es.force_loop_isa = isa;
       System sys(s.cell, s.p, {quartz()}, es);
       sys.set_phase_timing(phases);
       p0 = sys.measures().mean_stress_Pa;
@@ -318,6 +344,7 @@ int main(int argc, char** argv) {
       p1 = sys.measures().mean_stress_Pa;
       z = sys.measures().coordination;
       rebuilds = sys.neighbour_rebuilds();
+      digest = state_digest(sys.particles());
       if (phases) print_phases(sys.phase_times(), r);
     }
     std::sort(times.begin(), times.end());
@@ -327,10 +354,10 @@ int main(int argc, char** argv) {
                 "\"seconds_min\": %.4f, \"particle_steps_per_s\": %.4e, \"cpu_seconds_median\": %.4f, "
                 "\"particle_steps_per_cpu_s\": %.4e, \"p_start_Pa\": %.1f, "
                 "\"p_end_Pa\": %.1f, \"Z\": %.3f, \"rebuilds\": %ld, \"prep_s\": %.1f, \"normal_law\": \"%s\", "
-                "\"state\": \"%s\"}\n",
+                "\"isa\": \"%s\", \"digest\": \"%016llx\", \"state\": \"%s\"}\n",
                 s.p.size(), threads, steps, med, times.front(), double(s.p.size()) * steps / med, cmed,
                 double(s.p.size()) * steps / cmed, p0, p1, z,
-                rebuilds, prep_s, to_string(law.kind), !data.empty() ? data.c_str() : !state_file.empty() ? state_file.c_str() : "generated");
+                rebuilds, prep_s, to_string(law.kind), name(isa), (unsigned long long)digest, !data.empty() ? data.c_str() : !state_file.empty() ? state_file.c_str() : "generated");
   } catch (const std::exception& e) {
     std::cerr << "bench_dem: " << e.what() << "\n";
     return 1;

@@ -32,12 +32,22 @@ TEST(DemNeighborList, MatchesBruteForceInATriclinicCell) {
   NeighbourList list;
   build_half_list(cell, g, xs.data(), ys.data(), zs.data(), rs.data(), n, skin, list);
 
+  // every pair-image once, as (lower row, higher row, image seen from the lower row)
   std::set<std::tuple<std::size_t, std::size_t, std::uint32_t>> got, want;
+  std::size_t across = 0;
   for (std::size_t i = 0; i < n; ++i)
     for (std::uint32_t q = list.begin[i]; q < list.begin[i + 1]; ++q) {
-      EXPECT_GT(list.j[q], i) << "half list keeps j > i";
-      got.insert({i, list.j[q], list.image[q]});
+      const std::size_t j = list.j[q];
+      const std::uint32_t c = list.image[q];
+      EXPECT_TRUE(listed_from_row(i, j, c)) << i << " " << j << " " << c;
+      if (c / 9 != 1) {
+        EXPECT_EQ(c / 9, 2u) << "across the third vector's boundary the row seeing n2 = +1 lists the pair";
+        ++across;
+      }
+      const bool inserted = j > i ? got.insert({i, j, c}).second : got.insert({j, i, 26 - c}).second;
+      EXPECT_TRUE(inserted) << "pair-image listed twice: " << i << " " << j << " " << c;
     }
+  EXPECT_GT(across, 10u);
   for (std::size_t i = 0; i < n; ++i)
     for (std::size_t j = i + 1; j < n; ++j)
       for (std::uint32_t c = 0; c < 27; ++c) {

@@ -1,7 +1,8 @@
 // The engine as a whole: energy and momentum with elastic contacts, determinism, the
 // affine load of tangential springs through the velocity gradient, history across rebuilds,
 // and the threaded step (its force reduction against the one-thread sum, the persistent
-// team against one region per phase, a restore mid-run with several threads).
+// team against one region per phase, a restore mid-run with several threads), and the
+// force loop's instruction-set paths against each other.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -194,13 +195,14 @@ TEST(DemSystem, ThreadedForcesEqualTheOneThreadSum) {
   EXPECT_GT(scale, 1.0) << "the packing must be loaded (N-scale contact forces)";
 }
 
-// run() keeps one parallel region for all its steps; the same steps with one region per
-// phase (EngineSettings::persistent_team = false) must give the same bits — across rebuilds
-// (done by one thread between the team's barriers) and with 2 and 3 threads.
+// run() keeps one parallel region for all its steps, and closes one step's kick and opens the
+// next one's in one pass; the same steps with one region per phase and separate kick loops
+// (EngineSettings::persistent_team = false) must give the same bits — across rebuilds (done
+// by one thread between the team's barriers) and with 1, 2 and 3 threads.
 TEST(DemSystem, PersistentTeamGivesTheBitsOfOneRegionPerPhase) {
   const int n = 6;
   const double spacing = 2.0e-3, L = n * spacing;
-  for (int threads : {2, 3}) {
+  for (int threads : {1, 2, 3}) {  // one thread too: the team's fused kick pass vs step()
     std::vector<std::vector<double>> out;
     std::vector<long> rebuilds;
     for (bool team : {true, false}) {
@@ -226,6 +228,56 @@ TEST(DemSystem, PersistentTeamGivesTheBitsOfOneRegionPerPhase) {
     EXPECT_EQ(rebuilds[0], rebuilds[1]);
     EXPECT_TRUE(same_bits(out[0], out[1])) << threads << " threads";
   }
+}
+
+// The force loop's AVX-512, AVX2 and SSE2 paths (EngineSettings::force_loop_isa) compute the
+// same operations in the same order: a run must give the same bits on each that the CPU
+// has — smooth and rough Hertz, one and two materials (per-pair constants), local damping,
+// shear with rebuilds, one and two threads. A fused multiply-add on one path only (the
+// compiler contracts a*b+c wherever the target has FMA) shows here in the last bits.
+TEST(DemSystem, EveryForceLoopIsaGivesTheSameBits) {
+  const int n = 6;
+  const double spacing = 1.97e-3, L = n * spacing;  // overlapping neighbours from the start
+  std::vector<ForceLoopIsa> paths;
+  for (ForceLoopIsa isa : {ForceLoopIsa::baseline, ForceLoopIsa::avx2, ForceLoopIsa::avx512})
+    if (cpu_supports(isa)) paths.push_back(isa);
+  if (paths.size() < 2) GTEST_SKIP() << "this CPU has only the baseline path";
+  for (bool rough : {false, true})
+    for (bool two_materials : {false, true})
+      for (int threads : {1, 2}) {
+        std::vector<double> reference;
+        for (ForceLoopIsa isa : paths) {
+          EngineSettings es;
+          es.threads = threads;
+          es.force_loop_isa = isa;
+          es.skin_m = 2e-6;
+          es.local_damping = 0.05;
+          if (rough) {
+            es.normal_law.kind = NormalLawSettings::Kind::rough_hertz;
+            es.normal_law.roughness_m = 2e-6;
+            es.normal_law.roughness_force_N = 0.5;
+          }
+          Particles p = gas(n, spacing, 1.5, 29);
+          std::vector<Material> materials{Material{}};
+          if (two_materials) {
+            materials.push_back(Material{70e9, 0.2, 0.4, 2650.0});
+            p.material.assign(p.size(), 0);
+            for (std::size_t i = 0; i < p.size(); i += 3) p.material[i] = 1;
+          }
+          System sys(PeriodicCell::cuboid(L, L, L), std::move(p), materials, es);
+          Eigen::Matrix3d Lg = Eigen::Matrix3d::Zero();
+          Lg(0, 1) = 120.0;
+          Lg(2, 2) = -40.0;
+          sys.set_velocity_gradient(Lg);
+          sys.run(60);
+          EXPECT_GT(sys.neighbour_rebuilds(), 2);
+          EXPECT_GT(sys.measures().contacts, 20u);
+          if (reference.empty()) reference = state_bits(sys);
+          else EXPECT_TRUE(same_bits(reference, state_bits(sys)))
+              << name(isa) << " vs " << name(paths[0]) << ", " << (rough ? "rough" : "smooth") << " Hertz, "
+              << (two_materials ? "two materials, " : "") << threads << " thread(s)";
+        }
+      }
 }
 
 // A System restored mid-run from particles (with the last forces), cell, contacts and list
@@ -380,6 +432,17 @@ TEST(DemSystem, RejectsBadInputWithAMessage) {
                std::invalid_argument);
   EXPECT_THROW(System(PeriodicCell::cuboid(4e-3, 1e-2, 1e-2), p, {Material{}}), std::invalid_argument)
       << "cell thinner than 3 cutoffs";
+  for (ForceLoopIsa isa : {ForceLoopIsa::avx2, ForceLoopIsa::avx512}) {
+    if (cpu_supports(isa)) continue;  // (on a CPU that has both, nothing to refuse)
+    EngineSettings es;
+    es.force_loop_isa = isa;
+    try {
+      System s(PeriodicCell::cuboid(1e-2, 1e-2, 1e-2), p, {Material{}}, es);
+      FAIL() << name(isa) << " accepted on a CPU without it";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(name(isa)), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(DemSystem, InertialNumberOfSimpleShear) {
