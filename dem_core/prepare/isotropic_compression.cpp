@@ -182,6 +182,8 @@ double near_coulomb_fraction(const System& sys, double tol) {
 }
 
 
+constexpr int kCreepTests = 3;  // at most, when the stresses leave the band during one
+
 CompressionReport compress_isotropic(System& sys, const CompressionSettings& s) {
   if (!(s.target_pressure_Pa > 0))
     throw std::invalid_argument("compress_isotropic: target_pressure_Pa must be > 0");
@@ -206,16 +208,17 @@ CompressionReport compress_isotropic(System& sys, const CompressionSettings& s) 
   if (ok && s.reload_from > 0 && s.reload_from < 1)
     ok = loop.servo_to(s.reload_from * s.target_pressure_Pa, false, "unload") &&
          loop.servo_to(s.target_pressure_Pa, false, "reload");
-  // Hold at fixed cell until balanced; where the relaxation has moved σ off the target,
-  // servo again (small corrections) and hold again.
-  for (int round = 0; ok; ++round) {
-    ok = loop.hold("hold");
+  for (int attempt = 1; ok; ++attempt) {
+    // Hold at fixed cell until balanced; where the relaxation has moved σ off the target,
+    // servo again (small corrections) and hold again.
+    for (int round = 0; ok; ++round) {
+      ok = loop.hold("hold");
+      if (!ok) break;
+      if (loop.max_error(s.target_pressure_Pa) < s.stress_tolerance) break;
+      if (round == 20) { ok = false; rep.failure = "stress does not stay at the target after 20 holds"; break; }
+      ok = loop.servo_to(s.target_pressure_Pa, false, "correct");
+    }
     if (!ok) break;
-    if (loop.max_error(s.target_pressure_Pa) < s.stress_tolerance) break;
-    if (round == 20) { ok = false; rep.failure = "stress does not stay at the target after 20 holds"; break; }
-    ok = loop.servo_to(s.target_pressure_Pa, false, "correct");
-  }
-  if (ok) {
     // Creep test: servo off, local damping off (the next stage's conditions).
     sys.set_local_damping(0.0);
     const long n = std::max<long>(1, std::lround(s.creep_interval_s / sys.time_step()));
@@ -223,10 +226,16 @@ CompressionReport compress_isotropic(System& sys, const CompressionSettings& s) 
     sys.run(n);
     rep.steps += n;
     const double p1 = sys.measures().mean_stress_Pa;
+    rep.creep_tests = attempt;
     rep.creep_interval_s = double(n) * sys.time_step();
     rep.creep_relative_change = (p1 - p0) / p0;
     rep.creep_rate_Pa_per_ms = (p1 - p0) / (rep.creep_interval_s * 1e3);
     rep.creep_ok = std::abs(rep.creep_relative_change) < s.creep_tolerance;
+    // A hold that ended just inside the stress band can leave it during the undamped test
+    // while p′ itself holds: correct, hold and test again (a creep that fails is reported).
+    if (!rep.creep_ok || loop.max_error(s.target_pressure_Pa) < s.stress_tolerance || attempt == kCreepTests) break;
+    sys.set_local_damping(s.local_damping);
+    ok = loop.servo_to(s.target_pressure_Pa, false, "correct");
   }
   sys.set_local_damping(0.0);
   sys.set_velocity_gradient(Eigen::Matrix3d::Zero());

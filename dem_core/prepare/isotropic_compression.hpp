@@ -7,6 +7,8 @@
 //                 over the last hold
 //   (4) no creep: with the servo off (fixed cell, local damping off, contact damping on)
 //                 |Δp′|/p′ < `creep_tolerance` (0.1%) over `creep_interval_s`.
+//   (1)–(3) are checked on the state after (4). Where (4) passes but σ has left the band
+//   of (1) during it, the sample is corrected, held and tested again (at most 3 tests).
 // Servo: per principal direction, the smaller in magnitude of
 //   ε̇_k = −g (p′_t − σ̄_kk) / (3K_aff T_w)                      (stiffness-scaled gain)
 //   ε̇_k = −ε̇_qs · clip((p′_t − σ̄_kk)/(b p′_t), −1, 1)           (rate cap)
@@ -71,6 +73,7 @@ struct CompressionReport {
   double creep_rate_Pa_per_ms = 0;
   double creep_interval_s = 0;
   bool creep_ok = false;
+  int creep_tests = 0;                // held and tested again (at most 3) when σ left the band
 };
 
 // Runs on `system` (which keeps the compressed state, servo off, local damping off).

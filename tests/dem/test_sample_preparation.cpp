@@ -2,6 +2,8 @@
 // readiness criteria (stress, balance, fabric, no creep), continued to a second pressure.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include <cmath>
 #include <numbers>
 
@@ -79,6 +81,10 @@ TEST(SamplePreparationCompression, QuartzStiffnessConvergesHoldsWithoutCreepAndC
   const CompressionReport r = compress_isotropic(sys, s);
   ASSERT_TRUE(r.converged) << r.failure << " p " << r.p_Pa << " sigma " << r.sigma_Pa[0] << " " << r.sigma_Pa[1] << " "
                            << r.sigma_Pa[2] << " creep " << r.creep_relative_change << " steps " << r.steps;
+  std::printf("  READY after %ld steps, %d creep test(s), sigma %.1f %.1f %.1f Pa\n", r.steps, r.creep_tests,
+              r.sigma_Pa[0], r.sigma_Pa[1], r.sigma_Pa[2]);
+  EXPECT_GE(r.creep_tests, 1);
+  EXPECT_LE(r.creep_tests, 3);
   for (double sk : r.sigma_Pa) EXPECT_NEAR(sk, 1.0e5, 0.005 * 1.0e5);
   EXPECT_LT(std::abs(r.creep_relative_change), 1e-3);
   EXPECT_NEAR(r.creep_interval_s, 2e-4, sys.time_step());
