@@ -766,6 +766,11 @@ LinearResponseResult linear_response(const ContactNetwork& net, const LinearResp
     res.has_active = true;
     Solution cur = stick;
     Moduli mod = res.stick;
+    // A contact can have no consistent state: sticking, its trial increment leaves the cone;
+    // sliding, the others' response makes it unload (friction is non-associated, so the
+    // incremental problem need not have a unique solution). Left free it alternates forever;
+    // on its third change it is kept sliding (the softer, first-loading choice) and counted.
+    std::vector<unsigned char> changes(pb.contacts.size(), 0);
     for (int it = 0; it < s.max_active_iterations; ++it) {
       res.active_iterations = it + 1;
       // loading path: drained triaxial compression on the present tangent tensor
@@ -775,24 +780,46 @@ LinearResponseResult linear_response(const ContactNetwork& net, const LinearResp
       for (int j = 0; j < 3; ++j) { E += e[j] * unit_strain(j); q += e[j] * cur.q.col(j); }
       std::vector<Eigen::Vector3d> D, Dc;
       stress_increment(pb, ops, q, E, nullptr, &D, &Dc);
-      bool changed = false;
+      // trial: the sticking increment; it leaves the cone when d|f_t| > μ df_n. The margin
+      // d|f_t| − μ df_n of each contact at the limit, and their rms scale: a margin within
+      // kTieBand of that scale is solver noise (the default solve stops at |r| ≤ 1e-6 |b|),
+      // and the contact keeps its present state, so the set does not depend on the solver.
+      constexpr double kTieBand = 1e-5;
+      std::vector<double> margin(pb.contacts.size(), 0.0);
+      double scale2 = 0;
+      std::size_t counted = 0;
       for (std::size_t m = 0; m < pb.contacts.size(); ++m) {
         if (!near[m]) continue;
         const NetworkContact& c = *pb.contacts[m];
-        // trial: the sticking increment; it leaves the cone when d|f_t| > μ df_n
         const ContactOperator trial = contact_operator(c, false, s);
         const Eigen::Vector3d df = -(trial.Kc * D[m] + trial.Gm * Dc[m]);
         const Eigen::Vector3d t = c.ft.normalized();
         const double dfn = c.n.dot(df);
         const Eigen::Vector3d dft = df - dfn * c.n;
-        const bool slide = t.dot(dft) > c.mu * dfn;
+        margin[m] = t.dot(dft) - c.mu * dfn;
+        scale2 += dft.squaredNorm() + c.mu * c.mu * dfn * dfn;
+        ++counted;
+      }
+      const double tie = kTieBand * std::sqrt(scale2 / double(std::max<std::size_t>(1, counted)));
+      bool changed = false;
+      for (std::size_t m = 0; m < pb.contacts.size(); ++m) {
+        if (!near[m] || changes[m] > 2 || std::abs(margin[m]) <= tie) continue;
+        const NetworkContact& c = *pb.contacts[m];
+        bool slide = margin[m] > 0;
         if (slide != sliding[m]) {
+          if (++changes[m] > 2) {
+            slide = true;
+            ++res.alternating_contacts;
+          }
+          changed |= slide != sliding[m];
           sliding[m] = slide;
           ops[m] = contact_operator(c, slide, s);
-          changed = true;
         }
       }
-      if (!changed) break;
+      if (!changed) {
+        res.active_settled = true;
+        break;
+      }
       cur = solve(pb, ops, sliding, s, chol);
       res.active_timings.assembly_s += cur.timings.assembly_s;
       res.active_timings.analysis_s += cur.timings.analysis_s;
@@ -814,11 +841,15 @@ LinearResponseResult linear_response(const ContactNetwork& net, const LinearResp
     res.zero_modes_active = cur.zero_modes;
     if (!cur.factored) {
       res.active.note = "mechanism: the stiffness matrix with the sliding contacts is singular";
+      res.active_mechanism = true;
+    } else if (!res.active_settled) {
+      res.active.note = "the active set did not settle in " + std::to_string(s.max_active_iterations) + " iterations";
     } else {
       res.active = moduli_from_tensor(cur.C, s.axial);
       // G ≈ 0 (or below zero: the pre-stress destabilises what the sliding contacts freed)
       if (res.stick.valid && !(res.active.G_triaxial_Pa >= s.mechanism_ratio * res.stick.G_triaxial_Pa)) {
         res.active.valid = false;
+        res.active_mechanism = true;
         res.active.note = "mechanism: G collapses (" + std::to_string(res.active.G_triaxial_Pa / 1e6) +
                           " MPa) once the " + std::to_string(res.sliding_contacts) +
                           " contacts at the Coulomb limit slide; zero modes " + std::to_string(cur.zero_modes) +

@@ -10,7 +10,9 @@
 //             the turning tangent plane, as the engine's history update does)
 // with P = I − n nᵀ, k_n = 2E*a, k_t = 8G*a, t the unit tangential force. Contacts at the
 // Coulomb limit slide when their sticking trial increment leaves the cone (d|f_t| > μ df_n)
-// on the triaxial loading path (an active set iterated to a fixed point). The small torque
+// on the triaxial loading path (an active set iterated to a fixed point; a contact that
+// alternates — no consistent state, friction being non-associated — is kept sliding after its
+// third change and counted in alternating_contacts). The small torque
 // of f_t about the turning normal is left out (|f_t|/|l| ≪ k_t). Equilibrium of the
 // generalised forces Bᵀ Δf gives K q = −K_{qE} E (K is slightly non-symmetric through the
 // tangential terms: SparseLU; the zero modes are counted on the LDLᵀ pivots of its
@@ -107,6 +109,9 @@ struct LinearResponseResult {
   std::size_t particles = 0, rattlers = 0, contacts = 0, dofs = 0;
   std::size_t near_limit_contacts = 0, sliding_contacts = 0;
   int active_iterations = 0;
+  bool active_settled = false;     // the active set reached a fixed point (else: active invalid)
+  bool active_mechanism = false;   // the sliding contacts free a mechanism (singular, or G ≈ 0)
+  std::size_t alternating_contacts = 0;  // kept sliding after alternating (no consistent state)
   std::size_t zero_modes_stick = 0, zero_modes_active = 0;
   double seconds = 0;
   SolveTimings stick_timings;      // the sticking solve

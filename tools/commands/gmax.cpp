@@ -123,6 +123,7 @@ Point measure(const formats::DemState& st, const GmaxOptions& o, const std::stri
                    {"dofs", lr.dofs}, {"near_limit_contacts", lr.near_limit_contacts},
                    {"sliding_contacts", lr.sliding_contacts}, {"zero_modes_stick", lr.zero_modes_stick},
                    {"zero_modes_active", lr.zero_modes_active}, {"active_iterations", lr.active_iterations},
+                   {"active_settled", lr.active_settled}, {"alternating_contacts", lr.alternating_contacts},
                    {"seconds", lr.seconds}, {"stick_timings", timings_json(lr.stick_timings)},
                    {"active_timings", timings_json(lr.active_timings)}};
     std::printf("  solver: %s; stick: assembly %.3g s, ordering %.3g s, factorisation %.3g s (nnz(L) %zu), solves %.3g s (%ld iterations); zero modes %zu\n",
@@ -137,7 +138,7 @@ Point measure(const formats::DemState& st, const GmaxOptions& o, const std::stri
                                      std::to_string(lr.sliding_contacts) + " contacts slide)").c_str()
                                   : lr.active.note.c_str(),
                 lr.affine.G_triaxial_Pa / 1e6, lr.stick.K_isotropic_Pa / 1e6);
-    const bool active_mechanism = lr.has_active && !lr.active.valid;
+    const bool active_mechanism = lr.has_active && lr.active_mechanism;  // (unsettled: no active G, G_max stands)
     pt.active_ok = lr.has_active && lr.active.valid;
     pt.G_active_Pa = pt.active_ok ? lr.active.G_triaxial_Pa : 0.0;
     j["mechanism"] = !lr.stick.valid || active_mechanism;
