@@ -505,9 +505,11 @@ Solution solve_lu(const Problem& pb, const std::vector<ContactOperator>& ops, co
   Eigen::SimplicialLDLT<SpMat> ldlt;
   ldlt.compute(Ks);
   if (ldlt.info() == Eigen::Success) {
+    // a pivot below 1e-6 of its dof's own stiffness, as on the CHOLMOD path (unit diagonal)
     const Eigen::VectorXd D = ldlt.vectorD();
-    const double dmax = D.cwiseAbs().maxCoeff();
-    for (Eigen::Index i = 0; i < D.size(); ++i) sol.zero_modes += D[i] <= 1e-10 * dmax;
+    Eigen::VectorXd own(D.size());
+    for (Eigen::Index i = 0; i < D.size(); ++i) own[ldlt.permutationP().indices()[i]] = Ks.coeff(i, i);
+    for (Eigen::Index i = 0; i < D.size(); ++i) sol.zero_modes += D[i] <= 1e-6 * own[i];
   } else {
     sol.zero_modes = 1;
   }
@@ -771,8 +773,9 @@ LinearResponseResult linear_response(const ContactNetwork& net, const LinearResp
     // incremental problem need not have a unique solution). Left free it alternates forever;
     // on its third change it is kept sliding (the softer, first-loading choice) and counted.
     std::vector<unsigned char> changes(pb.contacts.size(), 0);
-    for (int it = 0; it < s.max_active_iterations; ++it) {
-      res.active_iterations = it + 1;
+    // up to max_active_iterations solves, each set tested afterwards (the last one too)
+    for (int it = 0; it <= s.max_active_iterations; ++it) {
+      res.active_iterations = it;
       // loading path: drained triaxial compression on the present tangent tensor
       const Eigen::Matrix<double, 6, 1> e = triaxial_strain(cur.C, s.axial);
       Eigen::Matrix3d E = Eigen::Matrix3d::Zero();
@@ -805,13 +808,11 @@ LinearResponseResult linear_response(const ContactNetwork& net, const LinearResp
       for (std::size_t m = 0; m < pb.contacts.size(); ++m) {
         if (!near[m] || changes[m] > 2 || std::abs(margin[m]) <= tie) continue;
         const NetworkContact& c = *pb.contacts[m];
-        bool slide = margin[m] > 0;
+        const bool slide = margin[m] > 0;
         if (slide != sliding[m]) {
-          if (++changes[m] > 2) {
-            slide = true;
-            ++res.alternating_contacts;
-          }
-          changed |= slide != sliding[m];
+          // every contact starts sticking, so a third change is to sliding, and the last
+          if (++changes[m] > 2) ++res.alternating_contacts;
+          changed = true;
           sliding[m] = slide;
           ops[m] = contact_operator(c, slide, s);
         }
@@ -820,6 +821,7 @@ LinearResponseResult linear_response(const ContactNetwork& net, const LinearResp
         res.active_settled = true;
         break;
       }
+      if (it == s.max_active_iterations) break;  // changed, but no solve left: not settled
       cur = solve(pb, ops, sliding, s, chol);
       res.active_timings.assembly_s += cur.timings.assembly_s;
       res.active_timings.analysis_s += cur.timings.analysis_s;

@@ -108,7 +108,7 @@ struct LinearResponseResult {
   bool has_active = false;
   std::size_t particles = 0, rattlers = 0, contacts = 0, dofs = 0;
   std::size_t near_limit_contacts = 0, sliding_contacts = 0;
-  int active_iterations = 0;
+  int active_iterations = 0;       // solves of the active set (each new set tested afterwards)
   bool active_settled = false;     // the active set reached a fixed point (else: active invalid)
   bool active_mechanism = false;   // the sliding contacts free a mechanism (singular, or G ≈ 0)
   std::size_t alternating_contacts = 0;  // kept sliding after alternating (no consistent state)

@@ -218,18 +218,13 @@ TEST_F(LinearResponseRandom, CholmodPathAgreesWithSparseLU) {
   for (int i = 0; i < 6; ++i)
     for (int j = 0; j < 6; ++j) EXPECT_NEAR(a.stick.C(i, j), b.stick.C(i, j), 1e-8 * scale) << i << "," << j;
   EXPECT_NEAR(a.stick.G_triaxial_Pa, b.stick.G_triaxial_Pa, 1e-8 * b.stick.G_triaxial_Pa);
-  // the active set: same sliding set, same first-loading modulus — where both paths see the
-  // same sliding system. SparseLU counts a zero mode at an LDLᵀ pivot ≤ 1e-10 of the largest
-  // (physical units, so a soft rotation counts) and regularises it; the CHOLMOD path at a
-  // pivot < 1e-6 of the dof's own stiffness. Where the sliding contacts leave such a soft
-  // mode the counts differ, LU's answer moves with its regularisation, and the active sets
-  // part (on the sample of session 5: 2 against 0 modes, G 17.83 against 17.55 MPa).
+  // the active set: same zero modes (both count a pivot below 1e-6 of its dof's own
+  // stiffness; SparseLU's former 1e-10 of the largest pivot counted soft rotations on this
+  // sample and regularised them: G_active 17.83 against 17.55 MPa), same sliding set, same
+  // first-loading modulus
   ASSERT_TRUE(a.has_active && b.has_active);
-  if (a.zero_modes_active != b.zero_modes_active) {
-    std::printf("  active set: zero modes %zu (CHOLMOD path) vs %zu (SparseLU): G %.6g vs %.6g Pa, not compared\n",
-                a.zero_modes_active, b.zero_modes_active, a.active.G_triaxial_Pa, b.active.G_triaxial_Pa);
-    return;
-  }
+  EXPECT_EQ(a.zero_modes_active, b.zero_modes_active);
+  EXPECT_EQ(a.alternating_contacts, b.alternating_contacts);
   EXPECT_EQ(a.sliding_contacts, b.sliding_contacts);
   EXPECT_EQ(a.active.valid, b.active.valid);
   if (b.active.valid) {
