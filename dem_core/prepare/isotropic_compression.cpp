@@ -201,6 +201,7 @@ CompressionReport compress_isotropic(System& sys, const CompressionSettings& s) 
   loop.d_mean = 2.0 * std::accumulate(p.radius.begin(), p.radius.end(), 0.0) / double(p.size());
   loop.rho = sys.materials().at(0).density_kg_m3 * sys.settings().density_scale;
   const double sim0 = sys.time();
+  const long rebuilds0 = sys.neighbour_rebuilds();
 
   sys.set_local_damping(s.local_damping);
   const bool from_gas = sys.measures().mean_stress_Pa < 0.1 * s.target_pressure_Pa;
@@ -235,6 +236,7 @@ CompressionReport compress_isotropic(System& sys, const CompressionSettings& s) 
     // while p′ itself holds: correct, hold and test again (a creep that fails is reported).
     if (!rep.creep_ok || loop.max_error(s.target_pressure_Pa) < s.stress_tolerance || attempt == kCreepTests) break;
     sys.set_local_damping(s.local_damping);
+    for (int k = 0; k < 3; ++k) loop.avg_sigma[k] = loop.sigma(k);  // the servo steers by σ after the test
     ok = loop.servo_to(s.target_pressure_Pa, false, "correct");
   }
   sys.set_local_damping(0.0);
@@ -256,6 +258,7 @@ CompressionReport compress_isotropic(System& sys, const CompressionSettings& s) 
   rep.near_limit_fraction = near_coulomb_fraction(sys);
   rep.bulk_modulus_Pa = affine_bulk_modulus(sys);
   rep.simulated_s = sys.time() - sim0;
+  rep.neighbour_rebuilds = sys.neighbour_rebuilds() - rebuilds0;
   rep.seconds_wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (ok) {
     std::string fail;

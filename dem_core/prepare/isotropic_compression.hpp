@@ -73,6 +73,7 @@ struct CompressionReport {
   double creep_rate_Pa_per_ms = 0;
   double creep_interval_s = 0;
   bool creep_ok = false;
+  long neighbour_rebuilds = 0;        // of this run (each one a serial re-sort and list build)
   int creep_tests = 0;                // held and tested again (at most 3) when σ left the band
 };
 

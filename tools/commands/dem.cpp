@@ -67,7 +67,7 @@ nlohmann::json report_json(const dem::CompressionReport& r, double target, doubl
           {"max_inertial_number", r.max_inertial_number},
           {"creep_relative_change", r.creep_relative_change},
           {"creep_rate_Pa_per_ms", r.creep_rate_Pa_per_ms}, {"creep_interval_s", r.creep_interval_s},
-          {"creep_ok", r.creep_ok}, {"creep_tests", r.creep_tests}, {"steps", r.steps}, {"seconds_wall", r.seconds_wall},
+          {"creep_ok", r.creep_ok}, {"creep_tests", r.creep_tests}, {"steps", r.steps}, {"neighbour_rebuilds", r.neighbour_rebuilds}, {"seconds_wall", r.seconds_wall},
           {"simulated_s", r.simulated_s}, {"mu_prep", mu_prep}, {"mu", mu}};
 }
 
@@ -89,7 +89,8 @@ void print_report(const dem::CompressionReport& r, const dem::CompressionSetting
               r.creep_ok ? "pass" : "FAIL", 100 * s.creep_tolerance,
               r.creep_tests > 1 ? (" — test " + std::to_string(r.creep_tests) + ": sigma left the band in the one before").c_str() : "");
   std::printf("  max inertial number (quasi-static stages) %.3g (criterion < 1e-3)\n", r.max_inertial_number);
-  std::printf("  %ld steps, %.4g s simulated, %.1f s wall\n", r.steps, r.simulated_s, r.seconds_wall);
+  std::printf("  %ld steps (%ld neighbour rebuilds), %.4g s simulated, %.1f s wall\n", r.steps, r.neighbour_rebuilds,
+              r.simulated_s, r.seconds_wall);
 }
 
 
