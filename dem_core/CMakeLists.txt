@@ -14,7 +14,7 @@ if(GRAINCAL_OPENBLAS)
   target_link_options(graincal_dem INTERFACE "LINKER:--push-state,--no-as-needed,${GRAINCAL_OPENBLAS},--pop-state")
 endif()
 # The force loop (system_forces.cpp): sqrt without errno and selects that may evaluate both
-# sides, so the pair loop if-converts and vectorises. Neither flag changes a result.
+# sides, so the pair loop if-converts and vectorises. Neither of these two changes a result.
 # -ffp-contract=off: GCC contracts a*b+c into an FMA by default (C++ too) wherever the target
 # has FMA, which the AVX-512 path does and the AVX2 and SSE2 paths do not; without it the
 # paths would differ in the last bits (EngineSettings::force_loop_isa promises the same bits).

@@ -741,6 +741,7 @@ const PeriodicCell& System::cell() const { return impl_->cell; }
 const Particles& System::particles() const { return impl_->p; }
 const std::vector<Material>& System::materials() const { return impl_->materials; }
 const EngineSettings& System::settings() const { return impl_->settings; }
+ForceLoopIsa System::force_loop_isa() const { return impl_->isa; }
 const StepMeasures& System::measures() const { return impl_->measures; }
 long System::neighbour_rebuilds() const { return impl_->rebuilds; }
 

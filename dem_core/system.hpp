@@ -59,14 +59,18 @@ struct EngineSettings {
   int threads = 0;                 // OpenMP threads; 0: omp_get_max_threads()
   NormalLawSettings normal_law;    // smooth Hertz (default) or rough Hertz, every pair
   ForceLoopIsa force_loop_isa = ForceLoopIsa::automatic;  // one the CPU lacks: refused
-  bool persistent_team = true;     // T > 1: run() keeps one parallel region for all its
-                                   // steps (two spin barriers a step); false: one region per
-                                   // phase, as before session 4 (same bits; for comparisons)
+  bool persistent_team = true;     // run() keeps one parallel region for all its steps (two
+                                   // spin barriers a step) and fuses each step's closing kick
+                                   // with the next one's opening kick; false: one region per
+                                   // phase and separate kick passes, as before session 4
+                                   // (same bits; for comparisons)
 };
 
 // Where run() spends its time, per thread and phase (System::set_phase_timing). Wall and
 // thread-CPU seconds; `wait` is the rest of the run's wall time: barriers, fork/join, and
 // the serial phases of thread 0 seen from the others — the non-parallel share (Amdahl).
+// With persistent_team, kick_drift also holds the previous step's closing half kick (one
+// pass), and half_kick only that of run()'s last step.
 struct PhaseTimes {
   enum Phase { kKickDrift, kSerial, kRebuild, kTouch, kPairs, kReduce, kHalfKick, kWait, kPhases };
   static const char* name(int phase);
@@ -145,6 +149,7 @@ class System {
   const Particles& particles() const;
   const std::vector<Material>& materials() const;
   const EngineSettings& settings() const;
+  ForceLoopIsa force_loop_isa() const;  // the path in use (automatic resolved)
   const StepMeasures& measures() const;     // of the last force evaluation
   PackingMeasures packing_measures() const; // O(N + C), not for every step
   long neighbour_rebuilds() const;

@@ -3,7 +3,8 @@
 // arrays, those on other threads' rows (a few percent) into private buffers that the
 // owners add in thread order afterwards — so a given thread count always gives the same bits.
 // Compiled with -fno-math-errno -fno-trapping-math (dem_core/CMakeLists.txt): sqrt is pure
-// and selects may evaluate both sides, so the pair loop if-converts and vectorises.
+// and selects may evaluate both sides, so the pair loop if-converts and vectorises; and with
+// -ffp-contract=off, so that no path fuses a multiply-add the others do not.
 #include <immintrin.h>
 #include <omp.h>
 
@@ -281,6 +282,10 @@ template <class Law, bool Affine, bool Uniform>
     sliding += c.sliding ? 1 : 0;
   };
   if constexpr (Law::vectorizable) {
+    // The reduction lets the compiler keep one partial sum per lane; GCC 12 adds the lanes
+    // back in order, so the stress has the same bits on every path (checked by
+    // EveryForceLoopIsaGivesTheSameBits, which compares σ): a compiler that reassociates
+    // them would show there.
 #pragma omp simd reduction(+ : s00, s01, s02, s10, s11, s12, s20, s21, s22, sliding)
     for (std::size_t t = 0; t < cnt; ++t) body(t);
   } else {
@@ -393,7 +398,7 @@ bool cpu_supports(ForceLoopIsa isa) {
   }
 }
 
-// Thread t's share of the force loop: the pairs of its rows [lo, hi). Forces on rows < hi
+// Thread t's share of the force loop: the pairs of its rows [lo, hi). Forces on those rows
 // go straight into the particles' arrays (the thread zeroes its own rows first: no other
 // thread writes them), those on other threads' rows into the thread's buffers, all zero
 // on entry (reduce_forces re-zeroes what it has added).

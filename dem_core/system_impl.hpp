@@ -140,7 +140,7 @@ struct System::Impl {
   void kick_drift();                 // half kick + drift in one pass (same bits)
   void measure_kinetic_energy();
   void step();                       // one step, one parallel region per phase
-  void run_team(long steps);         // `steps` steps in one parallel region (T > 1)
+  void run_team(long steps);         // `steps` steps in one parallel region (persistent_team)
   void permute(const std::vector<std::uint32_t>& order);
   PairMaterial pair_material_of(std::size_t i, std::size_t j) const;
   void fill_pair_materials();        // uniform_pair or pair_material (list order)

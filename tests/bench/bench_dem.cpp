@@ -321,6 +321,7 @@ int main(int argc, char** argv) {
     double p0 = 0, p1 = 0, z = 0;
     long rebuilds = 0;
     std::uint64_t digest = 0;
+    ForceLoopIsa isa_used = isa;
     for (int r = 0; r < repeat; ++r) {
       EngineSettings es;
       es.time_step_s = dt;
@@ -345,6 +346,7 @@ int main(int argc, char** argv) {
       z = sys.measures().coordination;
       rebuilds = sys.neighbour_rebuilds();
       digest = state_digest(sys.particles());
+      isa_used = sys.force_loop_isa();
       if (phases) print_phases(sys.phase_times(), r);
     }
     std::sort(times.begin(), times.end());
@@ -357,7 +359,7 @@ int main(int argc, char** argv) {
                 "\"isa\": \"%s\", \"digest\": \"%016llx\", \"state\": \"%s\"}\n",
                 s.p.size(), threads, steps, med, times.front(), double(s.p.size()) * steps / med, cmed,
                 double(s.p.size()) * steps / cmed, p0, p1, z,
-                rebuilds, prep_s, to_string(law.kind), name(isa), (unsigned long long)digest, !data.empty() ? data.c_str() : !state_file.empty() ? state_file.c_str() : "generated");
+                rebuilds, prep_s, to_string(law.kind), name(isa_used), (unsigned long long)digest, !data.empty() ? data.c_str() : !state_file.empty() ? state_file.c_str() : "generated");
   } catch (const std::exception& e) {
     std::cerr << "bench_dem: " << e.what() << "\n";
     return 1;

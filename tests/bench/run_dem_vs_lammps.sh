@@ -17,8 +17,10 @@
 # --phases: also, on the same state, GrainCal's per-thread phase clocks (µs per step, on
 # stderr) on 1 and 2 threads, and on 2 threads with one OpenMP region per phase (the
 # pre-session-4 structure, --fork-join), to see what is serial and what waits.
-# Prints one line per run: engine, cores, seconds, CPU seconds, particle-steps/s.
-# Unattended: about 6 minutes on a quiet 2-core machine (plus LAMMPS' preparation on a first run).
+# Prints one line per run: engine, cores, seconds, CPU seconds, particle-steps/s; then per
+# core count the medians over ROUNDS (default 3) interleaved rounds and the ratio per round.
+# The scaling rows are medians over ROUNDS passes across all tilings (range in brackets).
+# Unattended: about 8 minutes on a quiet 2-core machine (plus LAMMPS' preparation on a first run).
 set -euo pipefail
 BUILD=${1:?usage: run_dem_vs_lammps.sh BUILD_DIR [WORK_DIR] [--no-scaling]}
 SCALING=1
@@ -55,17 +57,35 @@ thermo          500
 run             2000
 LMP
 n=$(awk '/ atoms$/{print $1; exit}' dense_100kPa.data)
-for np in 1 2; do
-  if [ $np = 1 ]; then cmd="lmp"; else cmd="mpirun -np 2 lmp"; fi
-  out=$($cmd -in in.shear_from_data -log none)
-  loop=$(echo "$out" | awk '/^Loop time/{print $4}' | tail -1)
-  cpu=$(echo "$out" | awk '/% CPU use/{print $1}' | tail -1 | tr -d %)
-  p=$(echo "$out" | awk '$1=="2000"{print $3}' | tail -1)
-  echo "lammps   cores=$np seconds=$loop cpu_use=${cpu}% particle_steps_per_s=$(python3 -c "print(f'{$n*2000/$loop:.3e}')") p_end_Pa=$p"
+# ROUNDS rounds, each engine and core count once per round, interleaved (LAMMPS 1, ours 1,
+# LAMMPS 2, ours 2): this VM's speed drifts by tens of percent within minutes, so a ratio is
+# taken within a round and the summary gives the median over rounds.
+ROUNDS=${ROUNDS:-3}
+RESULTS=$(mktemp)
+for r in $(seq 1 "$ROUNDS"); do
+  for c in 1 2; do
+    if [ $c = 1 ]; then cmd="lmp"; else cmd="mpirun -np 2 lmp"; fi
+    out=$($cmd -in in.shear_from_data -log none)
+    loop=$(echo "$out" | awk '/^Loop time/{print $4}' | tail -1)
+    cpu=$(echo "$out" | awk '/% CPU use/{print $1}' | tail -1 | tr -d %)
+    p=$(echo "$out" | awk '$1=="2000"{print $3}' | tail -1)
+    echo "round=$r lammps   cores=$c seconds=$loop cpu_use=${cpu}% particle_steps_per_s=$(python3 -c "print(f'{$n*2000/$loop:.3e}')") p_end_Pa=$p"
+    ours=$(OMP_WAIT_POLICY=passive "$BENCH" --lammps-data dense_100kPa.data --threads $c --steps 2000 --repeat 3)
+    echo "round=$r graincal cores=$c $ours"
+    echo "$r $c $loop $(echo "$ours" | python3 -c "import json,sys; print(json.load(sys.stdin)['seconds_median'])")" >> "$RESULTS"
+  done
 done
-for t in 1 2; do
-  OMP_WAIT_POLICY=passive "$BENCH" --lammps-data dense_100kPa.data --threads $t --steps 2000 --repeat 3 | sed "s/^/graincal cores=$t /"
-done
+python3 - "$RESULTS" <<'PY'
+import statistics, sys
+rows = [l.split() for l in open(sys.argv[1])]
+for c in ("1", "2"):
+    lam = [float(r[2]) for r in rows if r[1] == c]
+    our = [float(r[3]) for r in rows if r[1] == c]
+    ratios = [a / b for a, b in zip(lam, our)]
+    print(f"summary cores={c}: LAMMPS median {statistics.median(lam):.3f} s, GrainCal median {statistics.median(our):.3f} s, "
+          f"ratio per round {' '.join(f'{x:.2f}' for x in ratios)} -> median {statistics.median(ratios):.2f}x")
+PY
+rm -f "$RESULTS"
 if [ $PHASES = 1 ]; then
   for opt in "--threads 1" "--threads 2" "--threads 2 --fork-join"; do
     echo "graincal phases $opt:"
@@ -74,17 +94,29 @@ if [ $PHASES = 1 ]; then
 fi
 [ $SCALING = 1 ] || exit 0
 echo
-row() {  # JSON line of bench_dem → one Markdown row
-  python3 -c "import json,sys; d=json.load(sys.stdin); print('| %d (%s) | %.2f | %.1f | %.1f |' % (d['n'], '$1', d['Z'], 1e9/d['particle_steps_per_s'], 1e9/d['particle_steps_per_cpu_s']))"
+rows() {  # JSON lines of bench_dem (ROUNDS per tiling) → one Markdown row per tiling: medians
+  python3 -c "
+import json, statistics, sys
+by = {}
+for l in sys.stdin:
+    t, j = l.split(' ', 1); d = json.loads(j); by.setdefault(t, []).append(d)
+for t, ds in by.items():
+    w = [1e9 / d['particle_steps_per_s'] for d in ds]; c = [1e9 / d['particle_steps_per_cpu_s'] for d in ds]
+    print('| %d (%s) | %.2f | %.1f (%.1f–%.1f) | %.1f |' % (ds[0]['n'], t, ds[0]['Z'], statistics.median(w), min(w), max(w), statistics.median(c)))
+"
 }
-echo "| spheres (p2000_100kPa.h5 tiled) | Z | wall ns / particle-step | CPU ns / particle-step |"
+scaling() {  # $1: bench_dem input options, rest: tilings; ROUNDS passes over all tilings
+  local input=$1; shift
+  for r in $(seq 1 "$ROUNDS"); do
+    for t in "$@"; do
+      echo "$t $(OMP_WAIT_POLICY=passive "$BENCH" $input --replicate $t --threads 1 --steps 2000 --repeat 1)"
+    done
+  done | rows
+}
+echo "| spheres (p2000_100kPa.h5 tiled) | Z | wall ns / particle-step, median (range) of $ROUNDS | CPU ns / particle-step |"
 echo "|---|---|---|---|"
-for t in 1x1x1 1x1x2 1x2x2 2x2x2 2x2x4 3x3x3; do
-  OMP_WAIT_POLICY=passive "$BENCH" --state "$P2000" --replicate $t --threads 1 --steps 2000 --repeat 3 | row $t
-done
+scaling "--state $P2000" 1x1x1 1x1x2 1x2x2 2x2x2 2x2x4 3x3x3
 echo
-echo "| spheres (LAMMPS' 100 kPa state tiled) | Z | wall ns / particle-step | CPU ns / particle-step |"
+echo "| spheres (LAMMPS' 100 kPa state tiled) | Z | wall ns / particle-step, median (range) of $ROUNDS | CPU ns / particle-step |"
 echo "|---|---|---|---|"
-for t in 1x1x1 1x1x2 1x2x2 2x2x2; do
-  OMP_WAIT_POLICY=passive "$BENCH" --lammps-data dense_100kPa.data --replicate $t --threads 1 --steps 2000 --repeat 3 | row $t
-done
+scaling "--lammps-data dense_100kPa.data" 1x1x1 1x1x2 1x2x2 2x2x2

@@ -151,7 +151,7 @@ bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
 
 }  // namespace
 
-// Each thread adds the forces on its own rows in place and those on later threads' rows
+// Each thread adds the forces on its own rows in place and those on other threads' rows
 // into buffers that the owners add afterwards: a row the reduction missed, or a buffer
 // entry left non-zero for the next evaluation, would show as a force error of the order of
 // a contact force. Against the one-thread sum (a different summation order only) every
