@@ -1,7 +1,8 @@
 // Half list over fractional bins against a brute-force search over all 27 images, in a
-// triclinic cell.
+// triclinic cell and on the smallest grid the bins allow.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <random>
 #include <set>
 
@@ -9,12 +10,13 @@
 
 using namespace graincal::dem;
 
-TEST(DemNeighborList, MatchesBruteForceInATriclinicCell) {
-  PeriodicCell cell;
-  cell.h << 12e-3, 3e-3, -2e-3, 0.0, 11e-3, 2.5e-3, 0.0, 0.0, 10e-3;
-  std::mt19937_64 rng(17);
+namespace {
+
+// Every pair-image within r_i + r_j + skin, found by the binned half list exactly once (in
+// the row listed_from_row names), against a brute-force search over all 27 images.
+std::array<int, 3> expect_matches_brute_force(const PeriodicCell& cell, std::size_t n, unsigned seed) {
+  std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> U(0.0, 1.0);
-  const std::size_t n = 300;
   std::vector<double> x(n), y(n), z(n), r(n);
   for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Vector3d p = cell.h * Eigen::Vector3d(U(rng), U(rng), U(rng));
@@ -57,6 +59,23 @@ TEST(DemNeighborList, MatchesBruteForceInATriclinicCell) {
       }
   EXPECT_GT(want.size(), 100u);
   EXPECT_EQ(got, want);
+  return {g.n[0], g.n[1], g.n[2]};  // the grid's bins along each vector
+}
+
+}  // namespace
+
+TEST(DemNeighborList, MatchesBruteForceInATriclinicCell) {
+  PeriodicCell cell;
+  cell.h << 12e-3, 3e-3, -2e-3, 0.0, 11e-3, 2.5e-3, 0.0, 0.0, 10e-3;
+  expect_matches_brute_force(cell, 300, 17);
+}
+
+// The smallest grid, three bins along each vector: the top and bottom layers of bins are
+// neighbours only through the periodic boundary, where the top layer's rows keep the pairs.
+TEST(DemNeighborList, MatchesBruteForceOnTheSmallestGrid) {
+  PeriodicCell cell;
+  cell.h << 6.9e-3, 1e-3, 0.0, 0.0, 6.8e-3, 0.5e-3, 0.0, 0.0, 6.7e-3;  // r_cut 2.2 mm: 3 bins each
+  EXPECT_EQ(expect_matches_brute_force(cell, 120, 5), (std::array<int, 3>{3, 3, 3}));
 }
 
 TEST(DemNeighborList, RefusesACellThinnerThanThreeCutoffs) {
