@@ -269,6 +269,9 @@ TEST_F(LinearResponseRandom, SinglePrecisionPreconditionerAndLooseToleranceKeepG
   if (b.active.valid) {
     EXPECT_NEAR(a.active.G_triaxial_Pa, b.active.G_triaxial_Pa, 1e-6 * b.active.G_triaxial_Pa);
   }
+  std::printf("  G active: former %.12g Pa, default %.12g (%zu sliding, %zu alternating, %d / %d solves)\n",
+              b.active.G_triaxial_Pa, a.active.G_triaxial_Pa, a.sliding_contacts, a.alternating_contacts,
+              a.active_iterations, b.active_iterations);
   std::printf("  G stick: former %.12g Pa, single tight %.12g, default %.12g (%ld vs %ld iterations)\n", G,
               t.stick.G_triaxial_Pa, a.stick.G_triaxial_Pa, a.stick_timings.iterations, b.stick_timings.iterations);
 }
