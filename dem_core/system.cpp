@@ -455,18 +455,11 @@ double kinetic_energy_rows(const Particles& p, std::size_t lo, std::size_t hi) {
 
 }  // namespace
 
-double System::Impl::kick_drift_rows(int t) {
+double System::Impl::kick_drift_rows(int t, bool close_previous) {
   ThreadBuffer& b = threads[t];
   PhaseClock clock(phase_timing ? &b : nullptr);
-  b.disp2_partial = kick_dispatch<true>(*this, b.lo, b.hi);
-  clock.lap(PhaseTimes::kKickDrift);
-  return b.disp2_partial;
-}
-
-double System::Impl::close_kick_drift_rows(int t) {
-  ThreadBuffer& b = threads[t];
-  PhaseClock clock(phase_timing ? &b : nullptr);
-  b.disp2_partial = kick_dispatch<true, true>(*this, b.lo, b.hi);
+  b.disp2_partial = close_previous ? kick_dispatch<true, true>(*this, b.lo, b.hi)
+                                   : kick_dispatch<true>(*this, b.lo, b.hi);
   clock.lap(PhaseTimes::kKickDrift);
   return b.disp2_partial;
 }
@@ -541,7 +534,7 @@ void System::Impl::step() {
 // times a step, and two barriers a step. Thread t kicks, drifts, reduces and closes the
 // kick of its own rows [lo, hi) (those of its pairs), so between the force reduction and
 // the next step's kick-drift a thread touches only rows no other thread reads or writes —
-// one pass does both (close_kick_drift_rows), and the kinetic energy is summed on the last
+// one pass does both (kick_drift_rows with close_previous), and the kinetic energy is summed on the last
 // step only (measures() is read after run());
 // the barriers are only where a thread reads another's rows: before the force loop
 // (positions and velocities of all partners) and before the reduction (all buffers).
@@ -591,7 +584,7 @@ void System::Impl::run_team(long n_steps) {
         barrier.wait(spin);          // every thread's force buffer complete
         reduce_forces(t);
         if (s + 1 < n_steps)
-          close_kick_drift_rows(t);  // this step's closing kick, the next one's kick + drift
+          kick_drift_rows(t, true);  // this step's closing kick, the next one's kick + drift
         else
           half_kick_rows(t, true);
         if (t == 0) {

@@ -133,8 +133,9 @@ struct System::Impl {
   void reduce_forces(int t);                // the other threads' buffers into t's rows
   void finish_force_measures();             // stress, p', q, Z from the threads' sums
   double half_kick_rows(int t, bool measure_energy);  // closing half kick of t's rows
-  double kick_drift_rows(int t);            // opening half kick + drift; max |Δs|²
-  double close_kick_drift_rows(int t);      // closing half kick, then kick_drift_rows' work
+  // opening half kick + drift (after the previous step's closing half kick, in the same
+  // pass, when close_previous); max |Δs|²
+  double kick_drift_rows(int t, bool close_previous = false);
   void advance_cell();                      // h ← (I + L dt) h after the drift
   void half_kick(bool measure_energy);
   void kick_drift();                 // half kick + drift in one pass (same bits)

@@ -27,6 +27,7 @@ struct Loop {
   double avg_sigma[3] = {0, 0, 0};  // σ_kk averaged over the last chunk (servo input)
   double sigma(int k) const { return sys.measures().stress_Pa(k, k); }
   double avg_p() const { return (avg_sigma[0] + avg_sigma[1] + avg_sigma[2]) / 3; }
+  void take_present_stress() { for (int k = 0; k < 3; ++k) avg_sigma[k] = sigma(k); }
   void averaged_chunk(const char* stage) {
     const long sub = std::max<long>(1, s.check_every / 10);
     double acc[3] = {0, 0, 0};
@@ -65,10 +66,10 @@ struct Loop {
     for (;;) {
       if (out_of_budget()) return false;
       const double p = sys.measures().mean_stress_Pa;
-      if (avg_p() == 0) for (int k = 0; k < 3; ++k) avg_sigma[k] = sigma(k);
+      if (avg_p() == 0) take_present_stress();
       // Not latched: a collision spike in the gas must not hand over to the slow servo.
       const bool gas = from_gas && p < 0.05 * target;
-      if (gas) for (int k = 0; k < 3; ++k) avg_sigma[k] = sigma(k);
+      if (gas) take_present_stress();
       Eigen::Matrix3d L = Eigen::Matrix3d::Zero();
       if (gas) {
         L.diagonal().setConstant(-s.gas_strain_per_step / sys.time_step());
@@ -236,7 +237,7 @@ CompressionReport compress_isotropic(System& sys, const CompressionSettings& s) 
     // while p′ itself holds: correct, hold and test again (a creep that fails is reported).
     if (!rep.creep_ok || loop.max_error(s.target_pressure_Pa) < s.stress_tolerance || attempt == kCreepTests) break;
     sys.set_local_damping(s.local_damping);
-    for (int k = 0; k < 3; ++k) loop.avg_sigma[k] = loop.sigma(k);  // the servo steers by σ after the test
+    loop.take_present_stress();  // the servo steers by σ after the test, not before it
     ok = loop.servo_to(s.target_pressure_Pa, false, "correct");
   }
   sys.set_local_damping(0.0);

@@ -55,6 +55,15 @@ Eigen::Vector3d momentum(const System& s) {
   return P;
 }
 
+// A simple shear γ̇ (v_x = γ̇ y) plus a normal strain rate ε̇ along axis k: the velocity
+// gradient most tests here drive the cell with.
+Eigen::Matrix3d shear_with_strain(double shear_rate, int k, double strain_rate) {
+  Eigen::Matrix3d L = Eigen::Matrix3d::Zero();
+  L(0, 1) = shear_rate;
+  L(k, k) = strain_rate;
+  return L;
+}
+
 }  // namespace
 
 TEST(DemSystem, ElasticGasConservesEnergyAndMomentum) {
@@ -100,9 +109,7 @@ TEST(DemSystem, SameSeedAndThreadsGiveIdenticalBits) {
       EngineSettings es;
       es.threads = threads;
       System sys(PeriodicCell::cuboid(L, L, L), gas(n, spacing, 1.0, 11), {Material{}}, es);
-      Eigen::Matrix3d Lg = Eigen::Matrix3d::Zero();
-      Lg(0, 1) = 50.0;
-      Lg(2, 2) = -20.0;
+      const Eigen::Matrix3d Lg = shear_with_strain(50.0, 2, -20.0);
       sys.set_velocity_gradient(Lg);
       sys.run(250);
       const Particles& p = sys.particles();
@@ -212,9 +219,7 @@ TEST(DemSystem, PersistentTeamGivesTheBitsOfOneRegionPerPhase) {
       es.skin_m = 2e-6;
       es.local_damping = 0.1;
       System sys(PeriodicCell::cuboid(L, L, L), gas(n, spacing, 1.0, 17), {Material{}}, es);
-      Eigen::Matrix3d Lg = Eigen::Matrix3d::Zero();
-      Lg(0, 1) = 80.0;
-      Lg(1, 1) = -40.0;
+      const Eigen::Matrix3d Lg = shear_with_strain(80.0, 1, -40.0);
       sys.set_velocity_gradient(Lg);
       sys.run(80);
       sys.run(0);
@@ -265,9 +270,7 @@ TEST(DemSystem, EveryForceLoopIsaGivesTheSameBits) {
             for (std::size_t i = 0; i < p.size(); i += 3) p.material[i] = 1;
           }
           System sys(PeriodicCell::cuboid(L, L, L), std::move(p), materials, es);
-          Eigen::Matrix3d Lg = Eigen::Matrix3d::Zero();
-          Lg(0, 1) = 120.0;
-          Lg(2, 2) = -40.0;
+          const Eigen::Matrix3d Lg = shear_with_strain(120.0, 2, -40.0);
           sys.set_velocity_gradient(Lg);
           sys.run(60);
           EXPECT_GT(sys.neighbour_rebuilds(), 2);
@@ -289,9 +292,7 @@ TEST(DemSystem, RestoreMidRunContinuesBitIdenticallyWithTwoThreads) {
   EngineSettings es;
   es.threads = 2;
   es.skin_m = 2e-6;
-  Eigen::Matrix3d Lg = Eigen::Matrix3d::Zero();
-  Lg(0, 1) = 60.0;
-  Lg(2, 2) = -30.0;
+  const Eigen::Matrix3d Lg = shear_with_strain(60.0, 2, -30.0);
   System whole(PeriodicCell::cuboid(L, L, L), gas(n, spacing, 1.0, 23), {Material{}}, es);
   whole.set_velocity_gradient(Lg);
   whole.run(300);
@@ -395,9 +396,7 @@ TEST(DemSystem, CheckpointOfContactsRoundTrips) {
   es.threads = 1;
   es.contact_damping = false;  // forces then depend on positions and springs only
   System sys(PeriodicCell::cuboid(L, L, L), gas(n, spacing, 0.3, 5), {Material{}}, es);
-  Eigen::Matrix3d Lg = Eigen::Matrix3d::Zero();
-  Lg(0, 1) = 100.0;
-  Lg(2, 2) = -200.0;
+  const Eigen::Matrix3d Lg = shear_with_strain(100.0, 2, -200.0);
   sys.set_velocity_gradient(Lg);
   sys.run(1500);
   const auto rec = sys.contacts();
