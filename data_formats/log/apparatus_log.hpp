@@ -1,6 +1,6 @@
 #pragma once
 // ApparatusLog: one inter-particle apparatus run in SI units, as the readers hand it on.
-// Sign convention (../shared/formats/apparatus-log.md): compression positive; the
+// Sign convention (docs/formats/apparatus-log.md): compression positive; the
 // tangential axis is positive in the shearing direction of the first shear leg.
 #include <cstddef>
 #include <map>

@@ -1,5 +1,5 @@
 #pragma once
-// Reads inter-particle apparatus logs (../shared/formats/apparatus-log.md) into an
+// Reads inter-particle apparatus logs (docs/formats/apparatus-log.md) into an
 // ApparatusLog in SI units: the canonical form and the bench variants (alias table for
 // column names, units in brackets, comma/semicolon/tab, decimal comma, CRLF, BOM), and,
 // with a ColumnMapping, foreign exports. Metadata precedence: ReadOptions::metadata

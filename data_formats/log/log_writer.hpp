@@ -1,9 +1,9 @@
 #pragma once
-// Writes an ApparatusLog as ../shared/formats/apparatus-log.md describes: the canonical
+// Writes an ApparatusLog as docs/formats/apparatus-log.md describes: the canonical
 // form (`# graincal-log: 1` metadata lines, then time_s,normal_disp_um,normal_force_N,
 // tangential_disp_um,tangential_force_N[,phase], LF), and on request two bench variants
 //   semicolon:   metadata lines, apparatus-software column names in mm and mN, decimal
-//                comma, `;` delimiter, CRLF (like ../shared/data/bench/LBS-N02.csv)
+//                comma, `;` delimiter, CRLF (like tests/data/bench/LBS-N02.csv)
 //   tab_sidecar: tab-separated canonical columns, no metadata lines; the metadata goes to
 //                a sidecar LOG.meta.toml beside it (like LBS-N03.csv + LBS-N03.meta.toml)
 // Numbers: a reading is printed with as many decimals as its sensor's resolution needs

@@ -23,7 +23,7 @@ nlohmann::json make_truth(const Config& c, const TruthExtras& x, const std::vect
   using nlohmann::json;
   const ContactGeometry geometry(c.pair.radius1_m, c.pair.radius2_m, c.pair.poisson);
   json t;
-  // The keys of ../shared/data/bench/truth.json, then the rest.
+  // The keys of tests/data/bench/truth.json, then the rest.
   t["test"] = to_string(c.test);
   t["specimen"] = c.pair.specimen;
   t["material"] = c.pair.material;

@@ -1,4 +1,4 @@
-// Presets that resemble the LBS bench logs in ../shared/data/bench: 2 Hz, the normal arm
+// Presets that resemble the LBS bench logs in tests/data/bench: 2 Hz, the normal arm
 // at 0.01 µm/s touching after 2 µm, 10 N; shear at 0.1 µm/s over 40 µm legs; noise and
 // resolution like the bench's (0.02 N, 0.01 µm). The struct defaults already are LBS-N01.
 #include <cstdio>

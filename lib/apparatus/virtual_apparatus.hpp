@@ -52,7 +52,7 @@ std::vector<Phase> phase_ranges(const std::vector<PhaseKind>& kinds, const std::
 double slip_displacement_m(const Config& config, double normal_force_N);  // δ_slip at N
 double initial_tangential_stiffness_N_per_m(const Config& config, double normal_force_N);  // 3μN/(2δ_slip)
 
-// Presets that resemble ../shared/data/bench (LBS quartz, 2 Hz, 0.01 µm/s, contact after
+// Presets that resemble tests/data/bench (LBS quartz, 2 Hz, 0.01 µm/s, contact after
 // 2 µm, 10 N), with bench-like noise and resolution and no apparatus effects.
 Config lbs_normal_test(std::uint64_t seed = 1);
 Config lbs_tangential_test(double normal_force_N, std::uint64_t seed = 1);  // legs: +40 µm (and back to 0 at ≥ 10 N)

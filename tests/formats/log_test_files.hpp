@@ -20,6 +20,6 @@ inline std::filesystem::path write_file(const std::filesystem::path& path, const
   return path;
 }
 
-inline std::filesystem::path bench_dir() { return std::filesystem::path(GRAINCAL_SHARED_DIR) / "data" / "bench"; }
+inline std::filesystem::path bench_dir() { return std::filesystem::path(GRAINCAL_TEST_DATA_DIR) / "bench"; }
 
 }  // namespace graincal::test

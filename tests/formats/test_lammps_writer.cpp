@@ -15,6 +15,7 @@
 #include "data_formats/lammps/lammps_data_reader.hpp"
 #include "data_formats/lammps/lammps_writer.hpp"
 #include "dem_core/prepare/system_state.hpp"
+#include "tests/test_data.hpp"
 
 using namespace graincal::formats;
 
@@ -113,7 +114,7 @@ TEST(LammpsWriterFiles, DataDumpAndDeckLayout) {
 }
 
 TEST(LammpsWriterPeer, ExportedDeckRunsInLammpsWithTheSameStepZeroPressure) {
-  if (!std::filesystem::exists("/usr/bin/lmp")) GTEST_SKIP() << "/usr/bin/lmp not installed";
+  GRAINCAL_REQUIRE_PEER("lmp");
   using namespace graincal::dem;
   // 512 spheres on a jittered cubic lattice, overlapping: a static, loaded state.
   const int k = 8;
@@ -142,7 +143,7 @@ TEST(LammpsWriterPeer, ExportedDeckRunsInLammpsWithTheSameStepZeroPressure) {
   deck.E_Pa = 5e10; deck.poisson = 0.12; deck.mu = 0.23; deck.restitution = 0.5;
   deck.dt_s = sys.time_step(); deck.steps = 100; deck.skin_m = 1.6e-4; deck.thermo_every = 50;
   write_lammps_input((dir / "in.graincal").string(), deck);
-  const std::string cmd = "cd " + dir.string() + " && /usr/bin/lmp -in in.graincal -log log.lammps -screen none";
+  const std::string cmd = "cd " + dir.string() + " && lmp -in in.graincal -log log.lammps -screen none";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp((dir / "log.lammps").string());
   // thermo: step atoms press v_ppair pxx ... ; first data row after the header is step 0
   std::istringstream log(slurp((dir / "log.lammps").string()));
@@ -236,13 +237,13 @@ TEST(LammpsDataReader, BadEntriesNameLineAndColumn) {
 }
 
 TEST(LammpsDataReader, ReadsLammpsOwnWriteData) {
-  if (!std::filesystem::exists("/usr/bin/lmp")) GTEST_SKIP() << "/usr/bin/lmp not installed";
+  GRAINCAL_REQUIRE_PEER("lmp");
   const DemState s = sheared_pair_state();
   const auto dir = temp_dir("reader_lmp");
   write_lammps_data((dir / "in.data").string(), s, false);
   std::ofstream((dir / "in.rw").string()) << "units si\natom_style sphere\natom_modify map array\nboundary p p p\n"
                                              "box tilt large\nread_data in.data\nwrite_data out.data nocoeff\n";
-  const std::string cmd = "cd " + dir.string() + " && /usr/bin/lmp -in in.rw -log none -screen none";
+  const std::string cmd = "cd " + dir.string() + " && lmp -in in.rw -log none -screen none";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   const LammpsData ours = read_lammps_data((dir / "in.data").string());
   const LammpsData theirs = read_lammps_data((dir / "out.data").string());

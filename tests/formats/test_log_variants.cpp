@@ -7,6 +7,7 @@
 
 #include "data_formats/log/log_reader.hpp"
 #include "tests/formats/log_test_files.hpp"
+#include "tests/test_data.hpp"
 
 using namespace graincal;
 
@@ -140,11 +141,13 @@ TEST(LogVariants, PhaseColumnGivesPhasesAndShearLegDirections) {
 }
 
 namespace {
+// A real nanoindenter export (corpus group: skipped, saying so, without ../shared).
 const std::filesystem::path kForeign =
-    std::filesystem::path(GRAINCAL_SHARED_DIR) / "data" / "foreign" / "hysitron-steel" / "RobinSteel0000LC.txt";
+    graincal::test::foreign_data_dir() / "hysitron-steel" / "RobinSteel0000LC.txt";
 }
 
-TEST(LogVariantsForeign, HysitronReadsWithColumnMapping) {
+TEST(CorpusLogVariants, HysitronReadsWithColumnMapping) {
+  GRAINCAL_REQUIRE_FOREIGN(kForeign);
   ReadOptions options;
   options.columns = ColumnMapping{};
   options.columns->add("normal_disp=Depth:nm");
@@ -175,7 +178,8 @@ TEST(LogVariantsForeign, HysitronReadsWithColumnMapping) {
   EXPECT_TRUE(has_load);
 }
 
-TEST(LogVariantsForeign, HysitronWithoutMappingSaysWhichOptionsToPass) {
+TEST(CorpusLogVariants, HysitronWithoutMappingSaysWhichOptionsToPass) {
+  GRAINCAL_REQUIRE_FOREIGN(kForeign);
   try {
     read_apparatus_log(kForeign);
     FAIL() << "a foreign export was read without a mapping";
@@ -211,6 +215,11 @@ TEST(LogVariantsMapping, RejectsBadSpecs) {
 // Two quantities on one column would give the log two copies of one signal (and, before
 // this check, columns of different lengths when one of them took the plain-row parse).
 TEST(LogVariantsMapping, TwoQuantitiesOnOneColumnAreRefusedNamingBoth) {
+  // The shape of a Hysitron export: three preamble lines, then a tab-separated header.
+  const auto file = test::write_file(test::temp_dir("mapping") / "indent.txt",
+                               "Mon Apr 29 10:41:06 2019\n\nNumber of Points = 2\n"
+                               "Depth (nm)\tLoad (M-5N)\tTime (s)\n"
+                               "0.81\t1.83\t0.000\n0.55\t1.84\t0.005\n");
   ReadOptions options;
   options.columns = ColumnMapping{};
   options.columns->add("normal_disp=Depth:nm");
@@ -220,7 +229,7 @@ TEST(LogVariantsMapping, TwoQuantitiesOnOneColumnAreRefusedNamingBoth) {
   options.encoding = "latin1";
   options.metadata["test"] = "normal";
   try {
-    read_apparatus_log(kForeign, options);
+    read_apparatus_log(file, options);
     FAIL() << "two quantities were read from one column";
   } catch (const LogReadError& e) {
     const std::string what = e.what();

@@ -10,6 +10,7 @@
 #include "data_formats/log/log_reader.hpp"
 #include "lib/fit/fit_problem.hpp"
 #include "lib/fit/normal_fit.hpp"
+#include "tests/test_data.hpp"
 
 using namespace graincal;
 using fit::FitOptions;
@@ -65,7 +66,7 @@ TEST(FitCovariance, StraightLineMatchesClosedFormLeastSquares) {
 
 TEST(FitCovariance, JacobianSvdEqualsCeresCovarianceOnBenchNormalLog) {
   // The bench log's own window and weights, solved once; covariance by both methods.
-  const auto log = read_apparatus_log(std::string(GRAINCAL_SHARED_DIR) + "/data/bench/LBS-N01.csv");
+  const auto log = read_apparatus_log(graincal::test::bench_log("LBS-N01.csv"));
   const auto result = fit::fit_normal_test(log);
   ASSERT_TRUE(result.summary.usable) << result.summary.message;
   fit::HertzPlasticOffsetModel model;

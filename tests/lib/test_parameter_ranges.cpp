@@ -10,6 +10,7 @@
 #include <numeric>
 
 #include "lib/calibration/parameter_ranges.hpp"
+#include "tests/test_data.hpp"
 
 namespace graincal::calibration {
 namespace {
@@ -17,7 +18,7 @@ namespace {
 using nlohmann::json;
 
 json truth() {
-  std::ifstream in(std::string(GRAINCAL_SHARED_DIR) + "/data/bench/truth.json");
+  std::ifstream in(graincal::test::bench_log("truth.json"));
   return json::parse(in);
 }
 

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "lib/apparatus/virtual_apparatus.hpp"
+#include "tests/test_data.hpp"
 
 using namespace graincal;
 using namespace graincal::apparatus;
@@ -79,7 +80,7 @@ TEST(VirtualApparatus, AsperityLayerOffsetsHertzAndIsNotRecoveredOnUnloading) {
 }
 
 TEST(VirtualApparatus, PresetTruthMatchesBenchTruthJson) {
-  std::ifstream in(std::string(GRAINCAL_SHARED_DIR) + "/data/bench/truth.json");
+  std::ifstream in(graincal::test::bench_log("truth.json"));
   ASSERT_TRUE(in) << "needs ../shared/data/bench/truth.json";
   const auto bench = nlohmann::json::parse(in);
   for (const auto& [file, N] : {std::pair{"LBS-T02.csv", 2.0}, {"LBS-T05.csv", 5.0}, {"LBS-T10.csv", 10.0}}) {
@@ -92,7 +93,7 @@ TEST(VirtualApparatus, PresetTruthMatchesBenchTruthJson) {
 }
 
 TEST(VirtualApparatus, PresetNormalRunResemblesBenchLog) {
-  std::ifstream in(std::string(GRAINCAL_SHARED_DIR) + "/data/bench/LBS-N01.csv");
+  std::ifstream in(graincal::test::bench_log("LBS-N01.csv"));
   ASSERT_TRUE(in);
   std::string line;
   std::size_t rows = 0;

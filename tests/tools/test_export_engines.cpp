@@ -8,7 +8,8 @@
 //    lattice whose shear modulus is known in closed form: every sphere rotates by γ/2
 //    (torque balance of its four in-plane contacts), so each x- and y-bond carries a
 //    tangential spring of s γ/2 and G = k_t/(2 s) (+ a pre-stress term F_n/s² ~ 0.1 %).
-// Engines missing on the machine skip their tests (GTEST_SKIP says which).
+// A missing engine fails under ./tools/check and skips, saying which, elsewhere
+// (GRAINCAL_REQUIRE_PEER, tests/test_data.hpp).
 #include <gtest/gtest.h>
 
 #include "tests/tools/run_command.hpp"
@@ -29,6 +30,7 @@
 #include "lib/laws/contact_geometry.hpp"
 #include "lib/laws/hertz.hpp"
 #include "lib/laws/mindlin.hpp"
+#include "tests/test_data.hpp"
 
 namespace graincal {
 namespace {
@@ -48,7 +50,6 @@ ShellRun shell(const std::string& cmd) {
   return s;
 }
 
-bool have(const char* exe) { return shell(std::string("command -v ") + exe).rc == 0; }
 
 std::map<std::string, double> parse_marker(const std::string& out, const std::string& marker) {
   return graincal::testing::parse_marker_line(out, marker);
@@ -136,7 +137,7 @@ class TwoSphere : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(TwoSphere, EngineForcesEqualOurKernelWithinOnePercent) {
   const std::string engine = GetParam();
-  if (!have(binary_of(engine))) GTEST_SKIP() << binary_of(engine) << " not installed";
+  GRAINCAL_REQUIRE_PEER(binary_of(engine));
   const fs::path dir = scratch("two_" + engine);
   const std::string params = write_params(dir, 1.0);
   const ShellRun e = export_two_sphere(dir, params, engine);
@@ -158,7 +159,7 @@ TEST_P(TwoSphere, EngineForcesEqualOurKernelWithinOnePercent) {
 INSTANTIATE_TEST_SUITE_P(Engines, TwoSphere, ::testing::Values("lammps", "liggghts", "yade"));
 
 TEST(ExportEngines, LammpsWritesTheStiffnessRatioExactly) {
-  if (!have("lmp")) GTEST_SKIP() << "lmp not installed";
+  GRAINCAL_REQUIRE_PEER("lmp");
   const fs::path dir = scratch("ratio_lammps");
   const ShellRun e = export_two_sphere(dir, write_params(dir, 0.2), "lammps");
   ASSERT_EQ(e.rc, 0) << e.output;
@@ -170,9 +171,12 @@ TEST(ExportEngines, LammpsWritesTheStiffnessRatioExactly) {
   fs::remove_all(dir);
 }
 
-TEST(ExportEngines, EnginesWithoutRatioSaySoAndWriteMindlin) {
-  for (const std::string engine : {"liggghts", "yade"}) {
-    if (!have(binary_of(engine))) continue;
+class EngineWithoutRatio : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(EngineWithoutRatio, SaysSoAndWritesMindlin) {
+  const std::string engine = GetParam();
+  GRAINCAL_REQUIRE_PEER(binary_of(engine));
+  {
     const fs::path dir = scratch("ratio_" + engine);
     const ShellRun e = export_two_sphere(dir, write_params(dir, 0.2, "[roughness]\nmodel = \"asperity_layer\"\nplastic_offset_m = 4e-7\n"), engine);
     ASSERT_EQ(e.rc, 0) << e.output;
@@ -188,6 +192,8 @@ TEST(ExportEngines, EnginesWithoutRatioSaySoAndWriteMindlin) {
     fs::remove_all(dir);
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(Engines, EngineWithoutRatio, ::testing::Values("liggghts", "yade"));
 
 // A simple cubic lattice n³ of equal spheres, spacing s = d − δ, at rest.
 formats::DemState cubic_lattice(int n, double d, double overlap) {
@@ -209,7 +215,7 @@ formats::DemState cubic_lattice(int n, double d, double overlap) {
 }
 
 TEST(ExportEngines, GmaxDeckWithStateRunsSeriallyAndUnderMpi) {
-  if (!have("lmp")) GTEST_SKIP() << "lmp not installed";
+  GRAINCAL_REQUIRE_PEER("lmp");
   const fs::path dir = scratch("gmax");
   const double d = 1.5e-3, overlap = 1e-6;
   formats::write_dem_state((dir / "state.h5").string(), cubic_lattice(6, d, overlap));
@@ -231,7 +237,14 @@ TEST(ExportEngines, GmaxDeckWithStateRunsSeriallyAndUnderMpi) {
   const std::string deck = (dir / "deck").string();
   for (const std::string& launcher :
        {std::string(""), std::string("OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun --oversubscribe -np 2 ")}) {
-    if (!launcher.empty() && !have("mpirun")) continue;
+    if (!launcher.empty()) {
+      const std::string no_mpi = graincal::test::missing_peer("mpirun");
+      if (!no_mpi.empty()) {
+        if (graincal::test::peers_required()) ADD_FAILURE() << no_mpi << ": the MPI leg cannot run";
+        else std::printf("[  SKIPPED ] MPI leg: %s\n", no_mpi.c_str());
+        continue;
+      }
+    }
     const ShellRun r = shell("cd " + deck + " && " + launcher + "lmp -in in.graincal -log none -echo none");
     ASSERT_EQ(r.rc, 0) << launcher << "\n" << r.output.substr(r.output.size() > 4000 ? r.output.size() - 4000 : 0);
     auto g = parse_marker(r.output, "GRAINCAL_GMAX");

@@ -10,12 +10,13 @@
 #include <nlohmann/json.hpp>
 
 #include "data_formats/store/store.hpp"
+#include "tests/test_data.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-const std::string kBench = std::string(GRAINCAL_SHARED_DIR) + "/data/bench/";
+const std::string kBench = graincal::test::bench_data_dir().string() + "/";
 
 int run(const std::string& args, const fs::path& out_file) {
   const std::string cmd = std::string(GRAINCAL_EXE) + " " + args + " > " + out_file.string() + " 2>&1";

@@ -17,13 +17,14 @@
 
 #include "data_formats/log/log_reader.hpp"
 #include "data_formats/store/store.hpp"
+#include "tests/test_data.hpp"
 
 namespace fs = std::filesystem;
 using namespace graincal;
 
 namespace {
 
-const fs::path kBench = fs::path(GRAINCAL_SHARED_DIR) / "data" / "bench";
+const fs::path kBench = graincal::test::bench_data_dir();
 
 struct CliRun {
   int status = 0;  // as from waitpid

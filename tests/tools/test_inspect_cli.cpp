@@ -11,6 +11,7 @@
 #include <string>
 #include <sys/wait.h>
 #include <unistd.h>
+#include "tests/test_data.hpp"
 
 namespace {
 
@@ -24,8 +25,8 @@ Result run(const std::string& args) {
   return {r.exit_code, r.output};
 }
 
-const std::string kBench = std::string(GRAINCAL_SHARED_DIR) + "/data/bench/";
-const std::string kForeign = std::string(GRAINCAL_SHARED_DIR) + "/data/foreign/hysitron-steel/RobinSteel0000LC.txt";
+const std::string kBench = graincal::test::bench_data_dir().string() + "/";
+const std::string kForeign = (graincal::test::foreign_data_dir() / "hysitron-steel" / "RobinSteel0000LC.txt").string();
 
 std::size_t count(const std::string& text, const std::string& part) {
   std::size_t n = 0;
@@ -77,7 +78,8 @@ TEST(InspectCli, BatchWithOneBadFileGoesOnAndFailsAtTheEnd) {
   std::filesystem::remove_all(dir);
 }
 
-TEST(InspectCli, ForeignExportNeedsItsMappingAndMissingRadiiWarn) {
+TEST(CorpusInspectCli, ForeignExportNeedsItsMappingAndMissingRadiiWarn) {
+  GRAINCAL_REQUIRE_FOREIGN(kForeign);
   const Result refused = run("inspect '" + kForeign + "'");
   EXPECT_NE(refused.exit_code, 0);
   EXPECT_NE(refused.out.find("--column normal_force="), std::string::npos) << refused.out;

@@ -3,7 +3,7 @@
 // config (data_formats/apparatus_config/apparatus_config_toml.hpp) and writes each log as
 // DIR/NAME.csv (a tab-sidecar log also DIR/NAME.meta.toml) and DIR/truth.json, which maps
 // each log's file name to its truth (declared values, every apparatus effect, derived
-// contact values, the true phases), like ../shared/data/bench/truth.json.
+// contact values, the true phases), like tests/data/bench/truth.json.
 #include <filesystem>
 #include <fstream>
 #include <iostream>
