@@ -62,7 +62,8 @@ struct EngineSettings {
   bool persistent_team = true;     // run() keeps one parallel region for all its steps (two
                                    // spin barriers a step) and fuses each step's closing kick
                                    // with the next one's opening kick; false: one region per
-                                   // phase and separate kick passes, as before session 4
+                                   // phase and separate kick passes, as the engine was before
+                                   // commit 9cf0976
                                    // (same bits; for comparisons)
 };
 

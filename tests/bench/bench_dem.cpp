@@ -25,7 +25,7 @@
 //       (FNV-1a of the final positions, velocities and spins) is the same on every path
 //   bench_dem ... --fork-join
 //       one OpenMP region per phase (EngineSettings::persistent_team = false), the engine's
-//       structure before session 4, for comparisons on one machine state (same bits)
+//       structure before commit 9cf0976, for comparisons on one machine state (same bits)
 // Prints one JSON object per run: n, threads, steps, seconds (median of R), particle-steps/s.
 #include <omp.h>
 

@@ -4,7 +4,7 @@
 // run both with tests/bench/run_fit_benchmark.sh. Besides the wall median it prints the
 // median process CPU time per log (CLOCK_PROCESS_CPUTIME_ID), the figure that stays
 // repeatable when the machine is shared (wall time then mostly measures waiting).
-//   bench_fit [SHARED_DIR (default ../shared, from the repo root)] [REPEATS] [--detail] [--trim-heap]
+//   bench_fit [LOG_DIR (default tests/data/bench, from the repo root)] [REPEATS] [--detail] [--trim-heap]
 //             [--keep-blas-threads]
 // prints one line per log and the total medians (ms); --detail adds solver iterations,
 // --trim-heap leaves glibc's heap trimming on (graincal fit turns it off, see below),
@@ -60,12 +60,12 @@ int main(int argc, char** argv) {
   // busy-wait beside the fits for its first ~0.1 s (lib/fit/blas_threads.hpp);
   // --keep-blas-threads measures with it.
   if (!keep_blas_threads) graincal::fit::release_idle_blas_threads();
-  const std::string shared = argc > 1 ? argv[1] : "../shared";
+  const std::string log_dir = argc > 1 ? argv[1] : "tests/data/bench";
   const int repeats = argc > 2 ? std::atoi(argv[2]) : 30;
   const char* logs[] = {"LBS-N01.csv", "LBS-N02.csv", "LBS-N03.csv", "LBS-T02.csv", "LBS-T05.csv", "LBS-T10.csv"};
   double total = 0, total_cpu = 0;
   for (const char* name : logs) {
-    const std::string path = shared + "/data/bench/" + name;
+    const std::string path = log_dir + "/" + name;
     std::vector<double> ms, cpu;
     double check = 0;
     for (int r = 0; r < repeats; ++r) {

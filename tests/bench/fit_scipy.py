@@ -189,11 +189,11 @@ def fit_tangential(meta, d):
 
 
 def main():
-    shared = sys.argv[1] if len(sys.argv) > 1 else "../shared"
+    log_dir = sys.argv[1] if len(sys.argv) > 1 else "tests/data/bench"
     repeats = int(sys.argv[2]) if len(sys.argv) > 2 else 10
     total = total_cpu = 0.0
     for name in ["LBS-N01.csv", "LBS-N02.csv", "LBS-N03.csv", "LBS-T02.csv", "LBS-T05.csv", "LBS-T10.csv"]:
-        path = f"{shared}/data/bench/{name}"
+        path = f"{log_dir}/{name}"
         times, cpu = [], []
         for _ in range(repeats):
             c0 = time.process_time()

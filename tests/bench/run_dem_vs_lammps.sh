@@ -16,7 +16,7 @@
 #   tests/bench/run_dem_vs_lammps.sh BUILD_DIR [WORK_DIR] [--no-scaling] [--phases]
 # --phases: also, on the same state, GrainCal's per-thread phase clocks (µs per step, on
 # stderr) on 1 and 2 threads, and on 2 threads with one OpenMP region per phase (the
-# pre-session-4 structure, --fork-join), to see what is serial and what waits.
+# structure before commit 9cf0976, --fork-join), to see what is serial and what waits.
 # Prints one line per run: engine, cores, seconds, CPU seconds, particle-steps/s; then per
 # core count the medians over ROUNDS (default 3) interleaved rounds and the ratio per round.
 # The scaling rows are medians over ROUNDS passes across all tilings (range in brackets).

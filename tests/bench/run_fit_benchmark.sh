@@ -5,9 +5,9 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 BUILD=${1:-build}
 REPEATS=${2:-20}
-SHARED=${GRAINCAL_SHARED_DIR:-../shared}
-"$BUILD/bench/bench_fit" "$SHARED" "$REPEATS" | tee /tmp/graincal_bench_cpp.txt
-/usr/bin/python3 tests/bench/fit_scipy.py "$SHARED" "$REPEATS" | tee /tmp/graincal_bench_scipy.txt
+LOGS=${GRAINCAL_BENCH_LOGS:-tests/data/bench}
+"$BUILD/bench/bench_fit" "$LOGS" "$REPEATS" | tee /tmp/graincal_bench_cpp.txt
+/usr/bin/python3 tests/bench/fit_scipy.py "$LOGS" "$REPEATS" | tee /tmp/graincal_bench_scipy.txt
 cpp=$(awk '/TOTAL/ {print $4}' /tmp/graincal_bench_cpp.txt)
 py=$(awk '/TOTAL/ {print $4}' /tmp/graincal_bench_scipy.txt)
 cpp_cpu=$(awk '/TOTAL/ {print $6}' /tmp/graincal_bench_cpp.txt)

@@ -24,7 +24,7 @@
 # Environment: THREADS (ours, default NP), LIN_RUNS (fresh linear-response processes whose
 # median is compared, default 5).
 # The state's material must be the one in PARAMS (default: E 50 GPa, ν 0.12, ρ 2650, μ 0.23,
-# e 0.5, what tests/data/dem/ and /work/runs states were made with); override with
+# e 0.5, what the states in tests/data/dem/ were made with); override with
 # PARAMS=file.toml. Run it on a quiet machine for figures; on a shared one quote CPU times.
 set -euo pipefail
 STATE=${1:?usage: run_gmax_vs_lammps.sh STATE.h5 [BUILD_DIR] [NP] [RAMP_STEPS] [RELAX_STEPS]}
