@@ -17,6 +17,16 @@
 namespace graincal::dem {
 namespace {
 
+// Principal stresses, largest first (Eigen gives them ascending).
+Eigen::Vector3d principal(const Eigen::Matrix3d& sigma) {
+  const Eigen::Vector3d up = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(sigma, Eigen::EigenvaluesOnly).eigenvalues();
+  return up.reverse();
+}
+
+double principal_error(const Eigen::Matrix3d& sigma, double target, double scale) {
+  return (principal(sigma).array() - target).abs().maxCoeff() / scale;
+}
+
 struct Loop {
   System& sys;
   const CompressionSettings& s;
@@ -24,24 +34,37 @@ struct Loop {
   double d_mean = 0, rho = 0;
   long budget_steps = 0;
 
-  double avg_sigma[3] = {0, 0, 0};  // σ_kk averaged over the last chunk (servo input)
-  double sigma(int k) const { return sys.measures().stress_Pa(k, k); }
-  double avg_p() const { return (avg_sigma[0] + avg_sigma[1] + avg_sigma[2]) / 3; }
-  void take_present_stress() { for (int k = 0; k < 3; ++k) avg_sigma[k] = sigma(k); }
+  // σ averaged over the last chunk (servo input): all six components, so that the servo
+  // sees the shear stresses as well as the normal ones.
+  Eigen::Matrix3d avg_sigma = Eigen::Matrix3d::Zero();
+  // Symmetric part: the tangential forces make Σ f ⊗ l slightly asymmetric out of balance.
+  Eigen::Matrix3d stress() const {
+    const Eigen::Matrix3d& raw = sys.measures().stress_Pa;
+    return 0.5 * (raw + raw.transpose());
+  }
+  double avg_p() const { return avg_sigma.trace() / 3; }
+  void take_present_stress() { avg_sigma = stress(); }
   void averaged_chunk(const char* stage) {
     const long sub = std::max<long>(1, s.check_every / 10);
-    double acc[3] = {0, 0, 0};
+    Eigen::Matrix3d acc = Eigen::Matrix3d::Zero();
     int samples = 0;
     for (long done = 0; done < s.check_every; done += sub, ++samples) {
       chunk(sub, stage);
-      for (int k = 0; k < 3; ++k) acc[k] += sigma(k);
+      acc += stress();
     }
-    for (int k = 0; k < 3; ++k) avg_sigma[k] = acc[k] / samples;
+    avg_sigma = acc / samples;
   }
+  // Largest |σ_k − target| / p′_t over the PRINCIPAL stresses σ_k of the present σ: a
+  // diagonal on target says nothing of the shear stresses (σ_kk within 0.5% with q/p′ 23%).
   double max_error(double target) const {
-    double e = 0;
-    for (int k = 0; k < 3; ++k) e = std::max(e, std::abs(sigma(k) - target) / s.target_pressure_Pa);
-    return e;
+    return principal_error(stress(), target, s.target_pressure_Pa);
+  }
+  // Strain rate of one component for the relative stress error `err`: the smaller in
+  // magnitude of the stiffness-scaled gain and the banded rate cap.
+  double servo_rate(double err, double cap, double M, double window_s) const {
+    const double banded = cap * std::clamp(err / s.servo_band, -1.0, 1.0);
+    const double stiff = M > 0 ? s.servo_gain * err * s.target_pressure_Pa / (M * window_s) : banded;
+    return std::abs(stiff) < std::abs(banded) ? stiff : banded;
   }
   bool out_of_budget() {
     if (rep.steps >= s.max_steps) {
@@ -60,8 +83,8 @@ struct Loop {
     rep.steps += n;
     if (s.progress) s.progress(std::min(1.0, double(rep.steps) / double(s.max_steps)), stage);
   }
-  // Servo to `target`; returns when every σ_kk is within tolerance and the packing is
-  // balanced, false when stopped or out of steps.
+  // Servo to `target`; returns when every principal stress is within tolerance and the
+  // packing is balanced, false when stopped or out of steps.
   bool servo_to(double target, bool from_gas, const char* stage) {
     for (;;) {
       if (out_of_budget()) return false;
@@ -85,14 +108,16 @@ struct Loop {
         // under-corrects instead of overshooting, also with the window's measurement lag.
         const double M = 3.0 * affine_bulk_modulus(sys);
         const double window_s = double(s.check_every) * sys.time_step();
+        // Shear too: the off-diagonal strain rates close the shear stresses (target 0) by the
+        // same law. Their stiffness, dσ_ij = −2G L_ij for L_ij = L_ji, is below M (affine
+        // 2G/3K = (2 + 3k_t/k_n)/5 ≤ 1, and the relaxed G is lower still): under-corrects too.
         double rmax = 0;
-        for (int k = 0; k < 3; ++k) {
-          const double err = (target - avg_sigma[k]) / s.target_pressure_Pa;
-          const double banded = cap * std::clamp(err / s.servo_band, -1.0, 1.0);
-          const double stiff = M > 0 ? s.servo_gain * err * s.target_pressure_Pa / (M * window_s) : banded;
-          L(k, k) = -(std::abs(stiff) < std::abs(banded) ? stiff : banded);
-          rmax = std::max(rmax, std::abs(L(k, k)));
-        }
+        for (int i = 0; i < 3; ++i)
+          for (int j = i; j < 3; ++j) {
+            const double err = ((i == j ? target : 0.0) - avg_sigma(i, j)) / s.target_pressure_Pa;
+            L(i, j) = L(j, i) = -servo_rate(err, cap, M, window_s);
+            rmax = std::max(rmax, std::abs(L(i, j)));
+          }
         rep.bulk_modulus_Pa = M / 3.0;
         rep.max_inertial_number = std::max(rep.max_inertial_number, inertial_number(rmax, d_mean, rho, pc));
       }
@@ -247,7 +272,16 @@ CompressionReport compress_isotropic(System& sys, const CompressionSettings& s) 
   const StepMeasures& m = sys.measures();
   rep.p_Pa = m.mean_stress_Pa;
   rep.q_Pa = m.deviator_stress_Pa;
-  for (int k = 0; k < 3; ++k) rep.sigma_Pa[k] = m.stress_Pa(k, k);
+  rep.q_over_p = rep.p_Pa > 0 ? rep.q_Pa / rep.p_Pa : 0.0;
+  const Eigen::Matrix3d sigma = loop.stress();
+  const Eigen::Vector3d principal_Pa = principal(sigma);
+  for (int k = 0; k < 3; ++k) {
+    rep.sigma_Pa[k] = sigma(k, k);
+    rep.principal_stress_Pa[k] = principal_Pa[k];
+  }
+  rep.shear_stress_Pa[0] = sigma(0, 1);
+  rep.shear_stress_Pa[1] = sigma(0, 2);
+  rep.shear_stress_Pa[2] = sigma(1, 2);
   rep.max_stress_error = loop.max_error(s.target_pressure_Pa);
   rep.solid_fraction = pm.solid_fraction;
   rep.void_ratio = pm.solid_fraction > 0 ? 1.0 / pm.solid_fraction - 1.0 : 0.0;

@@ -1,7 +1,9 @@
 #pragma once
 // Stress-controlled isotropic compression of a periodic packing to a target p′, and the
 // checks that say the sample is ready (stated, measured, reported):
-//   (1) stress:   every principal stress σ_kk within `stress_tolerance` (0.5%) of p′_target
+//   (1) stress:   every PRINCIPAL stress σ_k (eigenvalue of the symmetric σ) within
+//                 `stress_tolerance` (0.5%) of p′_t; so the shear stresses and q/p′ are in
+//                 the band too (q/p′ ≲ 2 × tolerance), not only the diagonal σ_kk
 //   (2) balance:  mean unbalanced force ratio  mean|ΣF_i| / mean|f_c| < `unbalanced_tolerance`
 //   (3) fabric:   mechanical coordination Z_m (rattlers removed) changes by < `z_tolerance`
 //                 over the last hold
@@ -9,13 +11,16 @@
 //                 |Δp′|/p′ < `creep_tolerance` (0.1%) over `creep_interval_s`.
 //   (1)–(3) are checked on the state after (4). Where (4) passes but σ has left the band
 //   of (1) during it, the sample is corrected, held and tested again (at most 3 tests).
-// Servo: per principal direction, the smaller in magnitude of
-//   ε̇_k = −g (p′_t − σ̄_kk) / (3K_aff T_w)                      (stiffness-scaled gain)
-//   ε̇_k = −ε̇_qs · clip((p′_t − σ̄_kk)/(b p′_t), −1, 1)           (rate cap)
+// Servo: per component of the symmetric velocity gradient L_ij = L_ji, with the error
+// e_ij = p′_t δ_ij − σ̄_ij (normal stresses to p′_t, shear stresses to 0; the cell shears and
+// becomes slightly triclinic), the smaller in magnitude of
+//   L_ij = −g e_ij / (3K_aff T_w)                               (stiffness-scaled gain)
+//   L_ij = −ε̇_qs · clip(e_ij/(b p′_t), −1, 1)                    (rate cap)
 // with σ̄ averaged over the last window of T_w = `check_every` steps, g = `servo_gain`
 // (fraction of the error closed per window at the affine stiffness), K_aff = Σ_c k_n l²/(9V)
 // the affine bulk modulus of the contacts (k_n = 2E*a; an upper bound of the real one, so the
-// loop under-corrects rather than overshoots and converges at any E), b = `servo_band`, and
+// loop under-corrects rather than overshoots and converges at any E; the shear components'
+// stiffness 2G is lower still, affine 2G/3K = (2 + 3k_t/k_n)/5 ≤ 1), b = `servo_band`, and
 // ε̇_qs the rate at which the inertial number I = ε̇ d̄ √(ρ/p′) equals `inertial_number` at the
 // current p′ (quasi-static, I < 1e-3; GDR MiDi 2004). Strain → stress integrates, so the
 // proportional law has no steady error and needs no integral term (nothing to wind up). A loose gas (p′ ≈ 0, no inertial number to
@@ -60,8 +65,11 @@ struct CompressionReport {
   long steps = 0;
   double seconds_wall = 0, simulated_s = 0;
   // final state
-  double p_Pa = 0, q_Pa = 0, sigma_Pa[3] = {0, 0, 0};
-  double max_stress_error = 0;        // max_k |σ_kk − p′_t| / p′_t
+  double p_Pa = 0, q_Pa = 0, sigma_Pa[3] = {0, 0, 0};  // σ_kk: the diagonal in the cell's axes
+  double shear_stress_Pa[3] = {0, 0, 0};    // σ_xy, σ_xz, σ_yz (symmetric part)
+  double principal_stress_Pa[3] = {0, 0, 0};  // σ_1 ≥ σ_2 ≥ σ_3, eigenvalues of the symmetric σ
+  double q_over_p = 0;                // q / p′
+  double max_stress_error = 0;        // max_k |σ_k − p′_t| / p′_t over the principal σ_k
   double void_ratio = 0, solid_fraction = 0;
   double Z = 0, Z_mechanical = 0, rattler_fraction = 0, Z_mechanical_change = 0;
   double unbalanced_force_ratio = 0;

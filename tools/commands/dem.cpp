@@ -74,9 +74,11 @@ nlohmann::json report_json(const dem::CompressionReport& r, double target, doubl
 void print_report(const dem::CompressionReport& r, const dem::CompressionSettings& s) {
   std::printf("p'_target %.6g Pa: %s%s\n", s.target_pressure_Pa, r.converged ? "READY" : "NOT READY: ",
               r.converged ? "" : r.failure.c_str());
-  std::printf("  p' %.6g Pa  q %.4g Pa  sigma_kk %.6g %.6g %.6g Pa  (max error %.3g%%, criterion < %.3g%%)\n",
-              r.p_Pa, r.q_Pa, r.sigma_Pa[0], r.sigma_Pa[1], r.sigma_Pa[2], 100 * r.max_stress_error,
-              100 * s.stress_tolerance);
+  std::printf("  p' %.6g Pa  q %.4g Pa  q/p' %.3g%%  principal %.6g %.6g %.6g Pa  (max error %.3g%%, criterion < %.3g%%)\n",
+              r.p_Pa, r.q_Pa, 100 * r.q_over_p, r.principal_stress_Pa[0], r.principal_stress_Pa[1],
+              r.principal_stress_Pa[2], 100 * r.max_stress_error, 100 * s.stress_tolerance);
+  std::printf("  sigma_kk %.6g %.6g %.6g Pa  sigma_xy xz yz %.4g %.4g %.4g Pa\n", r.sigma_Pa[0], r.sigma_Pa[1],
+              r.sigma_Pa[2], r.shear_stress_Pa[0], r.shear_stress_Pa[1], r.shear_stress_Pa[2]);
   std::printf("  void ratio %.4f  solid fraction %.4f\n", r.void_ratio, r.solid_fraction);
   std::printf("  Z %.3f  Z_mech (no rattlers) %.3f  rattlers %.1f%%  dZ_mech over hold %.3g (criterion < %.3g)\n",
               r.Z, r.Z_mechanical, 100 * r.rattler_fraction, r.Z_mechanical_change, s.z_tolerance);
