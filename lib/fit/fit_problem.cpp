@@ -4,20 +4,26 @@
 
 namespace graincal::fit {
 
+void mark_bounds(FitSummary& summary, const std::vector<int>& free_index, const std::vector<FitParameterSpec>& specs) {
+  for (const int i : free_index) {
+    auto& fp = summary.parameters[i];
+    const double span = specs[i].upper - specs[i].lower;
+    fp.at_bound = std::abs(fp.value - specs[i].lower) <= 1e-7 * span || std::abs(fp.value - specs[i].upper) <= 1e-7 * span;
+  }
+}
+
 void fill_uncertainty(FitSummary& summary, const std::vector<int>& free_index, const Eigen::MatrixXd& covariance,
                       const std::vector<FitParameterSpec>& specs, double dof) {
   const double t = t_quantile_975(dof);
   const std::size_t p = free_index.size();
+  mark_bounds(summary, free_index, specs);
   summary.correlation_names.clear();
   summary.correlation = Eigen::MatrixXd::Identity(p, p);
   for (std::size_t a = 0; a < p; ++a) {
     auto& fp = summary.parameters[free_index[a]];
-    const auto& spec = specs[free_index[a]];
     fp.std_error = std::sqrt(std::max(0.0, covariance(a, a)));
     fp.ci95_low = fp.value - t * fp.std_error;
     fp.ci95_high = fp.value + t * fp.std_error;
-    const double span = spec.upper - spec.lower;
-    fp.at_bound = std::abs(fp.value - spec.lower) <= 1e-7 * span || std::abs(fp.value - spec.upper) <= 1e-7 * span;
     summary.correlation_names.push_back(fp.name);
     for (std::size_t b = 0; b < p; ++b) {
       const double d = std::sqrt(covariance(a, a) * covariance(b, b));

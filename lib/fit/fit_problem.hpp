@@ -135,6 +135,10 @@ inline double t_quantile_975(double dof) { return dof > 0 ? gsl_cdf_tdist_Pinv(0
 
 // Fills std_error/ci95/at_bound/correlation from a covariance of the free parameters
 // (physical units) already rescaled by s². Defined in fit_problem.cpp.
+// Flags the free parameters that ended on a bound (within 1e-7 of the bound span). Done
+// whether or not a covariance exists: a parameter on its bound is often why it does not.
+void mark_bounds(FitSummary& summary, const std::vector<int>& free_index, const std::vector<FitParameterSpec>& specs);
+
 void fill_uncertainty(FitSummary& summary, const std::vector<int>& free_index, const Eigen::MatrixXd& covariance,
                       const std::vector<FitParameterSpec>& specs, double dof);
 
@@ -335,6 +339,7 @@ class FitProblem {
     if (have_cov) {
       fill_uncertainty(summary, free_index, cov, specs_, dof);
     } else {
+      mark_bounds(summary, free_index, specs_);
       summary.message += std::string(summary.message.empty() ? "" : "; ") +
                          "covariance could not be computed (parameters not identifiable from this window)";
     }

@@ -210,8 +210,11 @@ NormalFitResult fit_normal_test(const ApparatusLog& log, const NormalFitSettings
     summary = problem.solve(lean_pass_options(settings.options, pass == 1));
     for (int i = 0; i < 4; ++i) specs[i].initial = summary.parameters[i].value;
   }
-  // No plastic offset in these data: δ0 sits at 0 and F_y means nothing; hold both.
-  if (summary.parameters[1].at_bound && summary.parameters[1].value <= 1e-12) {
+  // No plastic offset in these data: δ0 sits at 0 and F_y means nothing; or the layer gives
+  // way at the smallest force allowed, so δ0 only moves the contact point. Hold both.
+  const bool no_offset = summary.parameters[1].at_bound && summary.parameters[1].value <= 1e-12;
+  const bool no_soft_start = summary.parameters[3].at_bound && summary.parameters[3].value <= specs[3].lower * (1 + 1e-6);
+  if (no_offset || no_soft_start) {
     specs[1].initial = 0, specs[1].fixed = true;
     specs[3].fixed = true;
     problem.set_specs(specs);
