@@ -1,5 +1,7 @@
 #include "data_formats/store/hdf5_io.hpp"
 
+#include <algorithm>
+
 #include "data_formats/store/store_error.hpp"
 
 namespace graincal::store::h5 {
@@ -27,6 +29,16 @@ void remove_attr_if_present(const H5::H5Object& object, const std::string& name)
 }  // namespace
 
 void silence_error_stack() { H5::Exception::dontPrint(); }
+
+std::string innermost_error() {
+  std::string text;
+  auto keep_last = [](unsigned, const H5E_error2_t* entry, void* out) -> herr_t {
+    if (entry->desc) *static_cast<std::string*>(out) = entry->desc;
+    return 0;
+  };
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, keep_last, &text);
+  return text;
+}
 
 H5::FileAccPropList file_access() {
   H5::FileAccPropList access;
@@ -177,13 +189,24 @@ H5::DSetCreatPropList dataset_creation() {
   return creation;
 }
 
+H5::DSetCreatPropList checksummed_creation(hsize_t count, hsize_t chunk_elements) {
+  H5::DSetCreatPropList creation = dataset_creation();
+  if (count == 0) return creation;
+  const hsize_t chunk = std::min(count, chunk_elements);
+  creation.setChunk(1, &chunk);
+  creation.setFletcher32();
+  return creation;
+}
+
 void write_array(const H5::Group& group, const std::string& name, std::span<const double> values,
                  std::string_view units) {
   if (has_link(group, name)) group.unlink(name);
   const hsize_t size = values.size();
   H5::DataSpace space(1, &size);
+  // 16 Ki doubles (128 KiB) a chunk: one checksum per chunk, and HDF5's default 1 MiB
+  // chunk cache holds several.
   H5::DataSet dataset =
-      group.createDataSet(name, H5::PredType::IEEE_F64LE, space, dataset_creation());
+      group.createDataSet(name, H5::PredType::IEEE_F64LE, space, checksummed_creation(size, 16384));
   if (!values.empty()) dataset.write(values.data(), H5::PredType::NATIVE_DOUBLE);
   if (!units.empty()) write_string_attr(dataset, "units", units);
 }
@@ -193,7 +216,13 @@ std::vector<double> read_array(const H5::DataSet& dataset) {
   if (dataset.getTypeClass() != H5T_FLOAT || space.getSimpleExtentNdims() != 1)
     throw StoreError("dataset " + dataset.getObjName() + " is not a 1-D floating-point array");
   std::vector<double> values(static_cast<std::size_t>(space.getSimpleExtentNpoints()));
-  if (!values.empty()) dataset.read(values.data(), H5::PredType::NATIVE_DOUBLE);
+  if (values.empty()) return values;
+  try {
+    dataset.read(values.data(), H5::PredType::NATIVE_DOUBLE);
+  } catch (const H5::Exception&) {
+    const std::string cause = innermost_error();  // first: getObjName clears the stack
+    throw StoreError("cannot read " + dataset.getObjName() + ": " + cause + " (the store is damaged)");
+  }
   return values;
 }
 

@@ -14,6 +14,10 @@
 namespace graincal::store::h5 {
 
 void silence_error_stack();  // HDF5 prints its error stack by default; we report ourselves
+// The innermost entry of HDF5's error stack (e.g. "data error detected by Fletcher32
+// checksum"): the cause, where an H5::Exception only says which call failed. Read it in
+// the catch block next to the failed call: any HDF5 call in between clears the stack.
+std::string innermost_error();
 
 H5::FileAccPropList file_access();     // HDF5 >= 1.8 objects, close everything on close
 H5::FileCreatPropList file_creation(); // free space tracked in the file and reused
@@ -36,11 +40,16 @@ std::optional<long long> read_int_attr(const H5::H5Object& object, const std::st
 std::vector<std::string> attr_names(const H5::H5Object& object);  // in creation order
 
 H5::DSetCreatPropList dataset_creation();  // contiguous, no modification times
+// For a 1-D dataset of `count` elements: chunked (at most chunk_elements per chunk) with
+// HDF5's Fletcher32 checksum, so a damaged chunk fails the read instead of returning
+// garbage. An empty dataset stays contiguous: it has no data to damage.
+H5::DSetCreatPropList checksummed_creation(hsize_t count, hsize_t chunk_elements);
 
-// Replaces any object of that name.
+// Replaces any object of that name; checksummed (Fletcher32).
 void write_array(const H5::Group& group, const std::string& name, std::span<const double> values,
                  std::string_view units);
-std::vector<double> read_array(const H5::DataSet& dataset);  // throws StoreError if not 1-D float
+// Throws StoreError if not 1-D float, or if HDF5 cannot read it (naming the cause).
+std::vector<double> read_array(const H5::DataSet& dataset);
 void write_text(const H5::Group& group, const std::string& name, std::string_view text);
 std::string read_text(const H5::DataSet& dataset);  // throws StoreError if not a string
 

@@ -4,8 +4,12 @@
 #include <array>
 #include <cstdint>
 #include <cstring>
+#include <map>
+#include <set>
 
+#include "data_formats/hash/sha256.hpp"
 #include "data_formats/store/atomic_file.hpp"
+#include "data_formats/store/content_hash.hpp"
 #include "data_formats/store/hdf5_io.hpp"
 
 namespace graincal::store {
@@ -20,6 +24,8 @@ struct OpenFile {
 namespace {
 
 constexpr const char* kFormatAttr = "graincal_store_format";
+constexpr const char* kContentHashAttr = "content_sha256";  // on /logs/<sha>
+constexpr const char* kTextHashAttr = "text_sha256";        // on each document
 
 // The five sampled channels, in the order they are written.
 struct Channel {
@@ -116,6 +122,66 @@ void check_writable(const std::vector<std::string>& components, std::string_view
   if (!components.empty() &&
       (components[0] == "logs" || components[0] == "index" || components[0] == "stages"))
     throw StoreError("store path '" + std::string(path) + "' is reserved (/logs, /index, /stages)");
+}
+
+const LogEntry* find_entry(const std::vector<LogEntry>& index, std::string_view sha256) {
+  for (const auto& entry : index)
+    if (entry.sha256 == sha256) return &entry;
+  return nullptr;
+}
+
+// How messages name a stored log: by the file it was imported from and its group.
+std::string describe_log(const LogEntry& entry) {
+  return "log " + entry.source_name + " (/logs/" + entry.sha256 + ")";
+}
+
+std::string describe(const H5::Exception& e) {
+  return "HDF5 error in " + e.getFuncName() + ": " + e.getDetailMsg();
+}
+
+std::map<std::string, std::string> read_metadata(const H5::Group& log_group) {
+  std::map<std::string, std::string> metadata;
+  H5::Group group = log_group.openGroup("metadata");
+  for (const auto& key : h5::attr_names(group)) metadata[key] = *h5::read_string_attr(group, key);
+  return metadata;
+}
+
+// A result's "metadata" object as the log's key -> text map (non-text values as JSON).
+std::map<std::string, std::string> metadata_of(const nlohmann::json& object) {
+  std::map<std::string, std::string> metadata;
+  for (const auto& [key, value] : object.items())
+    metadata[key] = value.is_string() ? value.get<std::string>() : value.dump();
+  return metadata;
+}
+
+std::string quoted(const std::map<std::string, std::string>& metadata, const std::string& key) {
+  const auto found = metadata.find(key);
+  return found == metadata.end() ? "(absent)" : "'" + found->second + "'";
+}
+
+// "radius1_mm is '0.72' in the store, '0.5' in this import; ..." for every key whose value
+// differs; empty when the two agree.
+std::string metadata_differences(const std::map<std::string, std::string>& stored,
+                                 const std::map<std::string, std::string>& given, const std::string& given_where) {
+  std::set<std::string> keys;
+  for (const auto& [key, value] : stored) keys.insert(key);
+  for (const auto& [key, value] : given) keys.insert(key);
+  std::string text;
+  for (const auto& key : keys) {
+    if (quoted(stored, key) == quoted(given, key)) continue;
+    text += (text.empty() ? "" : "; ") + key + " is " + quoted(stored, key) + " in the store, " +
+            quoted(given, key) + " " + given_where;
+  }
+  return text;
+}
+
+// A document's text, checked against its text_sha256 when it has one (older stores do not).
+std::string checked_text(const H5::DataSet& dataset) {
+  std::string text = h5::read_text(dataset);
+  const auto recorded = h5::read_string_attr(dataset, kTextHashAttr);
+  if (recorded && *recorded != sha256_hex(text))
+    throw StoreError("its text does not match its " + std::string(kTextHashAttr) + " (the store is damaged)");
+  return text;
 }
 
 std::vector<LogEntry> read_index(const H5::Group& root) {
@@ -228,6 +294,114 @@ std::unique_ptr<OpenFile> open_checked(const fs::path& file, const fs::path& sho
   });
 }
 
+void read_attributes(const H5::Group& group, ApparatusLog& log) {
+  log.test = test_kind_from(h5::read_string_attr(group, "test").value_or(""));
+  log.specimen = h5::read_string_attr(group, "specimen").value_or("");
+  log.material = h5::read_string_attr(group, "material").value_or("");
+  for (const auto& number : kOptionalNumbers) log.*number.member = h5::read_double_attr(group, number.name);
+  log.phases_from_column = h5::read_int_attr(group, "phases_from_column").value_or(0) != 0;
+  log.metadata = read_metadata(group);
+}
+
+void read_provenance(const H5::Group& group, ApparatusLog& log) {
+  H5::Group provenance = group.openGroup("provenance");
+  log.source_path = h5::read_string_attr(provenance, "source_path").value_or("");
+  log.source_sha256 = h5::read_string_attr(provenance, "source_sha256").value_or("");
+  log.header_line = static_cast<std::size_t>(h5::read_int_attr(provenance, "header_line").value_or(0));
+  const auto origins = nlohmann::json::parse(h5::read_string_attr(provenance, "metadata_origin").value_or("{}"));
+  for (const auto& [key, origin] : origins.items())
+    log.metadata_origin[key] = {origin.at("file").get<std::string>(), origin.at("line").get<std::size_t>(),
+                                origin.at("column").get<std::size_t>()};
+}
+
+std::vector<Phase> read_phases(const H5::DataSet& dataset) {
+  std::vector<PhaseRecord> records(static_cast<std::size_t>(dataset.getSpace().getSimpleExtentNpoints()));
+  const H5::CompType type = phase_type();  // outside the try: closing it would clear the error stack
+  if (!records.empty()) {
+    try {
+      dataset.read(records.data(), type);
+    } catch (const H5::Exception&) {
+      throw StoreError("cannot read phases: " + h5::innermost_error() + " (the store is damaged)");
+    }
+  }
+  std::vector<Phase> phases;
+  for (const auto& record : records) {
+    std::string kind(record.kind, strnlen(record.kind, sizeof(record.kind)));
+    phases.push_back({phase_kind_from(kind), static_cast<std::size_t>(record.begin),
+                      static_cast<std::size_t>(record.end), record.direction});
+  }
+  return phases;
+}
+
+// The stored data must still hash to what put_log recorded: the store keeps arrays, not
+// the file's bytes, so this is the check source_sha256 cannot be. Logs stored before
+// content hashes have none; for them only HDF5's own checks apply.
+void check_content(const H5::Group& group, const ApparatusLog& log) {
+  const auto recorded = h5::read_string_attr(group, kContentHashAttr);
+  if (!recorded) return;
+  const std::string actual = log_content_sha256(log);
+  if (actual != *recorded)
+    throw StoreError("its data do not match their " + std::string(kContentHashAttr) + " (recorded " + *recorded +
+                     ", now " + actual + "): the store is damaged");
+}
+
+// Reads /logs/<sha> and checks it; throws StoreError or H5::Exception, unprefixed.
+ApparatusLog read_log_group(const H5::Group& root, const LogEntry& entry) {
+  H5::Group group = root.openGroup("logs").openGroup(entry.sha256);
+  ApparatusLog log;
+  read_attributes(group, log);
+  read_provenance(group, log);
+  for (const auto& channel : kChannels) log.*channel.member = h5::read_array(group.openDataSet(channel.name));
+  log.phases = read_phases(group.openDataSet("phases"));
+  check_content(group, log);
+  return log;
+}
+
+LogCheck check_log(const H5::Group& root, const LogEntry& entry) {
+  LogCheck check{entry, "", true};
+  try {
+    check.hashed = root.openGroup("logs").openGroup(entry.sha256).attrExists(kContentHashAttr);
+    read_log_group(root, entry);
+  } catch (const StoreError& e) {
+    check.problem = e.what();
+  } catch (const H5::Exception& e) {
+    check.problem = describe(e);
+  } catch (const std::exception& e) {  // e.g. provenance JSON that no longer parses
+    check.problem = e.what();
+  }
+  return check;
+}
+
+// Reads one result dataset through its checks; a JSON document must also still parse.
+void check_dataset(const H5::DataSet& dataset) {
+  if (dataset.getTypeClass() == H5T_FLOAT) {
+    h5::read_array(dataset);
+  } else if (dataset.getTypeClass() == H5T_STRING) {
+    const std::string text = checked_text(dataset);
+    if (h5::read_string_attr(dataset, "content_type") == std::optional<std::string>("application/json") &&
+        !nlohmann::json::accept(text))
+      throw StoreError("its text is no longer JSON (the store is damaged)");
+  }
+}
+
+// Every dataset outside /logs and /index (which check_log and open_checked read).
+void check_results(const H5::Group& group, const std::string& where, std::vector<std::string>& problems) {
+  for (hsize_t i = 0; i < group.getNumObjs(); ++i) {
+    const std::string name = group.getObjnameByIdx(i);
+    const std::string path = where + "/" + name;
+    if (path == "/logs" || path == "/index") continue;
+    try {
+      const H5O_type_t type = group.childObjType(name);
+      if (type == H5O_TYPE_GROUP) check_results(group.openGroup(name), path, problems);
+      if (type == H5O_TYPE_DATASET) check_dataset(group.openDataSet(name));
+    } catch (const H5::Exception& e) {
+      problems.push_back(path + ": " + describe(e));
+    } catch (const std::exception& e) {
+      problems.push_back(path + ": " + e.what());
+    }
+  }
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------- reading
@@ -250,40 +424,22 @@ bool StoreView::has_log(std::string_view sha256) const {
 
 ApparatusLog StoreView::load_log(std::string_view sha256) const {
   const OpenFile& open = require_open(file_, path_);
-  if (!has_log(sha256)) throw StoreError(path_.string() + ": no log " + std::string(sha256) + " in the store");
-  return guarded(path_, "reading /logs/" + std::string(sha256), [&] {
-    H5::Group group = open.root().openGroup("logs").openGroup(std::string(sha256));
-    ApparatusLog log;
-    log.test = test_kind_from(h5::read_string_attr(group, "test").value_or(""));
-    log.specimen = h5::read_string_attr(group, "specimen").value_or("");
-    log.material = h5::read_string_attr(group, "material").value_or("");
-    for (const auto& number : kOptionalNumbers) log.*number.member = h5::read_double_attr(group, number.name);
-    log.phases_from_column = h5::read_int_attr(group, "phases_from_column").value_or(0) != 0;
+  const LogEntry* entry = find_entry(open.index, sha256);
+  if (!entry) throw StoreError(path_.string() + ": no log " + std::string(sha256) + " in the store");
+  return guarded(path_, "reading " + describe_log(*entry), [&] { return read_log_group(open.root(), *entry); });
+}
 
-    H5::Group metadata = group.openGroup("metadata");
-    for (const auto& key : h5::attr_names(metadata)) log.metadata[key] = *h5::read_string_attr(metadata, key);
-    H5::Group provenance = group.openGroup("provenance");
-    log.source_path = h5::read_string_attr(provenance, "source_path").value_or("");
-    log.source_sha256 = h5::read_string_attr(provenance, "source_sha256").value_or("");
-    log.header_line = static_cast<std::size_t>(h5::read_int_attr(provenance, "header_line").value_or(0));
-    const auto origins = nlohmann::json::parse(h5::read_string_attr(provenance, "metadata_origin").value_or("{}"));
-    for (const auto& [key, origin] : origins.items())
-      log.metadata_origin[key] = {origin.at("file").get<std::string>(), origin.at("line").get<std::size_t>(),
-                                  origin.at("column").get<std::size_t>()};
+std::size_t VerifyReport::damaged_logs() const {
+  return static_cast<std::size_t>(
+      std::count_if(logs.begin(), logs.end(), [](const LogCheck& check) { return !check.problem.empty(); }));
+}
 
-    for (const auto& channel : kChannels)
-      log.*channel.member = h5::read_array(group.openDataSet(channel.name));
-
-    H5::DataSet phases = group.openDataSet("phases");
-    std::vector<PhaseRecord> records(static_cast<std::size_t>(phases.getSpace().getSimpleExtentNpoints()));
-    if (!records.empty()) phases.read(records.data(), phase_type());
-    for (const auto& record : records) {
-      std::string kind(record.kind, strnlen(record.kind, sizeof(record.kind)));
-      log.phases.push_back({phase_kind_from(kind), static_cast<std::size_t>(record.begin),
-                            static_cast<std::size_t>(record.end), record.direction});
-    }
-    return log;
-  });
+VerifyReport StoreView::verify() const {
+  const OpenFile& open = require_open(file_, path_);
+  VerifyReport report;
+  for (const auto& entry : open.index) report.logs.push_back(check_log(open.root(), entry));
+  guarded(path_, "checking the results", [&] { check_results(open.root(), "", report.other_problems); });
+  return report;
 }
 
 std::optional<nlohmann::json> StoreView::get_document(std::string_view group_path, std::string_view name) const {
@@ -293,7 +449,7 @@ std::optional<nlohmann::json> StoreView::get_document(std::string_view group_pat
   return guarded(path_, "reading " + where, [&]() -> std::optional<nlohmann::json> {
     auto group = h5::find_group(open.root(), h5::split_path(group_path));
     if (!group || !h5::has_link(*group, std::string(name))) return std::nullopt;
-    std::string text = h5::read_text(group->openDataSet(std::string(name)));
+    std::string text = checked_text(group->openDataSet(std::string(name)));
     try {
       return nlohmann::json::parse(text);
     } catch (const nlohmann::json::exception& e) {
@@ -345,6 +501,13 @@ StoreTransaction::StoreTransaction(const fs::path& path, TransactionOptions opti
   const fs::path& temporary = pending_->replacement.temporary();
   if (pending_->replacement.target_existed()) {
     file_ = open_checked(temporary, path, H5F_ACC_RDWR);
+    try {
+      check_logs_before_copying_forward();
+    } catch (...) {
+      file_.reset();  // close the copy before AtomicReplacement removes it
+      pending_.reset();
+      throw;
+    }
   } else {
     file_ = std::make_unique<OpenFile>();
     guarded(path, "creating the store", [&] {
@@ -364,6 +527,60 @@ StoreTransaction::~StoreTransaction() {
   pending_.reset();
 }
 
+const std::vector<fs::path>& StoreTransaction::removed_leftovers() const {
+  return pending_->replacement.removed_leftovers();
+}
+
+// The copy is byte for byte the store: a log damaged there would be carried into every
+// later version of the store. Reading each log checks its checksums and content hash.
+void StoreTransaction::check_logs_before_copying_forward() const {
+  for (const auto& entry : file_->index) {
+    try {
+      load_log(entry.sha256);
+    } catch (const StoreError& e) {
+      throw StoreError(std::string(e.what()) + "; nothing is written to a damaged store (`graincal store verify " +
+                       path_.string() + "` lists every damaged log)");
+    }
+  }
+}
+
+// The same bytes again: the same log only if read with the same metadata into the same data.
+void StoreTransaction::check_same_log(const ApparatusLog& log) const {
+  const LogEntry& stored = *find_entry(file_->index, log.source_sha256);
+  guarded(path_, log.source_path + " has the bytes of the stored " + describe_log(stored), [&] {
+    H5::Group group = file_->root().openGroup("logs").openGroup(log.source_sha256);
+    const std::string differences = metadata_differences(read_metadata(group), log.metadata, "in this import");
+    if (!differences.empty())
+      throw StoreError("other metadata: " + differences +
+                       ". A log is its bytes and its metadata, and what the store holds for it was computed "
+                       "with the stored values; the stored log is kept (import the corrected log into a new store)");
+    const auto recorded = h5::read_string_attr(group, kContentHashAttr);
+    if (recorded && *recorded != log_content_sha256(log))
+      throw StoreError("the same metadata, but read into other data (other --column, --skip-lines or --encoding, "
+                       "or another reader version); the stored log is kept");
+  });
+}
+
+// A result names the metadata it was computed with; filing it under a stored log recorded
+// with other metadata would pair numbers with inputs they did not come from.
+void StoreTransaction::check_result_metadata(const std::vector<std::string>& components, std::string_view where,
+                                             const nlohmann::json& document) const {
+  if (!document.is_object() || !document.contains("metadata") || !document["metadata"].is_object()) return;
+  for (const auto& component : components) {
+    const LogEntry* entry = find_entry(file_->index, component);
+    if (!entry) continue;
+    const std::string differences = guarded(path_, "reading " + describe_log(*entry), [&] {
+      return metadata_differences(read_metadata(file_->root().openGroup("logs").openGroup(component)),
+                                  metadata_of(document["metadata"]), "in the result");
+    });
+    if (!differences.empty())
+      throw StoreError(path_.string() + ": " + std::string(where) + " was computed with other metadata than the stored " +
+                       describe_log(*entry) + ": " + differences +
+                       "; not stored (compute it with the stored metadata, or import the log with the new metadata "
+                       "into a new store)");
+  }
+}
+
 void StoreTransaction::step(std::string_view point) const {
   if (options_.on_step) options_.on_step(point);
 }
@@ -373,7 +590,10 @@ bool StoreTransaction::put_log(const ApparatusLog& log, std::string_view reader_
   if (!is_sha256(log.source_sha256))
     throw StoreError(path_.string() + ": log " + log.source_path + " has source_sha256 '" +
                      log.source_sha256 + "'; expected 64 lowercase hex digits (the reader fills it)");
-  if (has_log(log.source_sha256)) return false;
+  if (has_log(log.source_sha256)) {
+    check_same_log(log);
+    return false;
+  }
   for (const auto& channel : kChannels)
     if (!(log.*channel.member).empty() && (log.*channel.member).size() != log.rows())
       throw StoreError(path_.string() + ": log " + log.source_path + ": " + channel.name + " has " +
@@ -408,6 +628,7 @@ void StoreTransaction::write_log_group(const ApparatusLog& log, const std::strin
     for (const auto& number : kOptionalNumbers)
       if (const auto& value = log.*number.member) h5::write_double_attr(group, number.name, *value);
     h5::write_int_attr(group, "phases_from_column", log.phases_from_column ? 1 : 0);
+    h5::write_string_attr(group, kContentHashAttr, log_content_sha256(log));
 
     H5::Group metadata = h5::create_group(group, "metadata");
     for (const auto& [key, value] : log.metadata) h5::write_string_attr(metadata, key, value);
@@ -435,8 +656,8 @@ void StoreTransaction::write_log_group(const ApparatusLog& log, const std::strin
       records.push_back(record);
     }
     const hsize_t size = records.size();
-    H5::DataSet phases =
-        group.createDataSet("phases", phase_type(), H5::DataSpace(1, &size), h5::dataset_creation());
+    H5::DataSet phases = group.createDataSet("phases", phase_type(), H5::DataSpace(1, &size),
+                                             h5::checksummed_creation(size, 4096));
     if (!records.empty()) phases.write(records.data(), phase_type());
   });
 }
@@ -447,6 +668,7 @@ void StoreTransaction::put_document(std::string_view group_path, std::string_vie
   check_component("document name", name);
   auto components = h5::split_path(group_path);
   check_writable(components, group_path);
+  check_result_metadata(components, std::string(group_path) + "/" + std::string(name), document);
   const std::string text = document.dump();
   const bool written = guarded(path_, "writing " + std::string(group_path) + "/" + std::string(name), [&] {
     // The same document already there: no write. HDF5 does not reuse the space of a
@@ -455,7 +677,10 @@ void StoreTransaction::put_document(std::string_view group_path, std::string_vie
     if (same_document(file_->root(), components, std::string(name), text)) return false;
     H5::Group group = h5::require_group(file_->root(), components);
     h5::write_text(group, std::string(name), text);
-    h5::write_string_attr(group.openDataSet(std::string(name)), "content_type", "application/json");
+    H5::DataSet dataset = group.openDataSet(std::string(name));
+    h5::write_string_attr(dataset, "content_type", "application/json");
+    // A scalar string cannot be chunked, so Fletcher32 cannot cover it; the hash does.
+    h5::write_string_attr(dataset, kTextHashAttr, sha256_hex(text));
     return true;
   });
   changed_ = changed_ || written;

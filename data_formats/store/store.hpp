@@ -10,7 +10,8 @@
 //   /logs/<sha256>/            one group per log, named by the SHA-256 of its file bytes
 //       time_s normal_disp_m normal_force_N tangential_disp_m tangential_force_N
 //       phases                 table {kind (string), begin, end (row, end exclusive), direction}
-//       attrs                  test, specimen, material, phases_from_column and, when known,
+//       attrs                  test, specimen, material, phases_from_column, content_sha256
+//                              (content_hash.hpp) and, when known,
 //                              radius1_m, radius2_m, poisson, normal_force_setpoint_N
 //       metadata/  attrs       every metadata key of the log, as written (text)
 //       provenance/ attrs      source_path, source_name, source_sha256, reader_version,
@@ -23,6 +24,15 @@
 // Writes go through a StoreTransaction, which works on a copy and renames it over the
 // store on commit (see atomic_file.hpp): an interrupted write leaves the old store intact.
 // Objects carry no modification times, so the same imports give the same bytes.
+//
+// Damage is detected, not carried forward: arrays and tables are written with HDF5's
+// Fletcher32 checksum, each log's data with its content_sha256, each document with its
+// text_sha256; a read checks them, and a transaction checks every log before it copies
+// the store forward.
+//
+// Identity: a log is its bytes (source_sha256) and its metadata. The same bytes with other
+// metadata are refused, and so is a result document whose "metadata" differs from that of
+// the stored log it is attached to: results stay computed from what the store records.
 #include <cstddef>
 #include <filesystem>
 #include <functional>
@@ -52,6 +62,20 @@ struct LogEntry {
 
 struct OpenFile;  // the HDF5 file and the index read from it (store.cpp)
 
+// What StoreView::verify found for one log.
+struct LogCheck {
+  LogEntry entry;
+  std::string problem;  // empty: readable, and its data match their content hash
+  bool hashed = true;   // false: stored without content_sha256 (older GrainCal)
+};
+
+struct VerifyReport {
+  std::vector<LogCheck> logs;
+  std::vector<std::string> other_problems;  // "/fits/<sha>/fit: what is wrong", outside /logs
+  std::size_t damaged_logs() const;
+  bool ok() const { return damaged_logs() == 0 && other_problems.empty(); }
+};
+
 // Everything that can be read: what Store (read-only) and StoreTransaction (its own
 // uncommitted writes included) both offer.
 class StoreView {
@@ -60,7 +84,12 @@ class StoreView {
 
   std::vector<LogEntry> list_logs() const;
   bool has_log(std::string_view sha256) const;
-  ApparatusLog load_log(std::string_view sha256) const;  // throws StoreError when absent
+  // Throws StoreError when absent, or when its data fail their checksums or content hash.
+  ApparatusLog load_log(std::string_view sha256) const;
+
+  // Reads every log and every result dataset, checking each checksum and hash: what
+  // `graincal store verify` reports. Throws only when the store cannot be read at all.
+  VerifyReport verify() const;
 
   // Results written by later stages; nullopt when the object does not exist.
   // group_path is absolute ("/fits/<sha>"); name is one path component.
@@ -103,14 +132,22 @@ class StoreTransaction : public StoreView {
   StoreTransaction(const StoreTransaction&) = delete;
   StoreTransaction& operator=(const StoreTransaction&) = delete;
 
+  // Opening checks every stored log (load_log) before anything is written, and throws a
+  // StoreError naming the store and the damaged log: a damaged store is not carried forward.
   // Adds a log under /logs/<log.source_sha256>; returns false (and writes nothing) when
-  // those bytes are already in the store. reader_version goes into its provenance.
+  // those bytes are already in the store with the same metadata and data. The same bytes
+  // with other metadata (or read into other data) throw a StoreError naming each key and
+  // both values; the stored log is kept. reader_version goes into its provenance.
   bool put_log(const ApparatusLog& log, std::string_view reader_version);
 
-  // JSON text as a scalar UTF-8 string dataset (attr content_type = application/json);
-  // an existing object of that name is replaced, unless it already holds the same text:
-  // then nothing is written (changed() stays false), so an identical rerun leaves the
-  // store's bytes as they were. /logs, /index and /stages are reserved.
+  // JSON text as a scalar UTF-8 string dataset (attrs content_type = application/json,
+  // text_sha256); an existing object of that name is replaced, unless it already holds the
+  // same text: then nothing is written (changed() stays false), so an identical rerun
+  // leaves the store's bytes as they were. /logs, /index and /stages are reserved.
+  // A document with a "metadata" object, in a group one of whose components is the SHA-256
+  // of a stored log (/fits/<sha>, /pipeline/fits/<sha>), is a result computed from that
+  // log: when its metadata differ from the stored log's it is refused (StoreError naming
+  // each key and both values), so no result is filed under metadata it was not computed with.
   void put_document(std::string_view group_path, std::string_view name, const nlohmann::json& document);
   void put_array(std::string_view group_path, std::string_view name, std::span<const double> values,
                  std::string_view units = "");
@@ -119,6 +156,9 @@ class StoreTransaction : public StoreView {
   bool changed() const { return changed_; }
   void commit();  // flush, close, fsync, rename over the store, fsync the directory
 
+  // Leftover copies of killed writers that opening this transaction removed.
+  const std::vector<std::filesystem::path>& removed_leftovers() const;
+
  private:
   struct Pending;
   std::unique_ptr<Pending> pending_;
@@ -126,6 +166,10 @@ class StoreTransaction : public StoreView {
   bool changed_ = false;
   void step(std::string_view point) const;
   void write_log_group(const ApparatusLog& log, const std::string& name, std::string_view reader_version);
+  void check_logs_before_copying_forward() const;
+  void check_same_log(const ApparatusLog& log) const;
+  void check_result_metadata(const std::vector<std::string>& components, std::string_view where,
+                             const nlohmann::json& document) const;
 };
 
 }  // namespace graincal::store

@@ -1,6 +1,8 @@
 // The HDF5 store: logs and results round-trip bit for bit, equal bytes are stored once,
 // bad store files get a message naming them, and a writer killed at any instant leaves
-// the previous store byte-identical.
+// the previous store byte-identical. Issue 18: the same bytes with other metadata, and
+// results computed with other metadata, are refused; damage is caught by Fletcher32 and
+// the content hash on read and before a copy-forward; symlinked stores keep their link.
 #include <gtest/gtest.h>
 #include <H5Cpp.h>
 #include <signal.h>
@@ -13,6 +15,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <random>
 #include <sstream>
@@ -512,4 +515,249 @@ TEST_F(StoreTest, StoreConcurrentWritersBothLand) {
   Store store = Store::open(store_);
   EXPECT_EQ(store.list_logs().size(), 4u);
   for (unsigned n = 20; n < 24; ++n) EXPECT_TRUE(store.has_log(fake_sha(n))) << n;
+}
+
+// ------------------------------------------------------------ issue 18: identity, damage, links
+
+namespace {
+
+std::string message_of_store_error(const std::function<void()>& action) {
+  try {
+    action();
+  } catch (const StoreError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+// File offset of the first stored byte of `dataset`: the data of a contiguous dataset, or
+// its first chunk when chunked (as the checksummed datasets are).
+haddr_t data_offset(const fs::path& file, const std::string& dataset) {
+  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  const hid_t d = H5Dopen2(f, dataset.c_str(), H5P_DEFAULT);
+  const hid_t creation = H5Dget_create_plist(d);
+  haddr_t at = HADDR_UNDEF;
+  if (H5Pget_layout(creation) == H5D_CHUNKED) {
+    hsize_t origin[1] = {0}, size = 0;
+    unsigned mask = 0;
+    H5Dget_chunk_info_by_coord(d, origin, &mask, &at, &size);
+  } else {
+    at = H5Dget_offset(d);
+  }
+  H5Pclose(creation);
+  H5Dclose(d);
+  H5Fclose(f);
+  return at;
+}
+
+// Writes 4 KiB of garbage (5e307 and NaN, as in the report) into the stored bytes of
+// `dataset`, `skip` bytes past its start.
+void corrupt_dataset(const fs::path& file, const std::string& dataset, std::size_t skip = 1024) {
+  const haddr_t at = data_offset(file, dataset);
+  ASSERT_NE(at, HADDR_UNDEF) << dataset;
+  std::vector<double> garbage(512);
+  for (std::size_t i = 0; i < garbage.size(); ++i)
+    garbage[i] = i % 2 ? std::numeric_limits<double>::quiet_NaN() : 5e307;
+  std::fstream out(file, std::ios::in | std::ios::out | std::ios::binary);
+  out.seekp(static_cast<std::streamoff>(at + skip));
+  out.write(reinterpret_cast<const char*>(garbage.data()), 4096);
+  ASSERT_TRUE(out.good());
+}
+
+bool has_fletcher32(const H5::DataSet& dataset) {
+  const hid_t creation = H5Dget_create_plist(dataset.getId());
+  const htri_t found = H5Pget_filter_by_id2(creation, H5Z_FILTER_FLETCHER32, nullptr, nullptr, nullptr, 0,
+                                            nullptr, nullptr);
+  H5Pclose(creation);
+  return found >= 0;
+}
+
+}  // namespace
+
+// A log is its bytes and its metadata: the same bytes again with another value of a key is
+// refused, naming the key and both values, and the stored log keeps its own.
+TEST_F(StoreTest, StoreSameBytesWithOtherMetadataIsRefusedNamingBothValues) {
+  ApparatusLog log = make_log(1, 50);
+  log.metadata["radius1_mm"] = "0.72";
+  {
+    StoreTransaction tx(store_);
+    tx.put_log(log, "v");
+    tx.commit();
+  }
+  ApparatusLog corrected = log;
+  corrected.metadata["radius1_mm"] = "0.5";
+  corrected.source_path = "elsewhere/LBS-1.csv";
+  const std::string text = message_of_store_error([&] {
+    StoreTransaction tx(store_);
+    tx.put_log(corrected, "v");
+  });
+  EXPECT_NE(text.find(store_.string()), std::string::npos) << text;
+  EXPECT_NE(text.find("radius1_mm"), std::string::npos) << text;
+  EXPECT_NE(text.find("0.72"), std::string::npos) << text;
+  EXPECT_NE(text.find("0.5"), std::string::npos) << text;
+  EXPECT_EQ(Store::open(store_).load_log(log.source_sha256).metadata.at("radius1_mm"), "0.72");
+  ApparatusLog moved = log;  // same bytes and metadata from another path: still the same log
+  moved.source_path = "copy.csv";
+  StoreTransaction tx(store_);
+  EXPECT_FALSE(tx.put_log(moved, "v"));
+}
+
+// A result that says which metadata it was computed with cannot be attached to a stored
+// log recorded with other metadata (graincal fit --radius1-mm 0.5 against a 0.72 mm log).
+TEST_F(StoreTest, StoreRefusesAResultComputedWithOtherMetadata) {
+  ApparatusLog log = make_log(2, 50);
+  log.metadata["radius1_mm"] = "0.72";
+  nlohmann::json fit = {{"E_Pa", 7e10}, {"metadata", log.metadata}};
+  {
+    StoreTransaction tx(store_);
+    tx.put_log(log, "v");
+    tx.put_document("/fits/" + log.source_sha256, "fit", fit);  // the stored metadata: fine
+    tx.commit();
+  }
+  fit["metadata"]["radius1_mm"] = "0.5";
+  fit["E_Pa"] = 9e10;
+  for (const std::string& group : {"/fits/" + log.source_sha256, "/pipeline/fits/" + log.source_sha256}) {
+    SCOPED_TRACE(group);
+    const std::string text = message_of_store_error([&] {
+      StoreTransaction tx(store_);
+      tx.put_document(group, "fit", fit);
+      tx.commit();
+    });
+    EXPECT_NE(text.find("radius1_mm"), std::string::npos) << text;
+    EXPECT_NE(text.find("0.72"), std::string::npos) << text;
+    EXPECT_NE(text.find("0.5"), std::string::npos) << text;
+  }
+  EXPECT_EQ(Store::open(store_).get_document("/fits/" + log.source_sha256, "fit")->at("E_Pa"), 7e10);
+}
+
+// 4 KiB of garbage inside a channel: reading the log fails naming the store and the log,
+// and no later transaction copies the damaged store forward.
+TEST_F(StoreTest, StoreDamagedLogIsRefusedOnReadAndOnCopy) {
+  const ApparatusLog log = make_log(1, 4000);
+  {
+    StoreTransaction tx(store_);
+    tx.put_log(log, "v");
+    tx.put_log(make_log(2, 100), "v");
+    tx.commit();
+  }
+  corrupt_dataset(store_, "/logs/" + log.source_sha256 + "/normal_force_N");
+  const std::string damaged = file_bytes(store_);
+  std::string text = message_of_store_error([&] { Store::open(store_).load_log(log.source_sha256); });
+  EXPECT_NE(text.find(store_.string()), std::string::npos) << text;
+  EXPECT_NE(text.find(log.source_sha256), std::string::npos) << text;
+  text = message_of_store_error([&] {
+    StoreTransaction tx(store_);
+    tx.put_log(make_log(3, 10), "v");
+    tx.commit();
+  });
+  EXPECT_NE(text.find(store_.string()), std::string::npos) << text;
+  EXPECT_NE(text.find(log.source_sha256), std::string::npos) << text;
+  EXPECT_NE(text.find("LBS-1.csv"), std::string::npos) << text;
+  EXPECT_TRUE(file_bytes(store_) == damaged) << "the damaged store was rewritten";
+  EXPECT_EQ(temporaries_beside(store_), 0u);
+}
+
+// New datasets carry HDF5's Fletcher32 checksum, so HDF5 itself refuses a damaged chunk.
+TEST_F(StoreTest, StoreDatasetsCarryFletcher32) {
+  const ApparatusLog log = make_log(1, 3000);
+  {
+    StoreTransaction tx(store_);
+    tx.put_log(log, "v");
+    tx.put_array("/fits/x", "residual_N", log.normal_force_N, "N");
+    tx.commit();
+  }
+  {
+    H5::H5File file(store_.string(), H5F_ACC_RDONLY);
+    for (const char* name : {"time_s", "normal_force_N", "tangential_force_N", "phases"})
+      EXPECT_TRUE(has_fletcher32(file.openDataSet("/logs/" + log.source_sha256 + "/" + name))) << name;
+    EXPECT_TRUE(has_fletcher32(file.openDataSet("/fits/x/residual_N")));
+  }
+  corrupt_dataset(store_, "/fits/x/residual_N");
+  const std::string text = message_of_store_error([&] { Store::open(store_).get_array("/fits/x", "residual_N"); });
+  EXPECT_NE(text.find("Fletcher32"), std::string::npos) << text;
+}
+
+// A store reached through a symbolic link: the link stays a link and its target gets the
+// write, also when the link is in another folder or points at a store not yet made.
+TEST_F(StoreTest, StoreThroughASymlinkWritesItsTarget) {
+  {
+    StoreTransaction tx(store_);
+    tx.put_log(make_log(1, 10), "v");
+    tx.commit();
+  }
+  fs::create_directories(dir_ / "links");
+  const fs::path link = dir_ / "links" / "S.h5";
+  fs::create_symlink(store_, link);
+  {
+    StoreTransaction tx(link);
+    EXPECT_TRUE(tx.put_log(make_log(2, 10), "v"));
+    tx.commit();
+  }
+  EXPECT_TRUE(fs::is_symlink(link));
+  EXPECT_EQ(Store::open(store_).list_logs().size(), 2u);
+  const fs::path dangling = dir_ / "links" / "new.h5";
+  fs::create_symlink("../later.h5", dangling);
+  {
+    StoreTransaction tx(dangling);
+    tx.put_log(make_log(3, 10), "v");
+    tx.commit();
+  }
+  EXPECT_TRUE(fs::is_symlink(dangling));
+  EXPECT_EQ(Store::open(dir_ / "later.h5").list_logs().size(), 1u);
+}
+
+// A change HDF5 cannot see (the data rewritten through the HDF5 API, so the Fletcher32
+// checksums are recomputed) is still caught: the data no longer match their content hash.
+TEST_F(StoreTest, StoreContentHashCatchesWhatChecksumsAccept) {
+  const ApparatusLog log = make_log(1, 600);
+  {
+    StoreTransaction tx(store_);
+    tx.put_log(log, "v");
+    tx.commit();
+  }
+  {
+    H5::H5File file(store_.string(), H5F_ACC_RDWR);
+    std::vector<double> forces = log.normal_force_N;
+    forces[17] = 5e307;
+    file.openDataSet("/logs/" + log.source_sha256 + "/normal_force_N").write(forces.data(), H5::PredType::NATIVE_DOUBLE);
+  }
+  const std::string text = message_of_store_error([&] { Store::open(store_).load_log(log.source_sha256); });
+  EXPECT_NE(text.find("content_sha256"), std::string::npos) << text;
+  EXPECT_NE(text.find("LBS-1.csv"), std::string::npos) << text;
+}
+
+// verify() reads everything and names each damaged log and result, the others ok.
+TEST_F(StoreTest, StoreVerifyNamesEachDamagedObject) {
+  const ApparatusLog damaged = make_log(1, 3000), intact = make_log(2, 3000);
+  {
+    StoreTransaction tx(store_);
+    tx.put_log(damaged, "v");
+    tx.put_log(intact, "v");
+    tx.put_array("/fits/x", "residual_N", intact.normal_force_N, "N");
+    tx.put_document("/fits/x", "fit", {{"E_Pa", 7e10}});
+    tx.commit();
+  }
+  EXPECT_TRUE(Store::open(store_).verify().ok());
+  corrupt_dataset(store_, "/logs/" + damaged.source_sha256 + "/time_s");
+  corrupt_dataset(store_, "/fits/x/residual_N");
+  const VerifyReport report = Store::open(store_).verify();
+  EXPECT_FALSE(report.ok());
+  EXPECT_EQ(report.damaged_logs(), 1u);
+  ASSERT_EQ(report.logs.size(), 2u);
+  EXPECT_EQ(report.logs[0].entry.sha256, damaged.source_sha256);
+  EXPECT_NE(report.logs[0].problem.find("time_s"), std::string::npos) << report.logs[0].problem;
+  EXPECT_TRUE(report.logs[1].problem.empty()) << report.logs[1].problem;
+  ASSERT_EQ(report.other_problems.size(), 1u);
+  EXPECT_NE(report.other_problems[0].find("/fits/x/residual_N"), std::string::npos) << report.other_problems[0];
+}
+
+// A killed writer's copy is removed by the next transaction, which says which it removed.
+TEST_F(StoreTest, StoreLeftoverCopiesAreRemovedAndListed) {
+  const fs::path leftover = dir_ / (temporary_prefix(store_) + "AbC123");
+  std::ofstream(leftover) << "half a store";
+  EXPECT_EQ(temporaries_of(resolve_store_target(store_)).size(), 1u);
+  StoreTransaction tx(store_);
+  ASSERT_EQ(tx.removed_leftovers().size(), 1u);
+  EXPECT_EQ(tx.removed_leftovers()[0].filename(), leftover.filename());
+  EXPECT_FALSE(fs::exists(leftover));
 }

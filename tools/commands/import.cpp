@@ -1,8 +1,11 @@
 // graincal import LOG... --store STORE.h5 [log options]
 // Reads apparatus logs and adds them to the HDF5 store in ONE atomic transaction: the
 // store is copied, written and renamed over the old one, so an interrupted import leaves
-// the previous store as it was. Logs already in the store (same file bytes, by SHA-256)
-// are reported and not stored again; a rejected file is reported and the others go on.
+// the previous store as it was. Logs already in the store (same file bytes, by SHA-256,
+// and same metadata) are reported and not stored again; the same bytes with other metadata
+// are rejected, naming each key and both values (a log is its bytes and its metadata).
+// A rejected file is reported and the others go on. A store that fails its checksums is
+// not written to; leftovers of a killed import are removed and reported.
 #include <signal.h>
 
 #include <cstdlib>
@@ -46,9 +49,15 @@ store::TransactionOptions transaction_options() {
   return options;
 }
 
+void report_removed_leftovers(const std::string& store, const store::StoreTransaction& transaction) {
+  for (const auto& leftover : transaction.removed_leftovers())
+    std::cerr << store << ": removed " << leftover.string() << ", left over from an interrupted write\n";
+}
+
 int run_import(const ImportOptions& options, const LogOptions& log_options) {
   const ReadOptions read_options = log_options.read_options();
   store::StoreTransaction transaction(options.store, transaction_options());
+  report_removed_leftovers(options.store, transaction);
   std::size_t imported = 0, duplicates = 0;
   const int status = run_log_batch(
       options.logs, read_options,
@@ -62,7 +71,7 @@ int run_import(const ImportOptions& options, const LogOptions& log_options) {
         } else {
           ++duplicates;
           std::cout << log.source_path << ": already in store as " << where
-                    << " (same bytes; the stored copy is kept)\n";
+                    << " (same bytes and metadata; the stored copy is kept)\n";
         }
       },
       std::cerr);

@@ -14,6 +14,7 @@ Action configure_ranges(CLI::App&);
 Action configure_diagnose(CLI::App&);
 Action configure_pipeline(CLI::App&);
 Action configure_gmax(CLI::App&);
+Action configure_store(CLI::App&);
 
 const std::vector<Command>& commands() {
   static const std::vector<Command> table = {
@@ -28,6 +29,7 @@ const std::vector<Command>& commands() {
       {"diagnose", "Trace fit residuals to apparatus effects (compliance, drift, offset, creep, sled friction...): before/after error", configure_diagnose},
       {"pipeline", "Logs to G_max: import, fit, diagnose, ranges, params, DEM samples, G_max-p' vs a target, rough-Hertz loop, band, report", configure_pipeline},
       {"gmax", "G_max of DEM samples by linear response and/or strain probe; Hardin fit over p' stages", configure_gmax},
+      {"store", "Check an HDF5 store: `store verify STORE.h5` reads every log and result through its checksums, names each damaged one", configure_store},
   };
   return table;
 }
