@@ -4,6 +4,7 @@
 #include <gsl/gsl_statistics_double.h>
 
 #include <algorithm>
+#include <array>
 #include <charconv>
 #include <cmath>
 
@@ -52,12 +53,15 @@ std::pair<double, double> initial_guess(const ShearLeg& leg) {
   return {mu, std::clamp(delta_slip, 2e-9, 5e-4)};
 }
 
-void set_weights(std::vector<Sample>& samples, const MindlinLegModel& model, double mu, double delta_slip,
+void set_weights(std::vector<Sample>& samples, const MindlinOriginsModel& model, const double* p,
                  double force_sigma, double disp_sigma) {
-  const double p[3] = {mu, delta_slip, 0.0};
   for (Sample& s : samples) {
+    if (s.group >= MindlinOriginsModel::kRestGroup) {  // a row at rest: the force reading alone
+      s.sigma = force_sigma;
+      continue;
+    }
     Sample a = s, b = s;
-    const double h = std::max(1e-3 * delta_slip, 1e-12);
+    const double h = std::max(1e-3 * p[1], 1e-12);
     a.x -= h, b.x += h;
     const double slope = (model(p, b) - model(p, a)) / (2 * h);
     s.sigma = std::sqrt(force_sigma * force_sigma + slope * slope * disp_sigma * disp_sigma);
@@ -65,13 +69,15 @@ void set_weights(std::vector<Sample>& samples, const MindlinLegModel& model, dou
 }
 
 // Fits μ, δ_slip over the given legs (shared), adds kt0 at normal force N.
+// `fitted_legs` (if given) receives the legs with their fitted origins.
 FitSummary fit_legs(const std::vector<ShearLeg>& legs, double N, double N_stderr, const TangentialFitSettings& settings,
-                    double force_sigma, double disp_sigma) {
-  MindlinLegModel model;
+                    double force_sigma, double disp_sigma, std::vector<ShearLeg>* fitted_legs = nullptr) {
+  constexpr int kP = MindlinOriginsModel::kParameters;
+  MindlinOriginsModel model;
   model.legs = legs;
   // The model reads only each leg's origin, N and virgin flag; not a second copy of its rows
   // (FitProblem copies the model on every pass).
-  for (ShearLeg& leg : model.legs) leg.samples = {};
+  for (ShearLeg& leg : model.legs) leg.samples = {}, leg.rest_samples = {};
   std::vector<Sample> samples;
   double mu0 = 0, ds0 = 0;
   for (std::size_t k = 0; k < legs.size(); ++k) {
@@ -79,6 +85,15 @@ FitSummary fit_legs(const std::vector<ShearLeg>& legs, double N, double N_stderr
     const auto [m, d] = initial_guess(legs[k]);
     mu0 += m / double(legs.size());
     ds0 += d * std::pow(N / legs[k].normal_force_N, 2.0 / 3.0) / double(legs.size());
+  }
+  // The rest rows after every leg's rows (the residuals of a leg's rows keep their places).
+  // A Masing leg's reversal rows only when the previous leg is not in this fit (else they
+  // are its rows already).
+  for (std::size_t k = 0; k < legs.size(); ++k) {
+    bool previous_in_fit = false;
+    for (const ShearLeg& other : legs) previous_in_fit = previous_in_fit || other.index + 1 == legs[k].index;
+    if (!legs[k].virgin && previous_in_fit) continue;
+    for (Sample s : legs[k].rest_samples) s.group = MindlinOriginsModel::kRestGroup + int(k), samples.push_back(s);
   }
   const auto& desc = laws::mindlin_deresiewicz_parameters();
   std::vector<FitParameterSpec> specs = {
@@ -89,44 +104,86 @@ FitSummary fit_legs(const std::vector<ShearLeg>& legs, double N, double N_stderr
   bool any_virgin = false;
   for (const auto& leg : legs) any_virgin = any_virgin || leg.virgin;
   specs[2].fixed = !any_virgin;
+  // Per leg slot: the origin force and the reversal displacement, started at the readings,
+  // bounded by the log's own scales: the force noise σ_F and the leg's force and
+  // displacement spans (a reading is off by a few σ, or by a step of the leg at most).
+  model.slot.assign(legs.size(), -1);
+  for (int k = 0; k < kMaxOriginLegs; ++k) {
+    const std::string tag = "leg" + std::to_string(k);
+    specs.push_back({tag + "_origin_force_N", "N", 0.0, -1.0, 1.0, 1.0, true});
+    specs.push_back({tag + "_reversal_shift_m", "m", 0.0, -1e-6, 1e-6, 1e-8, true});
+    if (std::size_t(k) >= legs.size()) continue;
+    const ShearLeg& leg = legs[std::size_t(k)];
+    model.slot[std::size_t(k)] = k;
+    specs[specs.size() - 2].name = "leg" + std::to_string(leg.index) + "_origin_force_N";
+    specs.back().name = "leg" + std::to_string(leg.index) + "_reversal_shift_m";
+    auto& f = specs[specs.size() - 2];
+    auto& d = specs.back();
+    f.initial = leg.origin_force_N;
+    f.lower = f.upper = f.initial;
+    if (!leg.origin_fitted) continue;
+    double f_lo = 1e300, f_hi = -1e300, d_lo = 1e300, d_hi = -1e300;
+    for (const Sample& s : leg.samples)
+      f_lo = std::min(f_lo, s.y), f_hi = std::max(f_hi, s.y), d_lo = std::min(d_lo, s.x), d_hi = std::max(d_hi, s.x);
+    const double f_room = std::max(20.0 * force_sigma, 0.02 * (f_hi - f_lo));
+    const double d_room = std::max(20.0 * disp_sigma, 0.02 * (d_hi - d_lo));
+    f.fixed = false;
+    f.lower = f.initial - f_room, f.upper = f.initial + f_room;
+    f.scale = std::max(force_sigma, 1e-6);
+    if (!leg.virgin) {
+      d.fixed = false;
+      d.lower = -d_room, d.upper = d_room;
+      d.scale = std::max(disp_sigma, 1e-12);
+    }
+  }
   FitSummary summary;
   Eigen::MatrixXd cov;
   std::vector<int> free_index;
-  // Pass 1 weights from the noise estimate. Pass 2 and 3: the rise (before full slip) and
-  // the plateau get their own σ, the RMS of their pass-1 residuals: a quantised load cell
-  // reading a constant plateau force returns the same step row after row, so the plateau
-  // scatter says nothing about the noise on the rise, where δ_slip is decided.
+  auto current = [&] {
+    std::array<double, kP> p{};
+    for (int i = 0; i < kP; ++i) p[i] = specs[i].initial;
+    return p;
+  };
+  // Pass 1 weights from the noise estimate. Pass 2 and 3: the rise (before full slip), the
+  // plateau and the rows at rest get their own σ, the RMS of their pass-1 residuals: a
+  // quantised load cell reading a constant plateau force returns the same step row after
+  // row, so the plateau scatter says nothing about the noise on the rise, where δ_slip is
+  // decided.
   // One problem for every pass: only the weights and the starting values change.
-  FitProblem<MindlinLegModel> problem(model, specs, samples);
+  FitProblem<MindlinOriginsModel> problem(model, specs, samples);
   for (int pass = 0; pass < 3; ++pass) {
     if (pass == 0) {
-      set_weights(samples, model, specs[0].initial, specs[1].initial, force_sigma, disp_sigma);
+      set_weights(samples, model, current().data(), force_sigma, disp_sigma);
     } else {
       const double ds = specs[1].initial;
-      double ss[2] = {0, 0};
-      std::size_t n[2] = {0, 0};
+      double ss[3] = {0, 0, 0};
+      std::size_t n[3] = {0, 0, 0};
       std::vector<int> region(samples.size());
       for (std::size_t i = 0; i < samples.size(); ++i) {
-        const ShearLeg& leg = legs[static_cast<std::size_t>(samples[i].group)];
-        const double reach = leg.virgin ? ds : 2 * ds;
-        region[i] = std::abs(samples[i].x - leg.origin_disp_m) > reach ? 1 : 0;
+        if (samples[i].group >= MindlinOriginsModel::kRestGroup) {
+          region[i] = 2;
+        } else {
+          const ShearLeg& leg = legs[static_cast<std::size_t>(samples[i].group)];
+          const double reach = leg.virgin ? ds : 2 * ds;
+          region[i] = std::abs(samples[i].x - leg.origin_disp_m) > reach ? 1 : 0;
+        }
         ss[region[i]] += summary.residuals[i] * summary.residuals[i];
         ++n[region[i]];
       }
       const double floor = 0.1 * settings.force_resolution_N / std::sqrt(12.0);
-      double sigma[2];
-      for (int r = 0; r < 2; ++r) sigma[r] = n[r] > 5 ? std::max(std::sqrt(ss[r] / double(n[r])), floor) : force_sigma;
+      double sigma[3];
+      for (int r = 0; r < 3; ++r) sigma[r] = n[r] > 5 ? std::max(std::sqrt(ss[r] / double(n[r])), floor) : force_sigma;
       for (std::size_t i = 0; i < samples.size(); ++i) samples[i].sigma = sigma[region[i]];
     }
     for (std::size_t k = 0; k < samples.size(); ++k) problem.set_sigma(k, samples[k].sigma);
     problem.set_specs(specs);
     summary = problem.solve(lean_pass_options(settings.options, pass == 2), &cov, &free_index);
-    for (int k = 0; k < 3; ++k) specs[k].initial = summary.parameters[k].value;
+    for (int k = 0; k < kP; ++k) specs[k].initial = summary.parameters[k].value;
   }
   // Goodness against the a-priori noise (not the re-estimated region σ's, which make χ² ≈ N−p
   // by construction): reduced χ² = Σ (r_i/σ_i)² / (N − p), σ_i² = σ_T² + (dT/dδ)² σ_δ².
   {
-    set_weights(samples, model, summary.parameters[0].value, summary.parameters[1].value, force_sigma, disp_sigma);
+    set_weights(samples, model, current().data(), force_sigma, disp_sigma);
     double chi2 = 0;
     for (std::size_t i = 0; i < samples.size(); ++i) chi2 += std::pow(summary.residuals[i] / samples[i].sigma, 2);
     auto& g = summary.goodness;
@@ -135,6 +192,22 @@ FitSummary fit_legs(const std::vector<ShearLeg>& legs, double N, double N_stderr
     g.reduced_chi2 = chi2 / (n - double(g.n_parameters));
     g.aic = n * std::log(chi2 / n) + 2.0 * double(g.n_parameters);
     g.bic = n * std::log(chi2 / n) + double(g.n_parameters) * std::log(n);
+  }
+  if (fitted_legs) {
+    *fitted_legs = legs;
+    for (std::size_t k = 0; k < legs.size() && k < std::size_t(kMaxOriginLegs); ++k) {
+      ShearLeg& leg = (*fitted_legs)[k];
+      leg.origin_force_N = specs[3 + 2 * k].initial;
+      leg.origin_disp_m += specs[4 + 2 * k].initial;
+    }
+  }
+  // Slots held at their readings are no parameters of this fit: not reported. The free ones
+  // (origin forces, reversal shifts) stay, with their intervals.
+  {
+    std::vector<FittedParameter> kept;
+    for (int i = 0; i < kP; ++i)
+      if (i < 3 || !specs[i].fixed) kept.push_back(summary.parameters[i]);
+    summary.parameters = std::move(kept);
   }
   summary.law = "mindlin_deresiewicz";
   const double mu = summary.parameters[0].value, ds = summary.parameters[1].value;
@@ -241,6 +314,77 @@ void MindlinLegBatch::evaluate(const double* p, double* value, double* dvalue_dp
   }
 }
 
+MindlinOriginsBatch::MindlinOriginsBatch(const MindlinOriginsModel& model, const std::vector<Sample>& samples) {
+  disp_m_.reserve(samples.size());
+  for (std::size_t k = 0; k < samples.size(); ++k) {
+    const Sample& s = samples[k];
+    if (runs_.empty() || s.group != samples[k - 1].group) {
+      const bool rest = s.group >= MindlinOriginsModel::kRestGroup;
+      const std::size_t g = static_cast<std::size_t>(rest ? s.group - MindlinOriginsModel::kRestGroup : s.group);
+      const ShearLeg& leg = model.legs[g];
+      runs_.push_back({k, k, leg.origin_disp_m, leg.origin_force_N, leg.normal_force_N, leg.virgin, rest, model.slot[g]});
+    }
+    disp_m_.push_back(s.x);
+    runs_.back().end = k + 1;
+  }
+}
+
+// The reference's arithmetic (MindlinOriginsModel::operator()) with its derivatives.
+void MindlinOriginsBatch::evaluate(const double* p, double* value, double* dvalue_dp) const {
+  constexpr int kP = MindlinOriginsModel::kParameters;
+  const double mu = p[0], delta_slip = p[1], shift = p[2];
+  const double inv_slip = 1.0 / delta_slip;
+  for (const Run& run : runs_) {
+    const int fi = run.slot >= 0 ? 3 + 2 * run.slot : -1, di = run.slot >= 0 ? 4 + 2 * run.slot : -1;
+    const double T0 = fi >= 0 ? p[fi] : run.origin_force_N;
+    const double N = run.normal_force_N, muN = mu * N;
+    const double origin = run.virgin ? run.origin_disp_m + shift : run.origin_disp_m + (di >= 0 ? p[di] : 0.0);
+    for (std::size_t k = run.begin; k < run.end; ++k) {
+      double* d = dvalue_dp ? dvalue_dp + std::size_t(kP) * k : nullptr;
+      if (d) std::fill(d, d + kP, 0.0);
+      if (run.rest) {
+        value[k] = T0;
+        if (d && fi >= 0) d[fi] = 1.0;
+        continue;
+      }
+      const double u = run.virgin ? disp_m_[k] - origin : 0.5 * (origin - disp_m_[k]);
+      const double s = u < 0 ? -1.0 : 1.0;
+      const double x = s * u * inv_slip;
+      double f, df_dmu, df_dslip, df_du;
+      if (x < 1.0) {
+        const double r = 1.0 - x, root = std::sqrt(r);
+        f = s * muN * (1.0 - r * root);
+        df_dmu = s * N * (1.0 - r * root);
+        df_dslip = -1.5 * s * muN * root * x * inv_slip;
+        df_du = 1.5 * muN * root * inv_slip;
+      } else {
+        f = s * muN, df_dmu = s * N, df_dslip = 0.0, df_du = 0.0;
+      }
+      if (run.virgin) {  // T = T_o + f(δ − origin): no clamp beyond f's own
+        value[k] = T0 + f;
+        if (d) {
+          d[0] = df_dmu, d[1] = df_dslip, d[2] = -df_du;
+          if (fi >= 0) d[fi] = 1.0;
+        }
+        continue;
+      }
+      double T = T0 - 2.0 * f;  // Masing, u = (δ_r − δ)/2
+      if (T > muN || T < -muN) {  // Coulomb
+        const double side = T > muN ? 1.0 : -1.0;
+        value[k] = side * muN;
+        if (d) d[0] = side * N;
+        continue;
+      }
+      value[k] = T;
+      if (d) {
+        d[0] = -2.0 * df_dmu, d[1] = -2.0 * df_dslip;
+        if (fi >= 0) d[fi] = 1.0;
+        if (di >= 0) d[di] = -df_du;
+      }
+    }
+  }
+}
+
 std::vector<ShearLeg> extract_shear_legs(const ApparatusLog& log, const TangentialFitSettings& settings,
                                          double* force_sigma_N, double* disp_sigma_m) {
   const auto phases = phases_of(log, settings.force_resolution_N, settings.disp_resolution_m);
@@ -267,8 +411,15 @@ std::vector<ShearLeg> extract_shear_legs(const ApparatusLog& log, const Tangenti
       const std::size_t b = ph.begin;
       const std::size_t from = b >= 10 ? b - 10 : 0;
       if (b >= from + 3) {
+        // Readings: starting values; the fit estimates the force at rest from these rows.
         leg.origin_disp_m = gsl_stats_mean(D.data() + from, 1, b - from);
         leg.origin_force_N = gsl_stats_mean(F.data() + from, 1, b - from);
+        leg.origin_fitted = true;
+        for (std::size_t i = from; i < b; ++i) {
+          Sample s;
+          s.x = D[i], s.y = F[i], s.t = log.time_s[i];
+          leg.rest_samples.push_back(s);
+        }
       } else {
         double peak = 0;
         for (std::size_t i = ph.begin; i < ph.end; ++i) peak = std::max(peak, std::abs(F[i]));
@@ -290,6 +441,15 @@ std::vector<ShearLeg> extract_shear_legs(const ApparatusLog& log, const Tangenti
       const std::size_t from = e >= prev.begin + 5 ? e - 5 : prev.begin;
       leg.origin_disp_m = D[e - 1];
       leg.origin_force_N = gsl_stats_mean(F.data() + from, 1, e - from);
+      leg.origin_fitted = true;  // readings: starting values of the fitted reversal point
+      // The rows the force reading came from: when the leg is fitted without the previous
+      // one they observe T_r (the previous leg is then in full slip there, force = T_r);
+      // without them a lone Masing leg cannot tell where on its curve it started.
+      for (std::size_t i = from; i < e; ++i) {
+        Sample s;
+        s.x = D[i], s.y = F[i], s.t = log.time_s[i];
+        leg.rest_samples.push_back(s);
+      }
     }
     const std::size_t n = ph.end - ph.begin;
     leg.normal_force_N = gsl_stats_mean(N.data() + ph.begin, 1, n);
@@ -350,8 +510,12 @@ TangentialFitResult fit_tangential_test(const ApparatusLog& log, const Tangentia
                            std::to_string(leg.samples.size()) + ", need " + std::to_string(settings.min_points) + ")";
     } else {
       const auto window = lf.summary.window;
+      std::vector<ShearLeg> with_origin;
       lf.summary = fit_legs({leg}, leg.normal_force_N, leg.normal_force_stderr_N, settings, result.force_sigma_N,
-                            result.disp_sigma_m);
+                            result.disp_sigma_m, &with_origin);
+      // The leg as fitted: its origin the fitted one (samples and the rest rows unchanged).
+      lf.leg.origin_force_N = with_origin[0].origin_force_N;
+      lf.leg.origin_disp_m = with_origin[0].origin_disp_m;
       lf.summary.window = window;
       const std::size_t plateau = plateau_points(leg, lf.summary.parameters[1].value);
       lf.reached_plateau = plateau >= settings.min_plateau_points;

@@ -38,6 +38,15 @@ struct ShearLeg {
   double origin_disp_m = 0, origin_force_N = 0;
   double normal_force_N = 0, normal_force_stderr_N = 0;
   std::vector<Sample> samples;  // x = tangential displacement (m), y = force (N), group = index
+  // The origin was read off noisy rows (a virgin leg after a hold at rest: its starting
+  // force; a later leg: the reversal point, displacement and force): origin_disp_m and
+  // origin_force_N are then only starting values, the fits estimate them (MindlinOriginsModel)
+  // and ShearLegFit::leg carries the fitted ones.
+  bool origin_fitted = false;
+  // Rows that observe the origin force: the rows at rest (the hold) before a virgin leg; for
+  // a later leg the last rows of the previous one (in full slip there, force = T_r), used only
+  // when that leg is not fitted with it. Model value: the origin force.
+  std::vector<Sample> rest_samples;
 };
 
 struct ShearLegFit {
@@ -82,6 +91,59 @@ struct MindlinLegModel {
     return laws::mindlin_leg_force(T(s.x), origin, T(leg.origin_force_N), leg.virgin, p[0], T(leg.normal_force_N),
                                    p[1]);
   }
+};
+
+// The model the tangential fits solve: MindlinLegModel's curve with the leg origins read
+// off noisy rows as parameters, so their uncertainty reaches μ, δ_slip and k_t0.
+// p = {mu, delta_slip_m, origin_shift_m, then per leg slot k < kMaxOriginLegs:
+//      p[3 + 2k] = the leg's origin force T_o / T_r (N), p[4 + 2k] = shift of its reversal
+//      displacement from the reading (m, Masing legs)}; slots of legs whose origin is not
+// fitted are held at the readings. Rows of a leg: group = its index in `legs`; its rest rows
+// (ShearLeg::rest_samples): group = kRestGroup + index, model value T_o.
+//   virgin leg  T = T_o + f(δ − δ_o − shift)            (no further clamp: f ≤ μN already, so
+//               the plateau is T_o + μN whatever the sign of T_o — T_o is the reading at rest)
+//   Masing leg  T = T_r − 2 f((δ_r + shift_r − δ)/2), clamped to ±μN (Coulomb)
+class MindlinOriginsBatch;
+constexpr int kMaxOriginLegs = 6;
+struct MindlinOriginsModel {
+  static constexpr int kParameters = 3 + 2 * kMaxOriginLegs;
+  static constexpr int kRestGroup = 1 << 20;
+  using AnalyticBatch = MindlinOriginsBatch;
+  std::vector<ShearLeg> legs;  // samples not needed
+  std::vector<int> slot;       // per leg: its parameter slot k, or −1 (origin held at the readings)
+  template <class T>
+  T operator()(const T* p, const Sample& s) const {
+    const bool rest = s.group >= kRestGroup;
+    const std::size_t g = static_cast<std::size_t>(rest ? s.group - kRestGroup : s.group);
+    const ShearLeg& leg = legs[g];
+    const int k = slot[g];
+    const T T0 = k >= 0 ? p[3 + 2 * k] : T(leg.origin_force_N);
+    if (rest) return T0;
+    const T N(leg.normal_force_N);
+    if (leg.virgin) return T0 + laws::mindlin_virgin_force(T(s.x) - (T(leg.origin_disp_m) + p[2]), p[0], N, p[1]);
+    const T reversal = k >= 0 ? T(leg.origin_disp_m) + p[4 + 2 * k] : T(leg.origin_disp_m);
+    T force = laws::mindlin_masing_force(T(s.x), reversal, T0, p[0], N, p[1]);
+    const T limit = p[0] * N;
+    if (force > limit) force = limit;
+    if (force < -limit) force = -limit;
+    return force;
+  }
+};
+
+class MindlinOriginsBatch {
+ public:
+  MindlinOriginsBatch(const MindlinOriginsModel& model, const std::vector<Sample>& samples);
+  void evaluate(const double* p, double* value, double* dvalue_dp) const;
+
+ private:
+  struct Run {
+    std::size_t begin, end;
+    double origin_disp_m, origin_force_N, normal_force_N;
+    bool virgin, rest;
+    int slot;
+  };
+  std::vector<double> disp_m_;
+  std::vector<Run> runs_;
 };
 
 class MindlinLegBatch {
