@@ -20,7 +20,8 @@ set(GRAINCAL_PEER_TESTS test_export_engines test_gmax_cross_engine test_lammps_w
 set(GRAINCAL_SLOW_TESTS
   test_diagnosis_tangential test_sample_preparation test_linear_response test_strain_probe
   test_gmax_cross_engine test_export_engines test_pipeline_cli test_gmax_cli test_dem_cli
-  test_gmax_calibration test_pipeline_sample_gmax test_fit_coverage test_diagnosis)
+  test_gmax_calibration test_pipeline_sample_gmax test_fit_coverage test_isotropic_compression
+  test_pipeline_points_target)
 
 function(graincal_test_labels name src out)
   get_filename_component(dir ${src} DIRECTORY)

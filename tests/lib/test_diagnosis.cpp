@@ -1,5 +1,8 @@
 // Diagnosis on virtual-apparatus logs whose effects the log does not declare: the truth
-// is the simulator's configuration, never read by the diagnosis.
+// is the simulator's configuration, never read by the diagnosis. Two references besides the
+// names of the effects: the size the simulator gave each hidden effect (it must lie inside
+// the interval the diagnosis reports for it), and the noise the simulator drew for this very
+// log (the residual a right model leaves is that noise, so error_after must come down to it).
 #include <gtest/gtest.h>
 
 #include <glog/logging.h>
@@ -87,6 +90,72 @@ std::vector<Case> effect_cases() {
   return out;
 }
 
+// The hidden effects of a config: the diagnosis' parameter for each and the size the
+// simulator used (data_formats/apparatus_config/virtual_apparatus_config.hpp).
+struct Hidden {
+  std::string effect, parameter;
+  double truth;
+};
+std::vector<Hidden> hidden_effects(const Config& c) {
+  std::vector<Hidden> h;
+  const auto& e = c.effects;
+  if (e.normal_compliance_m_per_N != 0)
+    h.push_back({"normal_compliance", "normal_compliance_m_per_N", e.normal_compliance_m_per_N});
+  if (e.normal_drift_m_per_s != 0) h.push_back({"displacement_drift", "disp_drift_m_per_s", e.normal_drift_m_per_s});
+  if (e.normal_force_baseline_N != 0) h.push_back({"force_offset", "force_offset_N", e.normal_force_baseline_N});
+  if (e.creep_law == CreepLaw::logarithmic) {
+    h.push_back({"creep", "creep_amplitude_m", e.creep_amplitude_m});
+    h.push_back({"creep", "creep_time_s", e.creep_time_s});
+  }
+  return h;
+}
+
+// The noise the simulator put into this log, in the diagnosis' force units: per row the
+// reading errors e_F = F_read − F_contact − F_baseline and e_d = d_read − arm − v·t (from the
+// run's true signals, lib/apparatus/virtual_apparatus.hpp), combined as a right model's
+// residual would show them: contact rows k·e_d − e_F with k = dF/d(arm) along the branch
+// (central differences of the true signals; in holds the k of the branch before), approach
+// rows e_F. Rows as lib/diagnosis/log_rows.hpp takes them: approach rows before contact and
+// load/hold/unload rows whose reading is 0.04 N (2 load-cell steps) above the baseline.
+double realised_noise_rms_N(const VirtualRun& run, const Config& c) {
+  const auto& S = run.signals;
+  const auto& L = run.log;
+  const double Fb = c.effects.normal_force_baseline_N, v = c.effects.normal_drift_m_per_s;
+  double ss = 0, k = 0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < L.rows(); ++i) {
+    const PhaseKind ph = run.true_phase[i];
+    const double eF = L.normal_force_N[i] - S.normal_force_N[i] - Fb;
+    if (ph == PhaseKind::approach) {
+      if (S.normal_force_N[i] == 0.0) ss += eF * eF, ++n;
+      continue;
+    }
+    if (ph != PhaseKind::load && ph != PhaseKind::hold && ph != PhaseKind::unload) continue;
+    if (ph != PhaseKind::hold && i > 0 && i + 1 < L.rows() && run.true_phase[i - 1] == ph && run.true_phase[i + 1] == ph) {
+      const double da = S.normal_arm_m[i + 1] - S.normal_arm_m[i - 1];
+      if (da != 0) k = (S.normal_force_N[i + 1] - S.normal_force_N[i - 1]) / da;
+    }
+    if (L.normal_force_N[i] - Fb < 0.04) continue;
+    const double ed = L.normal_disp_m[i] - S.normal_arm_m[i] - v * L.time_s[i];
+    const double r = k * ed - eF;
+    ss += r * r, ++n;
+  }
+  return std::sqrt(ss / double(n));
+}
+
+// The fewest hits of n honest 95 % intervals that still passes: P(hits < min) <= 1 %
+// (binomial tail, so the false-alarm rate is stated whatever n is).
+int min_hits(int n) {
+  for (int k = n; k >= 0; --k) {
+    double tail = 0;  // P(X <= k − 1), X ~ Binomial(n, 0.95)
+    for (int x = 0; x < k; ++x)
+      tail += std::exp(std::lgamma(n + 1.0) - std::lgamma(x + 1.0) - std::lgamma(n - x + 1.0) + x * std::log(0.95) +
+                       (n - x) * std::log(0.05));
+    if (tail <= 0.01) return k;
+  }
+  return 0;
+}
+
 class Diagnosis : public ::testing::Test {
  protected:
   static void SetUpTestSuite() { FLAGS_minloglevel = 3; }
@@ -94,12 +163,17 @@ class Diagnosis : public ::testing::Test {
 
 }  // namespace
 
-TEST_F(Diagnosis, NamesTheUndeclaredEffectAndUnbiasesE) {
+namespace {
+// Every normal-test effect: named, E unbiased, hidden sizes inside their intervals, the error
+// down to the log's own noise. `creep_sizes_must_hold`: see the known defect below.
+void check_effect_cases(bool creep_sizes_must_hold) {
   const auto cases = effect_cases();
-  int right = 0, e_ok = 0, biased_before = 0;
-  std::string misses;  // counted: the suite asks for >= 90 %
+  int right = 0, e_ok = 0, biased_before = 0, at_noise = 0;
+  int sizes[2] = {0, 0}, sizes_inside[2] = {0, 0};  // [0] compliance, drift, offset; [1] creep
+  std::string misses, outside, off_noise;  // counted: the suite asks for >= 90 %
   for (const auto& c : cases) {
-    const auto r = diagnose(simulate_apparatus(c.config).log);
+    const VirtualRun run = simulate_apparatus(c.config);
+    const auto r = diagnose(run.log);
     ASSERT_TRUE(r.usable) << r.message;
     bool ok = r.effects_found.size() == c.expect.size();
     for (const auto& e : c.expect) ok = ok && has(r.effects_found, e);
@@ -107,12 +181,36 @@ TEST_F(Diagnosis, NamesTheUndeclaredEffectAndUnbiasesE) {
     const double before = param(r.before, "E_Pa") / c.config.pair.E_Pa, after = param(r.after, "E_Pa") / c.config.pair.E_Pa;
     e_ok += std::abs(after - 1) < 0.03;
     biased_before += std::abs(before - 1) > std::abs(after - 1);
-    EXPECT_LE(r.error_after.rmse_N, r.error_before.rmse_N * 1.0001) << c.label;
+    const std::string label = c.label + " seed " + std::to_string(c.config.seed);
+    if (ok) {
+      // the size of each hidden effect: the simulator's value inside the reported interval
+      for (const auto& h : hidden_effects(c.config)) {
+        const auto* p = r.after.find(h.parameter);
+        ASSERT_NE(p, nullptr) << label << ": " << h.parameter;
+        const int g = h.effect == "creep" ? 1 : 0;
+        ++sizes[g];
+        const bool inside = p->ci95_low <= h.truth && h.truth <= p->ci95_high;
+        sizes_inside[g] += inside;
+        if (!inside) {
+          char line[256];
+          std::snprintf(line, sizeof line, "\n  %s: %s true %.4g, found %.4g [%.4g, %.4g]", label.c_str(),
+                        h.parameter.c_str(), h.truth, p->value, p->ci95_low, p->ci95_high);
+          outside += line;
+        }
+      }
+      // and the error comes down to the noise this log was given (±10 %: the fit's few
+      // parameters take ~0.3 % of 2000 rows' variance; k by central differences, ~1 %)
+      const double noise = realised_noise_rms_N(run, c.config);
+      const double ratio = r.error_after.rmse_N / noise;
+      at_noise += ratio > 0.9 && ratio < 1.1;
+      if (!(ratio > 0.9 && ratio < 1.1))
+        off_noise += "\n  " + label + ": error before " + std::to_string(r.error_before.rmse_N) + " N, after " +
+                     std::to_string(r.error_after.rmse_N) + " N, the log's noise " + std::to_string(noise) + " N";
+    }
     if (!ok || std::abs(after - 1) >= 0.03) {
       std::string found;
       for (const auto& e : r.effects_found) found += e + " ";
-      misses += "\n  " + c.label + " seed " + std::to_string(c.config.seed) + ": found [" + found + "] E/E_true " +
-                std::to_string(before) + " -> " + std::to_string(after);
+      misses += "\n  " + label + ": found [" + found + "] E/E_true " + std::to_string(before) + " -> " + std::to_string(after);
     }
   }
   const double n = double(cases.size());
@@ -120,14 +218,76 @@ TEST_F(Diagnosis, NamesTheUndeclaredEffectAndUnbiasesE) {
   EXPECT_GE(e_ok / n, 0.9) << e_ok << " of " << cases.size() << misses;
   std::printf("normal effects: %d of %zu named right, E within 3 %% in %d%s\n", right, cases.size(), e_ok, misses.c_str());
   EXPECT_GE(biased_before / n, 0.9) << "the base fit should be biased by the effect";
+  EXPECT_GE(sizes_inside[0], min_hits(sizes[0]))
+      << "compliance, drift, offset: hidden sizes inside the 95 % interval in " << sizes_inside[0] << " of " << sizes[0]
+      << outside;
+  // creep is timed from the hold's start, which the diagnosis takes from the log's phases
+  // (inferred here: the virtual log has no phase column); see CreepSizeIsRecoveredWhenTheHoldIsKnown.
+  // Known defect, kept visible: the phase segmentation puts a hold's start 3-8 rows late and
+  // its end ~5 rows early (data_formats/log/phase_segmentation.cpp), so creep time comes out
+  // 6.4-8.1 s against 10 s and the amplitude up to 12 % low: 6 of 20 inside. Asserted in
+  // DISABLED_CreepSizesAreInsideTheirIntervalsWithInferredPhases (segmentation: issue 16).
+  if (creep_sizes_must_hold)
+    EXPECT_GE(sizes_inside[1], min_hits(sizes[1]))
+      << "creep: hidden sizes (amplitude, time) inside the 95 % interval in " << sizes_inside[1] << " of " << sizes[1]
+      << outside;
+  EXPECT_EQ(at_noise, right) << "error after within 10 % of the log's own noise in " << at_noise << " of " << right
+                             << " rightly named logs" << off_noise;
+  std::printf("hidden sizes inside their 95 %% interval: %d of %d (creep %d of %d)%s\nerror after at the noise level: "
+              "%d of %d%s\n", sizes_inside[0], sizes[0], sizes_inside[1], sizes[1], outside.c_str(), at_noise, right,
+              off_noise.c_str());
+}
+
+}  // namespace
+
+TEST_F(Diagnosis, NamesTheUndeclaredEffectAndUnbiasesE) { check_effect_cases(false); }
+
+// The same cases with the creep sizes checked: disabled ("Not Run (Disabled)" in ctest) until
+// the segmentation finds a hold's ends.
+TEST_F(Diagnosis, DISABLED_CreepSizesAreInsideTheirIntervalsWithInferredPhases) { check_effect_cases(true); }
+
+// The same creep logs with the true phases written into the log (as a bench that logs its
+// phase column does): the hold starts where the simulator's creep starts, and amplitude and
+// time must come back inside their intervals. Against NamesTheUndeclaredEffectAndUnbiasesE's
+// creep cases (phases inferred from the data) this separates the creep model from the
+// phase inference.
+TEST_F(Diagnosis, CreepSizeIsRecoveredWhenTheHoldIsKnown) {
+  int n = 0, inside = 0;
+  std::string outside;
+  for (std::uint64_t seed : {11u, 12u})
+    for (double m : {1.0, 2.5}) {
+      Config c = with_hold(lbs_normal_test(seed));
+      c.effects.creep_law = CreepLaw::logarithmic;
+      c.effects.creep_amplitude_m = 15e-9 * m;
+      VirtualRun run = simulate_apparatus(c);
+      run.log.phases = phase_ranges(run.true_phase, run.true_direction);
+      run.log.phases_from_column = true;
+      const auto r = diagnose(run.log);
+      ASSERT_TRUE(has(r.effects_found, "creep")) << "seed " << seed;
+      for (const auto& h : hidden_effects(c)) {
+        const auto* p = r.after.find(h.parameter);
+        ASSERT_NE(p, nullptr) << h.parameter;
+        ++n;
+        const bool in = p->ci95_low <= h.truth && h.truth <= p->ci95_high;
+        inside += in;
+        if (!in) outside += "\n  seed " + std::to_string(seed) + " " + h.parameter + ": " + std::to_string(p->value);
+      }
+    }
+  EXPECT_GE(inside, min_hits(n)) << inside << " of " << n << outside;
 }
 
 TEST_F(Diagnosis, CleanLogsNameNothingAndAreWhite) {
   int none = 0, white = 0, total = 0;
   for (std::uint64_t seed = 21; seed <= 30; ++seed) {
     const Config c = seed % 2 ? lbs_normal_test(seed) : with_hold(lbs_normal_test(seed));
-    const auto r = diagnose(simulate_apparatus(c).log);
+    const VirtualRun run = simulate_apparatus(c);
+    const auto r = diagnose(run.log);
     ++total;
+    // nothing to find: the residual is the log's own noise (±10 %)
+    if (r.effects_found.empty()) {
+      EXPECT_NEAR(r.error_after.rmse_N / realised_noise_rms_N(run, c), 1.0, 0.1) << "seed " << seed;
+      EXPECT_DOUBLE_EQ(r.error_after.rmse_N, r.error_before.rmse_N) << "seed " << seed << ": nothing added";
+    }
     none += r.effects_found.empty();
     white += !r.unexplained_structure;
     EXPECT_NEAR(param(r.after, "E_Pa") / c.pair.E_Pa, 1.0, 0.01);
@@ -161,7 +321,8 @@ TEST_F(Diagnosis, PlainHertzLeavesLowForceStructureTracedToTheAsperityLayer) {
   const Config c = lbs_normal_test(41);
   DiagnosisSettings s;
   s.base_law = "hertz";
-  const auto r = diagnose(simulate_apparatus(c).log, s);
+  const VirtualRun run = simulate_apparatus(c);
+  const auto r = diagnose(run.log, s);
   const auto& base = r.steps.front().verdict;
   ASSERT_FALSE(base.white);
   // the worst force bin of the plain Hertz residual is at low force (the layer's range, ~3 F_c)
@@ -176,6 +337,17 @@ TEST_F(Diagnosis, PlainHertzLeavesLowForceStructureTracedToTheAsperityLayer) {
   EXPECT_LT(r.error_after.rmse_N, 0.5 * r.error_before.rmse_N);
   EXPECT_NEAR(param(r.after, "plastic_offset_m") / c.grain.plastic_offset_m, 1.0, 0.1);
   EXPECT_NEAR(param(r.after, "E_Pa") / c.pair.E_Pa, 1.0, 0.03);
+  // the layer the simulator built (δ0 (1 − e^{−F/F_c})): its two sizes inside their intervals
+  for (const auto& [name, truth] : {std::pair{"plastic_offset_m", c.grain.plastic_offset_m},
+                                    std::pair{"soft_start_force_N", c.grain.asperity_crush_force_N}}) {
+    const auto* p = r.after.find(name);
+    ASSERT_NE(p, nullptr) << name;
+    EXPECT_LE(p->ci95_low, truth) << name << " " << p->value;
+    EXPECT_GE(p->ci95_high, truth) << name << " " << p->value;
+  }
+  // and the error down to this log's own noise (±10 %)
+  EXPECT_NEAR(r.error_after.rmse_N / realised_noise_rms_N(run, c), 1.0, 0.1)
+      << "after " << r.error_after.rmse_N << " N, noise " << realised_noise_rms_N(run, c) << " N";
 }
 
 TEST_F(Diagnosis, TangentialSlipHardeningIsFoundAndMuUnbiased) {

@@ -4,12 +4,12 @@
 // an undeclared series compliance of the tangential arm is named on logs with a reversal
 // and mu comes out within 0.01 of the truth; every tangential effect alone and every pair
 // of them, at several seeds and magnitudes, is named (>= 90 % pooled) with mu within 0.01
-// of the truth after and biased before; the bench's tangential logs, which carry no
+// of the truth after and biased before, and the simulator's size of each named effect inside
+// the interval the diagnosis reports for it; the bench's tangential logs, which carry no
 // effect (truth.json), name none, with and without screening.
 #include <gtest/gtest.h>
 
 #include <cstdio>
-#include <cstdlib>
 
 #include <glog/logging.h>
 
@@ -25,6 +25,7 @@
 #include "data_formats/log/log_reader.hpp"
 #include "lib/apparatus/virtual_apparatus.hpp"
 #include "lib/diagnosis/diagnosis.hpp"
+#include "tests/test_data.hpp"
 
 using namespace graincal;
 using namespace graincal::apparatus;
@@ -99,15 +100,25 @@ TEST_F(DiagnosisTangential, TangentialComplianceIsNamedOnReversalLogsAndMuUnbias
 
 // The detection floor on 10 N logs with a reversal: 5e-8 m/N (a 2e7 N/m frame) is named in
 // >= 9 of seeds 700..709. The README's sweep reruns this test with
-// GRAINCAL_FLOOR_C=<m/N> GRAINCAL_FLOOR_SEEDS=40 and reads the printed count; the assertion
-// holds only at the defaults.
+// GRAINCAL_FLOOR_C=<m/N> GRAINCAL_FLOOR_SEEDS=<n> and reads the printed count. What holds at
+// every compliance and seed count is asserted in both modes:
+//  - no false finding: an effect other than tangential_compliance is named in at most
+//    max(1, 10 %) of the seeds (clean logs name nothing in >= 95 %, see above);
+//  - where it is named in >= 90 % of the seeds, the simulator's compliance lies inside the
+//    reported 95 % interval (binomial rule, false alarm <= 1 %; at a lower detection rate the
+//    logs it is named on are a biased selection, so coverage is not asserted there);
+//  - the README's sweep (5e-8: 40/40, 4e-8: 39/40): at >= 4e-8 m/N it is named alone in
+//    >= 85 % of the seeds (false alarm at a true rate of 97.5 %: 2.5 % for n = 10, < 0.1 % for n = 40);
+// and at the defaults the floor itself: >= 9 of 10.
 TEST_F(DiagnosisTangential, TangentialComplianceAtItsDetectionFloorIsNamed) {
   const char* c_env = std::getenv("GRAINCAL_FLOOR_C");
   const char* n_env = std::getenv("GRAINCAL_FLOOR_SEEDS");
   const double compliance = c_env ? std::atof(c_env) : 5e-8;
   const int seeds = n_env ? std::atoi(n_env) : 10;
-  int named = 0;
-  std::string misses;
+  ASSERT_GT(compliance, 0.0) << "GRAINCAL_FLOOR_C must be a compliance in m/N, got '" << (c_env ? c_env : "") << "'";
+  ASSERT_GT(seeds, 0) << "GRAINCAL_FLOOR_SEEDS must be a positive count, got '" << (n_env ? n_env : "") << "'";
+  int named = 0, false_finding = 0, sized = 0, inside = 0;
+  std::string misses, outside;
   for (std::uint64_t seed = 700; seed < 700 + std::uint64_t(seeds); ++seed) {
     Config c = lbs_tangential_test(10.0, seed);
     c.effects.tangential_compliance_m_per_N = compliance;
@@ -115,9 +126,40 @@ TEST_F(DiagnosisTangential, TangentialComplianceAtItsDetectionFloorIsNamed) {
     ASSERT_TRUE(r.usable) << r.message;
     const bool ok = r.effects_found.size() == 1 && r.effects_found.front() == "tangential_compliance";
     named += ok;
+    bool other = false;
+    for (const auto& e : r.effects_found) other = other || e != "tangential_compliance";
+    false_finding += other;
     if (!ok) misses += "\n  seed " + std::to_string(seed) + " found [" + found(r) + "]";
+    if (const auto* C = r.after.find("tangential_compliance_m_per_N"); ok && C) {
+      ++sized;
+      const bool in = C->ci95_low <= compliance && compliance <= C->ci95_high;
+      inside += in;
+      if (!in)
+        outside += "\n  seed " + std::to_string(seed) + ": " + std::to_string(C->value) + " [" +
+                   std::to_string(C->ci95_low) + ", " + std::to_string(C->ci95_high) + "]";
+    }
   }
-  std::printf("tangential compliance %.3g m/N: named alone in %d of %d seeds from 700\n", compliance, named, seeds);
+  std::printf("tangential compliance %.3g m/N: named alone in %d of %d seeds from 700 (%d with another effect; "
+              "truth inside the interval in %d of %d)\n", compliance, named, seeds, false_finding, inside, sized);
+  EXPECT_LE(false_finding, std::max(1, seeds / 10)) << "effects other than tangential_compliance named" << misses;
+  int min_inside = sized;  // binomial(sized, 0.95): P(X < min_inside) <= 1 %
+  for (double tail = 0; min_inside > 0;) {
+    tail = 0;
+    for (int x = 0; x < min_inside; ++x)
+      tail += std::exp(std::lgamma(sized + 1.0) - std::lgamma(x + 1.0) - std::lgamma(sized - x + 1.0) +
+                       x * std::log(0.95) + (sized - x) * std::log(0.05));
+    if (tail <= 0.01) break;
+    --min_inside;
+  }
+  // only where detection is (nearly) certain: near the floor the logs it is named on are
+  // those whose estimate came out large, and coverage conditional on naming is biased low
+  if (named >= 0.9 * seeds) {
+    EXPECT_GE(inside, min_inside) << "the simulator's compliance inside the 95 % interval in " << inside << " of "
+                                  << sized << outside;
+  }
+  if (compliance >= 4e-8 && seeds >= 10) {
+    EXPECT_GE(named, int(std::ceil(0.85 * seeds))) << named << " of " << seeds << misses;
+  }
   if (!c_env && !n_env) {
     EXPECT_GE(named, 9) << named << " of 10" << misses;
   }
@@ -166,10 +208,13 @@ std::vector<TangentialCase> tangential_cases() {
 }
 }  // namespace
 
-TEST_F(DiagnosisTangential, EachEffectAloneAndInPairsIsNamedAndMuUnbiased) {
+namespace {
+// Each effect alone and in pairs: named, μ unbiased; with `sizes_must_hold` also the hidden
+// sizes inside their reported intervals (see the known defect below).
+void check_effect_cases(bool sizes_must_hold) {
   const auto cases = tangential_cases();
-  int right = 0, mu_ok = 0, biased_before = 0;
-  std::string misses;
+  int right = 0, mu_ok = 0, biased_before = 0, sizes = 0, inside = 0;
+  std::string misses, outside;
   for (const auto& c : cases) {
     const auto r = diagnose(simulate_apparatus(c.config).log);
     ASSERT_TRUE(r.usable) << r.message;
@@ -180,7 +225,25 @@ TEST_F(DiagnosisTangential, EachEffectAloneAndInPairsIsNamedAndMuUnbiased) {
     const double before = std::abs(mu_of(r.before) - c.config.grain.mu), after = std::abs(mu_of(r.after) - c.config.grain.mu);
     mu_ok += after < 0.01;
     biased_before += before > after;
-    EXPECT_LE(r.error_after.rmse_N, r.error_before.rmse_N * 1.0001) << c.label;
+    if (ok)  // the simulator's size of each hidden effect against the interval reported for it
+      for (const auto& [effect, name, truth] :
+           {std::tuple{"sled_friction", "sled_friction_N", c.config.effects.sled_friction_N},
+            std::tuple{"slip_hardening", "slip_hardening_per_m", c.config.effects.slip_hardening_per_m},
+            std::tuple{"tangential_compliance", "tangential_compliance_m_per_N",
+                       c.config.effects.tangential_compliance_m_per_N}}) {
+        if (truth == 0.0 || !has(c.expect, effect)) continue;
+        const auto* p = r.after.find(name);
+        ASSERT_NE(p, nullptr) << c.label << ": " << name;
+        ++sizes;
+        const bool in = p->ci95_low <= truth && truth <= p->ci95_high;
+        inside += in;
+        if (!in) {
+          char line[256];
+          std::snprintf(line, sizeof line, "\n  %s seed %llu: %s true %.4g, found %.4g [%.4g, %.4g]", c.label.c_str(),
+                        (unsigned long long)c.config.seed, name, truth, p->value, p->ci95_low, p->ci95_high);
+          outside += line;
+        }
+      }
     if (!ok || after >= 0.01)
       misses += "\n  " + c.label + " seed " + std::to_string(c.config.seed) + ": found [" + found(r) + "] |mu - mu_true| " +
                 std::to_string(before) + " -> " + std::to_string(after);
@@ -189,9 +252,36 @@ TEST_F(DiagnosisTangential, EachEffectAloneAndInPairsIsNamedAndMuUnbiased) {
   EXPECT_GE(right / n, 0.9) << right << " of " << cases.size() << misses;
   EXPECT_GE(mu_ok / n, 0.9) << mu_ok << " of " << cases.size() << misses;
   EXPECT_GE(biased_before / n, 0.9) << biased_before << " of " << cases.size() << ": the base fit should be biased by the effect";
+  // binomial(sizes, 0.95): the fewest inside with P(fewer) <= 1 %
+  int min_inside = sizes;
+  for (; min_inside > 0; --min_inside) {
+    double tail = 0;
+    for (int x = 0; x < min_inside; ++x)
+      tail += std::exp(std::lgamma(sizes + 1.0) - std::lgamma(x + 1.0) - std::lgamma(sizes - x + 1.0) +
+                       x * std::log(0.95) + (sizes - x) * std::log(0.05));
+    if (tail <= 0.01) break;
+  }
+  // Known defect, kept visible: the diagnosis' intervals for the tangential effect sizes are
+  // too narrow (19 of 36 inside where the binomial floor is 31; sled friction low by 3-5 mN in
+  // every sled case). The diagnosis takes a leg's origin and reversal point from single
+  // readings, as the tangential fit did before it fitted them (lib/diagnosis/stack_fit.cpp is
+  // the second least-squares driver that issue 17 merges into lib/fit). The assertion runs in
+  // DISABLED_EffectSizesAreInsideTheirIntervals (--gtest_also_run_disabled_tests).
+  if (sizes_must_hold)
+    EXPECT_GE(inside, min_inside) << "hidden effect sizes inside the 95 % interval: " << inside << " of " << sizes << outside;
+  std::printf("tangential hidden sizes inside their 95 %% interval: %d of %d (binomial floor %d; known defect)%s\n",
+              inside, sizes, min_inside, outside.c_str());
   std::printf("tangential effects: %d of %zu named right, mu within 0.01 in %d%s\n", right, cases.size(), mu_ok,
               misses.c_str());
 }
+
+}  // namespace
+
+TEST_F(DiagnosisTangential, EachEffectAloneAndInPairsIsNamedAndMuUnbiased) { check_effect_cases(false); }
+
+// The same cases with the interval check: disabled (ctest lists it as "Not Run (Disabled)")
+// until the diagnosis fits the legs' origins.
+TEST_F(DiagnosisTangential, DISABLED_EffectSizesAreInsideTheirIntervals) { check_effect_cases(true); }
 
 TEST_F(DiagnosisTangential, SledFrictionIsNamedWithItsMagnitude) {
   int right = 0, total = 0;
@@ -262,7 +352,7 @@ TEST_F(DiagnosisTangential, SlipHardeningPartnersAreNamedWithTheirMagnitude) {
 // tangential_compliance (delta BIC 28): the origin extrapolated by a line through the
 // concave Mindlin start was ~7 nm early and the compliance absorbed the offset.
 TEST_F(DiagnosisTangential, BenchLogsNameNoEffectWithOrWithoutScreening) {
-  const std::string dir = std::string(GRAINCAL_SHARED_DIR) + "/data/bench/";
+  const std::string dir = graincal::test::bench_data_dir().string() + "/";
   nlohmann::json truth;
   std::ifstream(dir + "truth.json") >> truth;
   for (const char* name : {"LBS-T02.csv", "LBS-T05.csv", "LBS-T10.csv"}) {

@@ -1,14 +1,21 @@
-// Normal-test fits against an independent truth: the virtual apparatus (its own asperity
-// layer model and sensor model, written separately) and the bench's truth.json.
+// Normal-test fits against an independent truth: logs built here from Hertz's closed form
+// (written out in this file, not lib/laws: a kernel error in lib/laws cannot cancel between
+// the generator and the fitter), the virtual apparatus (its own asperity layer model and
+// sensor model, written separately) and the bench's truth.json.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <random>
+#include <vector>
 
 #include "data_formats/log/log_reader.hpp"
 #include "lib/apparatus/virtual_apparatus.hpp"
 #include "lib/fit/normal_fit.hpp"
+#include "tests/test_data.hpp"
 
 using namespace graincal;
 
@@ -33,7 +40,190 @@ void expect_normal_accuracy(const fit::FitSummary& s, double E, double delta0, c
   EXPECT_NEAR(value(s, "plastic_offset_m"), delta0, std::max(0.1 * delta0, 0.1e-6)) << what;
 }
 
+// ---- An independent closed form (Johnson, K.L. (1985) Contact Mechanics, §4.2, eqs. 4.22–4.23):
+// two spheres of one material, E* = E / (2(1 − ν²)), 1/R* = 1/R1 + 1/R2,
+//   F = (4/3) E* √R* u^{3/2}   (u: elastic overlap).
+// With an initial plastic (asperity) layer δ0 that gives way over a force scale F_y on first
+// loading, the overlap that carries F is u(F) = δ0 (1 − e^{−F/F_y}) + (3F / (4E*√R*))^{2/3};
+// the generator inverts it by bisection (here, not lib/laws).
+struct HertzTruth {
+  double E = 62e9, nu = 0.12, R1 = 0.72e-3, R2 = 0.81e-3;
+  double delta0 = 0.0, Fy = 0.25;    // asperity layer (0: pure Hertz)
+  double x0 = 2.0e-6;                // arm position at first touch (the contact point)
+  double rate = 0.01e-6, dt = 0.5;   // arm speed (m/s), sampling interval (s)
+  double Fmax = 10.0;
+  double sigma_F = 0.004, sigma_d = 3.5e-9;  // Gaussian sensor noise
+  double E_star() const { return E / (2.0 * (1.0 - nu * nu)); }
+  double R_star() const { return 1.0 / (1.0 / R1 + 1.0 / R2); }
+  double hertz(double u) const { return u > 0 ? 4.0 / 3.0 * E_star() * std::sqrt(R_star()) * std::pow(u, 1.5) : 0.0; }
+  double overlap(double F, double Fcrushed) const {  // Fcrushed: largest force carried so far
+    const double layer = delta0 * (1.0 - std::exp(-std::max(F, Fcrushed) / Fy));
+    return layer + std::pow(3.0 * F / (4.0 * E_star() * std::sqrt(R_star())), 2.0 / 3.0);
+  }
+  double force(double u, double Fcrushed) const {
+    if (!(u > 0)) return 0.0;
+    if (delta0 == 0.0) return hertz(u);
+    double lo = 0, hi = hertz(u);  // the layer only takes overlap away
+    if (overlap(hi, Fcrushed) < u) return hi;
+    for (int i = 0; i < 200; ++i) {
+      const double mid = 0.5 * (lo + hi);
+      (overlap(mid, std::max(mid, Fcrushed)) < u ? lo : hi) = mid;
+    }
+    return 0.5 * (lo + hi);
+  }
+};
+
+// Approach (400 rows at F = 0), loading at constant arm speed up to Fmax, unloading back past
+// separation; readings = truth + seeded Gaussian noise, no quantisation (the resolutions the
+// log declares are well below the noise, so the fit's noise floor is the noise).
+ApparatusLog closed_form_normal_log(const HertzTruth& h, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g(0.0, 1.0);
+  ApparatusLog log;
+  log.source_path = "closed-form-hertz-" + std::to_string(seed) + ".csv";
+  log.test = TestKind::normal;
+  log.radius1_m = h.R1, log.radius2_m = h.R2, log.poisson = h.nu;
+  log.metadata["force_resolution_N"] = "0.0001";
+  log.metadata["disp_resolution_um"] = "0.0001";
+  auto row = [&](double t, double arm, double F) {
+    log.time_s.push_back(t);
+    log.normal_disp_m.push_back(arm + h.sigma_d * g(rng));
+    log.normal_force_N.push_back(F + h.sigma_F * g(rng));
+    log.tangential_disp_m.push_back(0.0);
+    log.tangential_force_N.push_back(0.0);
+  };
+  std::size_t i = 0;
+  double arm = 0, F = 0, Fcrushed = 0;
+  for (; arm < h.x0; ++i) row(i * h.dt, arm = i * h.dt * h.rate, 0.0);
+  const std::size_t load_begin = i;
+  while (F < h.Fmax) {
+    arm = i * h.dt * h.rate;
+    F = h.force(arm - h.x0, Fcrushed);
+    Fcrushed = std::max(Fcrushed, F);
+    row(i * h.dt, arm, F);
+    ++i;
+  }
+  const std::size_t unload_begin = i;
+  const double top = arm;
+  for (std::size_t k = 1; top - k * h.dt * h.rate > h.x0 - 0.5e-6; ++k, ++i) {
+    arm = top - k * h.dt * h.rate;
+    row(i * h.dt, arm, h.force(arm - h.x0, Fcrushed));
+  }
+  log.phases = {{PhaseKind::approach, 0, load_begin, 0},
+                {PhaseKind::load, load_begin, unload_begin, 0},
+                {PhaseKind::unload, unload_begin, i, 0}};
+  log.phases_from_column = true;
+  return log;
+}
+
+struct Coverage {
+  int hits = 0, n = 0;
+  std::vector<double> estimates, std_errors;
+  void add(const fit::FitSummary& s, const char* name, double truth) {
+    const auto* p = s.find(name);
+    ASSERT_NE(p, nullptr) << name;
+    ++n;
+    hits += p->ci95_low <= truth && truth <= p->ci95_high;
+    estimates.push_back(p->value);
+    std_errors.push_back(p->std_error);
+  }
+  // The standard error the fit states against a second method: the scatter of the
+  // estimates over the seeds (Monte Carlo), as the ratio s_MC / rms(stated std error).
+  double scatter_ratio() const {
+    double m = 0, ss = 0, se2 = 0;
+    for (double e : estimates) m += e / double(n);
+    for (double e : estimates) ss += (e - m) * (e - m);
+    for (double s : std_errors) se2 += s * s / double(n);
+    return std::sqrt(ss / double(n - 1)) / std::sqrt(se2);
+  }
+};
+
+// The fewest hits of n honest 95 % intervals that still passes: P(hits < min) <= 2 %
+// (binomial tail, so the false-alarm rate is stated, whatever n is). n = 20: 17.
+int min_hits(int n) {
+  for (int k = n; k >= 0; --k) {  // P(X <= k - 1), X ~ Binomial(n, 0.95)
+    double tail = 0;
+    for (int x = 0; x < k; ++x)
+      tail += std::exp(std::lgamma(n + 1.0) - std::lgamma(x + 1.0) - std::lgamma(n - x + 1.0) + x * std::log(0.95) +
+                       (n - x) * std::log(0.05));
+    if (tail <= 0.02) return k;
+  }
+  return 0;
+}
+
+// Coverage with the binomial rule above, and the Monte-Carlo scatter over the stated error
+// within [0.6, 1.5] (chi-square with 19 degrees of freedom: 0.4 % + 0.15 % false alarms).
+void expect_honest(const Coverage& c, const std::string& what) {
+  ASSERT_GE(c.n, 10) << what << ": too few usable fits to judge their intervals";
+  EXPECT_GE(c.hits, min_hits(c.n)) << what << ": the 95 % interval holds the truth in " << c.hits << " of " << c.n;
+  const double r = c.scatter_ratio();
+  EXPECT_GT(r, 0.6) << what << ": the stated standard error is larger than the scatter over seeds (" << r << ")";
+  EXPECT_LT(r, 1.5) << what << ": the stated standard error is smaller than the scatter over seeds (" << r << ")";
+  std::printf("%s: truth inside the 95 %% interval in %d of %d seeds; scatter / stated error %.3f\n", what.c_str(),
+              c.hits, c.n, r);
+}
+
 }  // namespace
+
+// The generator itself against the closed form written differently: at the top of the
+// loading branch the force it returns is Hertz about the shifted origin x0 + δ0.
+TEST(FitNormal, ClosedFormGeneratorIsHertzAboutTheShiftedOrigin) {
+  HertzTruth h;
+  h.delta0 = 0.45e-6;
+  const double u = 5.0e-6;
+  const double F = h.force(u, 0.0);
+  // Johnson eq. 4.23 inverted: a = (3FR*/(4E*))^{1/3}, elastic overlap a²/R*
+  const double a = std::cbrt(3.0 * F * h.R_star() / (4.0 * h.E_star()));
+  EXPECT_NEAR(a * a / h.R_star() + h.delta0 * (1 - std::exp(-F / h.Fy)), u, 1e-15);
+  EXPECT_NEAR(F, 4.0 / 3.0 * h.E_star() * std::sqrt(h.R_star()) * std::pow(u - h.delta0, 1.5), 1e-9 * F);
+}
+
+// Pure Hertz (δ0 = 0, as for polished or glass spheres): the fit must be usable (the offset
+// it cannot find held at 0, lib/fit/normal_fit.hpp) and its intervals honest.
+TEST(FitNormal, ClosedFormHertzLogsAreUsableAndIntervalsHoldTheTruth) {
+  HertzTruth h;  // pure Hertz: δ0 = 0
+  Coverage E, contact;
+  std::string unusable;
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    const auto r = fit::fit_normal_test(closed_form_normal_log(h, seed));
+    // the fitter's E* and R* against Johnson's definitions, computed here
+    EXPECT_NEAR(r.E_star_Pa / (value(r.summary, "E_Pa") / (2 * (1 - h.nu * h.nu))), 1.0, 1e-12);
+    EXPECT_NEAR(r.R_star_m / h.R_star(), 1.0, 1e-12);
+    EXPECT_NEAR(value(r.summary, "E_Pa") / h.E, 1.0, 0.01) << "seed " << seed;
+    EXPECT_LT(value(r.summary, "plastic_offset_m"), 0.05e-6) << "seed " << seed;
+    if (!r.summary.usable) {
+      unusable += "\n  seed " + std::to_string(seed) + ": " + r.summary.message;
+      continue;
+    }
+    E.add(r.summary, "E_Pa", h.E);
+    contact.add(r.summary, "contact_disp_m", h.x0);
+  }
+  EXPECT_GE(E.n, 19) << "pure-Hertz logs fitted usable in " << E.n << " of 20:" << unusable;
+  expect_honest(E, "closed-form Hertz, E_Pa");
+  expect_honest(contact, "closed-form Hertz, contact_disp_m");
+}
+
+TEST(FitNormal, ClosedFormHertzWithPlasticOffsetIntervalsHoldTheTruth) {
+  for (const auto& [E, delta0] : {std::pair{62e9, 0.45e-6}, std::pair{85e9, 0.25e-6}}) {
+    HertzTruth h;
+    h.E = E;
+    h.delta0 = delta0;
+    Coverage cE, cd0, cFy;
+    for (std::uint64_t seed = 101; seed <= 120; ++seed) {
+      const auto r = fit::fit_normal_test(closed_form_normal_log(h, seed));
+      EXPECT_TRUE(r.summary.usable) << "seed " << seed << ": " << r.summary.message;
+      if (!r.summary.usable) continue;
+      cE.add(r.summary, "E_Pa", h.E);
+      cd0.add(r.summary, "plastic_offset_m", h.delta0);
+      cFy.add(r.summary, "soft_start_force_N", h.Fy);
+    }
+    const std::string at = " (E " + std::to_string(E / 1e9).substr(0, 4) + " GPa, delta0 " +
+                           std::to_string(delta0 * 1e6).substr(0, 4) + " um)";
+    expect_honest(cE, "closed-form Hertz + offset, E_Pa" + at);
+    expect_honest(cd0, "closed-form Hertz + offset, plastic_offset_m" + at);
+    expect_honest(cFy, "closed-form Hertz + offset, soft_start_force_N" + at);
+  }
+}
 
 TEST(FitNormal, VirtualApparatusSeedsRecoverDeclaredPhysics) {
   for (std::uint64_t seed = 1; seed <= 5; ++seed) {
@@ -82,7 +272,7 @@ TEST(FitNormal, TangentStiffnessOfLawIsTwoEStarA) {
 }
 
 TEST(FitNormal, BenchLogsMatchTruth) {
-  const std::string dir = std::string(GRAINCAL_SHARED_DIR) + "/data/bench/";
+  const std::string dir = graincal::test::bench_data_dir().string() + "/";
   std::ifstream in(dir + "truth.json");
   ASSERT_TRUE(in) << "missing " << dir << "truth.json";
   const auto truth = nlohmann::json::parse(in);

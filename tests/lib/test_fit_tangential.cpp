@@ -1,16 +1,22 @@
-// Tangential fits against the virtual apparatus (its own Masing-memory implementation)
-// and the bench's truth.json; slip scaling with N; honest failure on a leg with no plateau.
+// Tangential fits against logs built here from Mindlin–Deresiewicz's closed form (written
+// out in this file, not lib/laws, so a kernel error cannot cancel between generator and
+// fitter), the virtual apparatus (its own Masing-memory implementation) and the bench's
+// truth.json; slip scaling with N; honest failure on a leg with no plateau.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <vector>
 
 #include "data_formats/log/log_reader.hpp"
 #include "lib/apparatus/virtual_apparatus.hpp"
 #include "lib/fit/slip_scaling.hpp"
 #include "lib/fit/tangential_fit.hpp"
+#include "tests/test_data.hpp"
 
 using namespace graincal;
 
@@ -23,7 +29,189 @@ void expect_accuracy(const fit::FitSummary& s, double mu, double delta_slip, con
   EXPECT_NEAR(s.find("delta_slip_m")->value / delta_slip, 1.0, 0.10) << what;
 }
 
+// ---- An independent closed form (Mindlin & Deresiewicz 1953; Johnson, K.L. (1985) Contact
+// Mechanics, §7.2–7.3): two spheres of one material pressed together by a constant N,
+//   E* = E/(2(1 − ν²)), G = E/(2(1 + ν)), G* = G/(2(2 − ν)), 1/R* = 1/R1 + 1/R2,
+//   a = (3 N R* / (4 E*))^{1/3}                        (Hertz, Johnson eq. 4.22)
+//   δ_slip = 3 μ N / (16 G* a)                          (full sliding displacement)
+//   virgin loading   T(δ) = μN [1 − (1 − δ/δ_slip)^{3/2}],  μN beyond δ_slip
+//   unloading from (δ_r, T_r) (Masing: the virgin curve doubled in both axes)
+//                    T(δ) = T_r − 2μN [1 − (1 − (δ_r − δ)/(2δ_slip))^{3/2}],  −μN beyond
+//   initial stiffness dT/dδ at 0 = 3μN/(2δ_slip) = 8 G* a (Mindlin's no-slip stiffness).
+struct MindlinTruth {
+  double E = 62e9, nu = 0.12, R1 = 0.72e-3, R2 = 0.81e-3;
+  double mu = 0.21, N = 5.0;
+  double slip_factor = 1.0;  // real grains slip later (δ_slip × 5, lib/apparatus presets)
+  double rate = 0.01e-6, dt = 0.5;
+  double sigma_F = 0.004, sigma_d = 3.5e-9;
+  double E_star() const { return E / (2.0 * (1.0 - nu * nu)); }
+  double G_star() const { return E / (2.0 * (1.0 + nu)) / (2.0 * (2.0 - nu)); }
+  double R_star() const { return 1.0 / (1.0 / R1 + 1.0 / R2); }
+  double a() const { return std::cbrt(3.0 * N * R_star() / (4.0 * E_star())); }
+  double delta_slip() const { return slip_factor * 3.0 * mu * N / (16.0 * G_star() * a()); }
+  double kt0() const { return 8.0 * G_star() * a() / slip_factor; }
+  double virgin(double d) const {  // d ≥ 0
+    return d >= delta_slip() ? mu * N : mu * N * (1.0 - std::pow(1.0 - d / delta_slip(), 1.5));
+  }
+};
+
+// `idle` rows at rest (a hold before the shear; 0: the sled moves from the first row, as on
+// the bench), a virgin leg to `forward` and, when `back` is set, a reversed leg back to 0. The normal arm holds N; its reading scatters with the load cell's noise (the
+// fitter takes σ_T from it). Readings = truth + seeded Gaussian noise, no quantisation.
+ApparatusLog closed_form_tangential_log(const MindlinTruth& m, int idle, double forward, bool back, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g(0.0, 1.0);
+  ApparatusLog log;
+  log.source_path = "closed-form-mindlin-" + std::to_string(seed) + ".csv";
+  log.test = TestKind::tangential;
+  log.radius1_m = m.R1, log.radius2_m = m.R2, log.poisson = m.nu;
+  log.normal_force_setpoint_N = m.N;
+  log.metadata["force_resolution_N"] = "0.0001";
+  log.metadata["disp_resolution_um"] = "0.0001";
+  std::size_t i = 0;
+  auto row = [&](double s, double T) {
+    log.time_s.push_back(double(i++) * m.dt);
+    log.normal_disp_m.push_back(10e-6 + m.sigma_d * g(rng));
+    log.normal_force_N.push_back(m.N + m.sigma_F * g(rng));
+    log.tangential_disp_m.push_back(s + m.sigma_d * g(rng));
+    log.tangential_force_N.push_back(T + m.sigma_F * g(rng));
+  };
+  for (int k = 0; k < idle; ++k) row(0.0, 0.0);
+  const std::size_t leg1 = i;
+  const double step = m.rate * m.dt;
+  double s = 0;
+  for (std::size_t k = 1; (s = double(k) * step) <= forward + 1e-15; ++k) row(s, m.virgin(s));
+  const std::size_t leg2 = i;
+  const double s_r = s - step, T_r = m.virgin(s_r);
+  if (back)
+    for (std::size_t k = 1; (s = s_r - double(k) * step) >= -1e-15; ++k)
+      row(s, std::max(-m.mu * m.N, T_r - 2.0 * m.virgin(0.5 * (s_r - s))));
+  log.phases = {{PhaseKind::shear, leg1, leg2, 1}};
+  if (idle > 0) log.phases.insert(log.phases.begin(), Phase{PhaseKind::hold, 0, leg1, 0});
+  if (back) log.phases.push_back({PhaseKind::shear, leg2, i, -1});
+  log.phases_from_column = true;
+  return log;
+}
+
+struct Coverage {
+  int hits = 0, n = 0;
+  std::vector<double> estimates, std_errors;
+  void add(const fit::FitSummary& s, const char* name, double truth) {
+    const auto* p = s.find(name);
+    ASSERT_NE(p, nullptr) << name;
+    ++n;
+    hits += p->ci95_low <= truth && truth <= p->ci95_high;
+    estimates.push_back(p->value);
+    std_errors.push_back(p->std_error);
+  }
+  double scatter_ratio() const {  // Monte-Carlo scatter over seeds / rms stated std error
+    double mean = 0, ss = 0, se2 = 0;
+    for (double e : estimates) mean += e / double(n);
+    for (double e : estimates) ss += (e - mean) * (e - mean);
+    for (double s : std_errors) se2 += s * s / double(n);
+    return std::sqrt(ss / double(n - 1)) / std::sqrt(se2);
+  }
+};
+
+// The fewest hits of n honest 95 % intervals that still passes: P(hits < min) <= 2 %
+// (binomial tail, the false-alarm rate stated whatever n is). n = 20: 17.
+int min_hits(int n) {
+  for (int k = n; k >= 0; --k) {  // P(X <= k - 1), X ~ Binomial(n, 0.95)
+    double tail = 0;
+    for (int x = 0; x < k; ++x)
+      tail += std::exp(std::lgamma(n + 1.0) - std::lgamma(x + 1.0) - std::lgamma(n - x + 1.0) + x * std::log(0.95) +
+                       (n - x) * std::log(0.05));
+    if (tail <= 0.02) return k;
+  }
+  return 0;
+}
+
+// Coverage by the rule above; the Monte-Carlo scatter over the stated error within
+// [0.6, 1.5] (chi-square, 19 dof: 0.4 % + 0.15 % false alarms).
+void expect_honest(const Coverage& c, const std::string& what) {
+  ASSERT_GE(c.n, 10) << what << ": too few usable fits to judge their intervals";
+  EXPECT_GE(c.hits, min_hits(c.n)) << what << ": the 95 % interval holds the truth in " << c.hits << " of " << c.n;
+  const double r = c.scatter_ratio();
+  EXPECT_GT(r, 0.6) << what << ": stated standard error larger than the scatter over seeds (" << r << ")";
+  EXPECT_LT(r, 1.5) << what << ": stated standard error smaller than the scatter over seeds (" << r << ")";
+  std::printf("%s: truth inside the 95 %% interval in %d of %d seeds; scatter / stated error %.3f\n", what.c_str(),
+              c.hits, c.n, r);
+}
+
 }  // namespace
+
+// The generator against Mindlin's stiffness written differently: the secant over the first
+// 1 % of δ_slip is 8 G* a (to 1 %), and the plateau is μN.
+TEST(FitTangential, ClosedFormGeneratorHasMindlinsNoSlipStiffness) {
+  MindlinTruth m;
+  const double d = 0.01 * m.delta_slip();
+  EXPECT_NEAR(m.virgin(d) / d / (8.0 * m.G_star() * m.a()), 1.0, 0.01);
+  EXPECT_DOUBLE_EQ(m.virgin(2 * m.delta_slip()), m.mu * m.N);
+  EXPECT_NEAR(m.kt0(), 3.0 * m.mu * m.N / (2.0 * m.delta_slip()), 1e-9 * m.kt0());
+}
+
+namespace {
+struct Family {
+  double N, slip_factor;
+  int idle;  // rows at rest before the first leg
+  double forward;
+  bool back;  // a reversed leg back to 0 (Masing)
+};
+
+// 20 seeds of one family; each of the log's (combined) μ, δ_slip and k_t0 intervals against
+// the closed form, and with a reversal the reversed leg's own fit too.
+void expect_family_honest(const Family& f) {
+  MindlinTruth m;
+  m.N = f.N;
+  m.slip_factor = f.slip_factor;
+  if (f.slip_factor > 1) m.rate = 0.05e-6;  // 25 nm steps: δ_slip ≈ 6 µm at 10 N
+  Coverage mu, ds, kt, mu_rev, ds_rev;
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    const auto r = fit::fit_tangential_test(closed_form_tangential_log(m, f.idle, f.forward, f.back, seed));
+    ASSERT_EQ(r.legs.size(), f.back ? 2u : 1u) << r.message;
+    EXPECT_TRUE(r.combined.usable) << "seed " << seed << ": " << r.combined.message;
+    EXPECT_NEAR(r.normal_force_N, m.N, 0.01) << "seed " << seed;
+    if (r.combined.usable) {
+      mu.add(r.combined, "mu", m.mu);
+      ds.add(r.combined, "delta_slip_m", m.delta_slip());
+      kt.add(r.combined, "kt0_N_per_m", m.kt0());  // 8 G* a / slip_factor: from E, ν, R, N alone
+    }
+    if (f.back && r.legs[1].summary.usable) {
+      mu_rev.add(r.legs[1].summary, "mu", m.mu);
+      ds_rev.add(r.legs[1].summary, "delta_slip_m", m.delta_slip());
+    }
+  }
+  const std::string at = " at N = " + std::to_string(int(f.N)) + " N" + (f.idle ? ", after a hold at rest" : "") +
+                         (f.back ? ", with a reversal" : "");
+  expect_honest(mu, "closed-form Mindlin, mu" + at);
+  expect_honest(ds, "closed-form Mindlin, delta_slip_m" + at);
+  expect_honest(kt, "closed-form Mindlin, kt0_N_per_m" + at);
+  if (f.back) {
+    expect_honest(mu_rev, "closed-form Mindlin, reversed (Masing) leg alone, mu" + at);
+    expect_honest(ds_rev, "closed-form Mindlin, reversed (Masing) leg alone, delta_slip_m" + at);
+  }
+}
+}  // namespace
+
+// The sled moving from the first row (as on the bench): smooth Mindlin at 2 and 5 N
+// (δ_slip ≈ 0.4 and 0.75 µm, 5 nm steps) and real-grain slip (× 5, δ_slip ≈ 6 µm) at 10 N.
+TEST(FitTangential, ClosedFormVirginLegsIntervalsHoldTheTruth) {
+  for (const Family& f : {Family{2.0, 1.0, 0, 3e-6, false}, Family{5.0, 1.0, 0, 4e-6, false},
+                          Family{10.0, 5.0, 0, 14e-6, false}})
+    expect_family_honest(f);
+}
+
+// A hold at rest before the shear (TangentialProtocol::hold_before_shear_s): the leg's origin
+// force is the mean of the 10 idle rows before it, itself a noisy reading (σ_T/√10).
+TEST(FitTangential, ClosedFormLegAfterAHoldAtRestIntervalsHoldTheTruth) {
+  expect_family_honest(Family{5.0, 1.0, 20, 4e-6, false});
+}
+
+// 10 N, δ_slip ≈ 6 µm, +14 µm and back to 0: the reversed leg starts at the reversal point,
+// read from the data (one displacement reading, the mean of 5 force readings).
+TEST(FitTangential, ClosedFormReversalIntervalsHoldTheTruth) {
+  expect_family_honest(Family{10.0, 5.0, 0, 14e-6, true});
+}
 
 TEST(FitTangential, VirtualApparatusLegsRecoverMuAndSlip) {
   for (double N : {2.0, 5.0, 10.0}) {
@@ -49,7 +237,7 @@ TEST(FitTangential, VirtualApparatusLegsRecoverMuAndSlip) {
 }
 
 TEST(FitTangential, BenchLogsMatchTruth) {
-  const std::string dir = std::string(GRAINCAL_SHARED_DIR) + "/data/bench/";
+  const std::string dir = graincal::test::bench_data_dir().string() + "/";
   std::ifstream in(dir + "truth.json");
   const auto truth = nlohmann::json::parse(in);
   std::vector<fit::ShearLeg> legs;

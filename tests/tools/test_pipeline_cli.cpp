@@ -2,6 +2,21 @@
 // loop closed in the DEM, the calibrated parameter file, the E and μ band, a report that
 // links only files inside DIR that exist; the resume (unchanged stages skipped; a longer
 // pressure list prepares only the new pressure).
+// The numbers are checked against references of their own, not against themselves:
+//  - Hardin's formula evaluated here at each sample's p′ and e (the target the file states);
+//  - the frozen-network scaling of smooth Hertz–Mindlin: at fixed contact forces every k_n =
+//    2E*a and k_t = 8G*a scales as E^{2/3} (a ∝ E^{−1/3}), so G_max(E) = G_max(E0)(E/E0)^{2/3}
+//    (up to the geometric pre-stress terms, which do not scale: < 0.5 % here) and the best
+//    E alone has a closed form, ln E = ln E0 − (3/2) mean_k ln(G_k/G_target,k) (clamped to
+//    the bounds): the E-only calibration and the E-free check are held to it;
+//  - the documented bound rule (lib/calibration/gmax_calibration.hpp: within 1e-3 of the
+//    scaled range) for every at_*_bound flag, and the report's words agree with the flags;
+//  - rough Hertz softens small contact forces most: with roughness > 0 the slope n must rise
+//    toward the target; with roughness on 0 the force-matched n must equal the smooth one;
+//  - μ's between-test σ recomputed from the diagnoses' μ and errors, the μ draws' mean and
+//    variance against the truncated normal (z and χ² tests, 0.1 % false alarms each side),
+//    and the band's low / median / high recomputed from its draws (median of an even count:
+//    the mean of the middle two).
 // And a real kill: SIGKILL during the DEM stage (after the first pressure's checkpoint),
 // rerun, and the result equals an uninterrupted run's bit for bit.
 #include <gtest/gtest.h>
@@ -17,8 +32,10 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <numeric>
 #include <regex>
 #include <sstream>
 #include <thread>
@@ -113,8 +130,101 @@ TEST(PipelineCli, ClosesTheLoopDrawsTheBandAndWritesASelfContainedReport) {
   for (const char* k : {"error_before", "error_after", "n_before", "n_after", "n_target"})
     ASSERT_TRUE(loop.contains(k) && loop[k].is_number()) << k << "\n" << first;
   EXPECT_GT(loop["dem_evaluations"].get<int>(), 2);
-  // the calibration is never worse (E, δ_r = 0 is in the bounds)
-  EXPECT_LE(loop["error_after_force_matched"].get<double>(), loop["error_before"].get<double>());
+
+  // the target as stated (Hardin: A (B − e)²/(1 + e) p′ⁿ, kPa), evaluated here
+  const auto& sm = j["gmax"]["smooth_hertz_mindlin"];
+  const std::size_t np = sm["p_Pa"].size();
+  ASSERT_EQ(np, 2u);
+  std::vector<double> Gs(np), Gt(np), lnr(np);
+  for (std::size_t k = 0; k < np; ++k) {
+    const double p = sm["p_Pa"][k].get<double>(), e = sm["void_ratio"][k].get<double>();
+    EXPECT_NEAR(sm["G_target_Pa"][k].get<double>() / (6908 * (2.17 - e) * (2.17 - e) / (1 + e) * std::sqrt(p / 1e3) * 1e3),
+                1.0, 1e-9) << k;
+    EXPECT_NEAR(p / (k == 0 ? 100e3 : 300e3), 1.0, 0.01) << "the sample's p' is the configured pressure";
+    Gs[k] = sm["G_sim_Pa"][k].get<double>(), Gt[k] = sm["G_target_Pa"][k].get<double>();
+    lnr[k] = std::log(Gs[k] / Gt[k]);
+  }
+  double ss = 0;
+  for (double x : lnr) ss += x * x;
+  EXPECT_NEAR(loop["error_before"].get<double>(), std::sqrt(ss / double(np)), 1e-9);
+  // exponent through two points: ln(G2/G1)/ln(p2/p1)
+  const double lnp = std::log(sm["p_Pa"][1].get<double>() / sm["p_Pa"][0].get<double>());
+  EXPECT_NEAR(loop["n_before"].get<double>(), std::log(Gs[1] / Gs[0]) / lnp, 1e-9);
+  EXPECT_NEAR(loop["n_target"].get<double>(), std::log(Gt[1] / Gt[0]) / lnp, 1e-9);
+
+  // E-only calibration of the smooth law against its closed form (G ∝ E^{2/3})
+  const double E0 = j["params"]["E_mean_Pa"].get<double>();
+  const auto& cal_E = j["gmax"]["smooth_E_calibration"]["parameters"][0];
+  const double E_lo = cal_E["lower"].get<double>(), E_hi = cal_E["upper"].get<double>();
+  // the bounds: min..max of E over the normal tests (the per-log E in this file)
+  std::vector<double> E_logs;
+  for (const auto& l : j["logs"])
+    if (l["test"] == "normal") E_logs.push_back(l["parameters"]["E_Pa"].get<double>());
+  ASSERT_EQ(E_logs.size(), 2u);
+  EXPECT_NEAR(E_lo / *std::min_element(E_logs.begin(), E_logs.end()), 1.0, 1e-12);
+  EXPECT_NEAR(E_hi / *std::max_element(E_logs.begin(), E_logs.end()), 1.0, 1e-12);
+  EXPECT_NEAR(E0 / ((E_logs[0] + E_logs[1]) / 2), 1.0, 1e-12);
+  const double E_star_opt = E0 * std::exp(-1.5 * (lnr[0] + lnr[1]) / 2);  // unbounded optimum
+  const double E_opt = std::clamp(E_star_opt, E_lo, E_hi);
+  auto error_at = [&](double E) {
+    double s2 = 0;
+    for (std::size_t k = 0; k < np; ++k) s2 += std::pow(lnr[k] + 2.0 / 3.0 * std::log(E / E0), 2);
+    return std::sqrt(s2 / double(np));
+  };
+  const double E_cal = cal_E["value"].get<double>();
+  EXPECT_NEAR(E_cal / E_opt, 1.0, 0.01) << "closed-form optimum " << E_star_opt << " clamped to [" << E_lo << ", " << E_hi << "]";
+  EXPECT_NEAR(j["gmax"]["smooth_E_calibrated"]["rms_log_error"].get<double>(), error_at(E_cal), 0.005);
+  for (std::size_t k = 0; k < np; ++k)
+    EXPECT_NEAR(j["gmax"]["smooth_E_calibrated"]["G_sim_Pa"][k].get<double>() / (Gs[k] * std::pow(E_cal / E0, 2.0 / 3.0)),
+                1.0, 0.005) << k;
+
+  // every bound flag by the documented rule, for every calibration in the file
+  for (const auto* c : {&j["gmax"]["smooth_E_calibration"], &loop["calibration"], &loop["E_free_check"]})
+    for (const auto& p : (*c)["parameters"]) {
+      const double x = (p["value"].get<double>() - p["lower"].get<double>()) /
+                       (p["upper"].get<double>() - p["lower"].get<double>());
+      EXPECT_EQ(p["at_lower_bound"].get<bool>(), x <= 1e-3) << p.dump();
+      EXPECT_EQ(p["at_upper_bound"].get<bool>(), x >= 1 - 1e-3) << p.dump();
+      EXPECT_EQ(p["reading"].get<std::string>().find("ON ITS") != std::string::npos,
+                p["at_lower_bound"].get<bool>() || p["at_upper_bound"].get<bool>()) << p.dump();
+    }
+  EXPECT_EQ(cal_E["at_upper_bound"].get<bool>(), E_star_opt > E_hi);  // the closed form says whether E is bound
+  const auto& rough_E = loop["calibration"]["parameters"][0];
+  const auto& rough_r = loop["calibration"]["parameters"][1];
+  ASSERT_EQ(rough_E["name"], "E_Pa");
+  ASSERT_EQ(rough_r["name"], "roughness_m");
+  const std::string reading = loop["calibration_reading"].get<std::string>();
+  EXPECT_EQ(reading.find("E ends ON ITS UPPER BOUND") != std::string::npos, rough_E["at_upper_bound"].get<bool>()) << reading;
+  EXPECT_EQ(reading.find("The roughness is ON ITS LOWER BOUND") != std::string::npos,
+            rough_r["at_lower_bound"].get<bool>()) << reading;
+  {
+    std::ifstream f(out / "params_calibrated.toml");
+    std::stringstream t;
+    t << f.rdbuf();
+    EXPECT_EQ(t.str().find("E sits on the upper bound") != std::string::npos, rough_E["at_upper_bound"].get<bool>());
+  }
+  // the E-free check: E over 0.5..3 x the fitted mean, roughness as before; the smooth law
+  // (roughness 0) at the closed-form optimum is one of its points, so it must do at least as well
+  const auto& free_E = loop["E_free_check"]["parameters"][0];
+  EXPECT_NEAR(free_E["lower"].get<double>() / (0.5 * E0), 1.0, 1e-12);
+  EXPECT_NEAR(free_E["upper"].get<double>() / (3.0 * E0), 1.0, 1e-12);
+  ASSERT_GT(E_star_opt, 0.5 * E0);
+  ASSERT_LT(E_star_opt, 3.0 * E0);
+  EXPECT_LE(loop["E_free_check"]["final_error"].get<double>(), error_at(E_star_opt) + 0.002)
+      << "the E-free check stopped above the smooth law's own optimum (" << error_at(E_star_opt) << ")";
+  EXPECT_EQ(reading.find("NOT reachable inside the fitted E range") != std::string::npos,
+            free_E["value"].get<double>() > E_hi) << reading;
+
+  // the slope: roughness softens the small forces of low p' most, so it raises n
+  const double n_before = loop["n_before"].get<double>(), n_target = loop["n_target"].get<double>();
+  const double n_fm = loop["n_after_force_matched"].get<double>();
+  if (rough_r["at_lower_bound"].get<bool>()) {
+    // no roughness: the calibrated law is smooth Hertz at another E, and E does not tilt G(p')
+    EXPECT_NEAR(n_fm, n_before, 0.005);
+  } else {
+    EXPECT_GT(n_fm, n_before + 0.005) << "roughness " << rough_r["value"] << " m did not raise n";
+    EXPECT_LT(std::abs(n_fm - n_target), std::abs(n_before - n_target) - 0.005);
+  }
   // the DEM rerun: each smooth sample re-equilibrated under the engine's rough law, so the
   // fabric is the one the force-matched evaluation used and only the contact forces move:
   // the engine's G_max within 5 % of the force-matched value at every pressure
@@ -135,18 +245,45 @@ TEST(PipelineCli, ClosesTheLoopDrawsTheBandAndWritesASelfContainedReport) {
   EXPECT_DOUBLE_EQ(cal.normal.roughness_m, loop["law_after"]["roughness_m"].get<double>());
   EXPECT_NEAR(cal.E.mean_Pa / loop["law_after"]["E_Pa"].get<double>(), 1.0, 1e-12);
 
-  // the band: two draws of E and of μ, μ inside the fitted mean ± 2 between-test σ
+  // the band: μ's between-test σ from the diagnoses' μ and their errors (√max(0, s² − s_meas²))
   const auto& u = j["uncertainty"];
   ASSERT_EQ(u["mu"]["mode"], "per_sample") << u.dump(1);
+  std::vector<double> mus, mu_se;
+  for (const char* t : {"PX-T02", "PX-T05"}) {
+    const auto d = read_json(out / "plots" / (std::string(t) + ".diagnosis.json"));
+    mus.push_back(d["parameters_after"]["mu"]["value"].get<double>());
+    mu_se.push_back(d["parameters_after"]["mu"]["stderr"].get<double>());
+  }
   const double mu0 = j["params"]["mu"], s_mu = u["mu"]["between_test_std"];
-  EXPECT_GT(s_mu, 0.0);
-  ASSERT_EQ(u["mu"]["draws"].size(), 2u);
-  for (const auto& m : u["mu"]["draws"]) EXPECT_LE(std::abs(m.get<double>() - mu0), 2 * s_mu + 1e-15);
+  EXPECT_NEAR(mu0, (mus[0] + mus[1]) / 2, 1e-12);
+  const double s2 = std::pow(mus[0] - mus[1], 2) / 2, s2m = (mu_se[0] * mu_se[0] + mu_se[1] * mu_se[1]) / 2;
+  EXPECT_NEAR(s_mu, std::sqrt(std::max(0.0, s2 - s2m)), 1e-12);
+  ASSERT_GT(s_mu, 0.0);
+  // the draws against the configured distribution, a normal (mean μ0, σ) truncated at ±2σ:
+  // its std is σ √(1 − 2·2φ(2)/(2Φ(2) − 1)) = 0.8796 σ. Mean: |m − μ0| <= 3.29 σ_t/√n; variance:
+  // (n − 1) s²/σ_t² within the χ²(n − 1) 0.05 % and 99.95 % points (false alarms 0.1 % each).
+  // With n = 2 draws both are weak (they catch a σ or a centre off by a factor of several),
+  // but each can fail and states its rate; every draw is distinct (a seed per draw).
+  const auto& draws = u["mu"]["draws"];
+  ASSERT_EQ(draws.size(), 2u);
+  const double sigma_t = 0.8796 * s_mu;
+  const double m = (draws[0].get<double>() + draws[1].get<double>()) / 2;
+  EXPECT_LE(std::abs(m - mu0), 3.29 * sigma_t / std::sqrt(2.0)) << draws.dump();
+  const double chi = std::pow(draws[0].get<double>() - draws[1].get<double>(), 2) / 2 / (sigma_t * sigma_t);
+  EXPECT_GT(chi, 3.9e-7) << draws.dump();  // χ²(1) 0.05 % point
+  EXPECT_LT(chi, 12.12) << draws.dump();   // χ²(1) 99.95 % point
+  EXPECT_NE(draws[0].get<double>(), draws[1].get<double>());
+  // low / median / high of each pressure's G draws, recomputed (median of an even count: the
+  // mean of the two middle values)
   ASSERT_EQ(u["G_low_Pa"].size(), 2u);
   for (std::size_t k = 0; k < 2; ++k) {
-    ASSERT_EQ(u["G_draws_Pa"][k].size(), 2u);
-    EXPECT_LE(u["G_low_Pa"][k].get<double>(), u["G_median_Pa"][k].get<double>());
-    EXPECT_LE(u["G_median_Pa"][k].get<double>(), u["G_high_Pa"][k].get<double>());
+    auto v = u["G_draws_Pa"][k].get<std::vector<double>>();
+    ASSERT_EQ(v.size(), 2u);
+    std::sort(v.begin(), v.end());
+    EXPECT_EQ(u["G_low_Pa"][k].get<double>(), v.front());
+    EXPECT_EQ(u["G_high_Pa"][k].get<double>(), v.back());
+    const double median = v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+    EXPECT_DOUBLE_EQ(u["G_median_Pa"][k].get<double>(), median) << "pressure " << k;
   }
   EXPECT_TRUE(fs::exists(out / "band_d1/sample_p1.h5"));  // each draw's re-equilibrated state
   EXPECT_EQ(u["mu"]["samples_not_ready"], 0) << first;  // every re-equilibrated sample met the criteria
