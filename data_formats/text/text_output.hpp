@@ -1,9 +1,12 @@
 #pragma once
-// Small helpers shared by the text writers (engine decks, data files).
+// Small helpers shared by the text writers (engine decks, data files, the commands' JSON).
 #include <cstdio>
-#include <fstream>
-#include <stdexcept>
+#include <filesystem>
 #include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "data_formats/text/atomic_write.hpp"
 
 namespace graincal::formats {
 
@@ -14,10 +17,13 @@ inline std::string exact_decimal(double v) {
   return buf;
 }
 
-inline std::ofstream open_for_writing(const std::string& path) {
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error(path + ": cannot open for writing");
-  return out;
+// The writer streams into the returned file; it is written, atomically, when the writer
+// returns (OutputFile), and a failed write throws WriteError naming the file.
+inline OutputFile open_for_writing(const std::string& path) { return OutputFile(path); }
+
+// A JSON document as an output file: indented, ending in a newline, written atomically.
+inline void write_json_file(const std::filesystem::path& path, const nlohmann::json& j, int indent = 1) {
+  write_file_atomically(path, j.dump(indent) + "\n");
 }
 
 }  // namespace graincal::formats

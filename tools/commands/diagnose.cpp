@@ -3,11 +3,13 @@
 // Fits each log's base law over the whole log, tests the residual, and searches the
 // effects registry (lib/effects) for what the residual calls for (lib/diagnosis).
 // Writes DIR/<log>.diagnosis.json (lib/diagnosis/diagnosis_json.hpp) and
-// DIR/<log>.diagnosis.png (residual in force before / after), prints a table.
+// DIR/<log>.diagnosis.png (residual in force before / after), prints a table. Every file is
+// written atomically (data_formats/text/atomic_write.hpp); two logs with one file name are
+// refused before any diagnosis (data_formats/text/output_folder.hpp). A log that cannot be
+// diagnosed keeps its JSON (which says why) and counts as rejected, as in `graincal fit`.
 #include <glog/logging.h>
 
 #include <filesystem>
-#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <memory>
@@ -16,6 +18,8 @@
 #include <vector>
 
 #include "data_formats/store/store.hpp"
+#include "data_formats/text/output_folder.hpp"
+#include "data_formats/text/text_output.hpp"
 #include "lib/diagnosis/diagnosis.hpp"
 #include "lib/diagnosis/diagnosis_json.hpp"
 #include "lib/version.hpp"
@@ -57,6 +61,31 @@ std::string fmt(double v, int p = 4) {
   return s.str();
 }
 
+nlohmann::json diagnosis_json(const diagnosis::DiagnosisResult& r, const ApparatusLog& log, const std::string& stem,
+                              const DiagnoseOptions& o) {
+  nlohmann::json j = diagnosis::to_json(r);
+  j["log"] = stem;
+  j["specimen"] = log.specimen;
+  j["provenance"] = {{"source", log.source_path}, {"sha256", log.source_sha256}, {"tool", "graincal diagnose"},
+                     {"tool_version", version()}, {"base", o.base}, {"effects", o.effects},
+                     {"screen_stride", o.screen_stride}};
+  return j;
+}
+
+void print_row(const diagnosis::DiagnosisResult& r, const std::string& stem) {
+  std::string found;
+  for (const auto& e : r.effects_found) found += (found.empty() ? "" : "+") + e;
+  if (!r.usable) {
+    std::cout << std::setw(18) << stem << "cannot diagnose: " << r.message << "\n";
+    return;
+  }
+  const auto& last = r.steps[r.effects_found.size()].verdict;
+  std::cout << std::setw(18) << stem << std::setw(22) << r.base_law << std::setw(44) << (found.empty() ? "-" : found)
+            << std::setw(22) << (fmt(r.error_before.rmse_N) + " -> " + fmt(r.error_after.rmse_N))
+            << std::setw(12) << (r.unexplained_structure ? "UNEXPLAINED" : "white") << fmt(last.p_value, 3) << "\n";
+  if (r.unexplained_structure) std::cout << "    " << r.unexplained_where << "\n";
+}
+
 }  // namespace
 
 Action configure_diagnose(CLI::App& sub) {
@@ -75,7 +104,12 @@ Action configure_diagnose(CLI::App& sub) {
   auto log_options = add_log_options(sub);
   return [o, log_options]() -> int {
     FLAGS_minloglevel = 3;  // Ceres' covariance warnings: the diagnosis reports rank problems itself
-    fs::create_directories(o->out);
+    const std::string clash = formats::clashing_output_names(o->logs, o->out, ".diagnosis.json");
+    if (!clash.empty()) {
+      std::cerr << "diagnose: " << clash << "\n";
+      return 2;
+    }
+    const formats::OutputFolder folder(o->out);
     diagnosis::DiagnosisSettings settings;
     settings.base_law = o->base;
     settings.candidates = o->effects;
@@ -86,27 +120,15 @@ Action configure_diagnose(CLI::App& sub) {
     const int rc = run_log_batch(o->logs, log_options->read_options(), [&](const ApparatusLog& log) {
       const std::string stem = fs::path(log.source_path).stem().string();
       const auto r = diagnosis::diagnose(log, settings);
-      nlohmann::json j = diagnosis::to_json(r);
-      j["log"] = stem;
-      j["specimen"] = log.specimen;
-      j["provenance"] = {{"source", log.source_path}, {"sha256", log.source_sha256}, {"tool", "graincal diagnose"},
-                         {"tool_version", version()}, {"base", o->base}, {"effects", o->effects},
-                         {"screen_stride", o->screen_stride}};
-      std::ofstream(fs::path(o->out) / (stem + ".diagnosis.json")) << j.dump(1) << "\n";
+      const nlohmann::json j = diagnosis_json(r, log, stem, *o);
+      const fs::path out = folder.path() / (stem + ".diagnosis.json");
+      formats::write_json_file(out, j);
       documents.emplace_back(log.source_sha256, j);
-      std::string found;
-      for (const auto& e : r.effects_found) found += (found.empty() ? "" : "+") + e;
-      if (!r.usable) {
-        std::cout << std::setw(18) << stem << "cannot diagnose: " << r.message << "\n";
-        return;
-      }
-      const auto& last = r.steps[r.effects_found.size()].verdict;
-      std::cout << std::setw(18) << stem << std::setw(22) << r.base_law << std::setw(44) << (found.empty() ? "-" : found)
-                << std::setw(22) << (fmt(r.error_before.rmse_N) + " -> " + fmt(r.error_after.rmse_N))
-                << std::setw(12) << (r.unexplained_structure ? "UNEXPLAINED" : "white") << fmt(last.p_value, 3) << "\n";
-      if (r.unexplained_structure) std::cout << "    " << r.unexplained_where << "\n";
+      print_row(r, stem);
+      if (!r.usable)
+        throw std::runtime_error(log.source_path + ": cannot diagnose: " + r.message + " (see " + out.string() + ")");
       if (!o->no_plot) {
-        const std::string msg = plot(r, fs::path(o->out) / (stem + ".diagnosis.png"), stem);
+        const std::string msg = plot(r, folder.path() / (stem + ".diagnosis.png"), stem);
         if (!msg.empty()) std::cerr << "diagnose: plot: " << msg << "\n";
       }
     }, std::cerr);

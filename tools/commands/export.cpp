@@ -25,6 +25,7 @@
 #include "data_formats/params/dem_params.hpp"
 #include "data_formats/params/engine_decks.hpp"
 #include "data_formats/state/dem_state.hpp"
+#include "data_formats/text/output_folder.hpp"
 #include "dem_core/integrate/timestep.hpp"
 #include "lib/calibration/engine_mapping.hpp"
 #include "lib/calibration/parameter_ranges.hpp"
@@ -69,7 +70,9 @@ int run_export(const ExportOptions& o) {
                  "graincal export: %s: [normal] law = \"%s\" is not exported: the %s deck uses smooth Hertz (the "
                  "engine has no such law); run that law in graincal's own DEM (graincal dem prepare --params)\n",
                  o.params.c_str(), params.normal.law.c_str(), o.engine.c_str());
-  std::filesystem::create_directories(o.out);
+  // Made here, the folder goes again if the export fails before writing into it; the deck
+  // and data files are written atomically (open_for_writing, data_formats/text/text_output.hpp).
+  const formats::OutputFolder folder(o.out);
   const double E_max = params.E.is_fixed() ? params.E.mean_Pa
                        : std::isfinite(params.E.max_Pa) ? params.E.max_Pa
                                                         : params.E.mean_Pa + 4 * params.E.std_Pa;

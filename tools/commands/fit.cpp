@@ -2,20 +2,24 @@
 // Fits each log's contact law (normal: Hertz with plastic offset; tangential: Mindlin–
 // Deresiewicz per shear leg and per log), writes DIR/<log stem>.fit.json, prints a table,
 // and for tangential logs of one grain pair at several normal forces, the δ_slip ∝ N^{2/3}
-// test (DIR/pair-<key>.slip_scaling.json).
+// test (DIR/pair-<key>.slip_scaling.json). Every file is written atomically
+// (data_formats/text/atomic_write.hpp); two logs with one file name are refused before any
+// fit, since their outputs would overwrite each other (data_formats/text/output_folder.hpp).
 #include <glog/logging.h>
 #include <malloc.h>
 
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <sstream>
 
 #include "data_formats/store/store.hpp"
+#include "data_formats/text/output_folder.hpp"
+#include "data_formats/text/text_output.hpp"
 #include "lib/fit/fit_json.hpp"
 #include "lib/fit/normal_fit.hpp"
 #include "lib/fit/slip_scaling.hpp"
@@ -63,6 +67,159 @@ std::string pair_key(const ApparatusLog& log) {
   return key.str();
 }
 
+// One log's results: the fit.json document, the fits behind it (for the plots and the pair
+// test), and why it has no usable fit ("" when it has one).
+struct LogFit {
+  nlohmann::json doc;
+  std::optional<fit::NormalFitResult> normal;
+  std::optional<fit::TangentialFitResult> tangential;
+  std::string problems;
+};
+
+struct FitSettings {
+  fit::NormalFitSettings normal;
+  fit::TangentialFitSettings tangential;
+  std::string robust;
+};
+
+nlohmann::json header_json(const ApparatusLog& log, const std::string& robust) {
+  nlohmann::json j;
+  j["schema"] = "graincal-fit/1";
+  j["test"] = to_string(log.test);
+  j["specimen"] = log.specimen;
+  j["provenance"] = {{"source", log.source_path}, {"sha256", log.source_sha256}, {"tool", "graincal fit"},
+                     {"tool_version", version()}, {"robust_loss", robust}};
+  j["metadata"] = log.metadata;
+  return j;
+}
+
+nlohmann::json normal_json(const fit::NormalFitResult& r) {
+  nlohmann::json n = fit::to_json(r.summary);
+  n["noise"] = {{"baseline_force_N", r.noise.baseline_force_N}, {"baseline_force_stderr_N", r.noise.baseline_force_stderr_N},
+                {"force_sigma_N", r.noise.force_sigma_N}, {"disp_sigma_m", r.noise.disp_sigma_m}, {"approach_rows", r.noise.rows}};
+  n["contact_disp_initial_m"] = r.contact_disp_initial_m;
+  n["E_star_Pa"] = r.summary.usable ? nlohmann::json(r.E_star_Pa) : nlohmann::json();
+  n["R_star_m"] = r.R_star_m;
+  return n;
+}
+
+nlohmann::json tangential_json(const fit::TangentialFitResult& r) {
+  nlohmann::json t = fit::to_json(r.combined);
+  t["normal_force_N"] = r.normal_force_N;
+  nlohmann::json legs = nlohmann::json::array();
+  for (const auto& lf : r.legs) {
+    nlohmann::json l = fit::to_json(lf.summary);
+    l["index"] = lf.leg.index;
+    l["direction"] = lf.leg.direction;
+    l["virgin"] = lf.leg.virgin;
+    l["normal_force_N"] = lf.leg.normal_force_N;
+    l["normal_force_stderr_N"] = lf.leg.normal_force_stderr_N;
+    l["origin_disp_m"] = lf.leg.origin_disp_m;
+    l["origin_force_N"] = lf.leg.origin_force_N;
+    l["reached_plateau"] = lf.reached_plateau;
+    legs.push_back(l);
+  }
+  t["legs"] = legs;
+  return t;
+}
+
+// A normal or tangential test has its section's keys at the top; a combined test nests both.
+void add_section(nlohmann::json& doc, const nlohmann::json& section, const ApparatusLog& log, const char* key) {
+  if (log.test != TestKind::combined)
+    for (auto& [k, v] : section.items()) doc[k] = v;
+  else
+    doc[key] = section;
+}
+
+void add_problem(std::string& problems, const fit::FitSummary& s) {
+  if (!s.usable) problems += (problems.empty() ? "" : "; ") + s.message;
+}
+
+LogFit fit_log(const ApparatusLog& log, const FitSettings& settings) {
+  LogFit f;
+  f.doc = header_json(log, settings.robust);
+  if (log.test == TestKind::normal || log.test == TestKind::combined) {
+    f.normal = fit::fit_normal_test(log, settings.normal);
+    add_section(f.doc, normal_json(*f.normal), log, "normal");
+    add_problem(f.problems, f.normal->summary);
+  }
+  if (log.test == TestKind::tangential || log.test == TestKind::combined) {
+    f.tangential = fit::fit_tangential_test(log, settings.tangential);
+    add_section(f.doc, tangential_json(*f.tangential), log, "tangential");
+    add_problem(f.problems, f.tangential->combined);
+  }
+  return f;
+}
+
+void print_log(const std::string& stem, const LogFit& f) {
+  if (f.normal) print_rows(stem, "normal", f.normal->summary);
+  if (!f.tangential) return;
+  for (const auto& lf : f.tangential->legs) print_rows(stem, "shear leg " + std::to_string(lf.leg.index), lf.summary);
+  print_rows(stem, "all legs", f.tangential->combined);
+}
+
+// gnuplot's own failures (missing, a script error) are a note; a file that cannot be written
+// throws from render_png like every other output.
+void note_plot(const std::string& message) {
+  if (!message.empty()) std::cerr << "fit: plot: " << message << "\n";
+}
+
+void write_plots(const fs::path& dir, const std::string& stem, const LogFit& f) {
+  if (f.normal && f.normal->summary.usable) {
+    note_plot(plot::plot_normal_fit(*f.normal, dir / (stem + ".png"), stem));
+    note_plot(plot::plot_tangent_stiffness(*f.normal, dir / (stem + ".stiffness.png"), stem));
+  }
+  if (f.tangential && !f.tangential->legs.empty())
+    note_plot(plot::plot_tangential_fit(*f.tangential, dir / (stem + ".png"), stem));
+}
+
+// The usable shear legs of one grain pair's logs, for the δ_slip ∝ N^(2/3) test.
+struct PairLegs {
+  std::vector<fit::ShearLeg> legs;
+  std::vector<std::pair<std::string, fit::ShearLegFit>> fits;  // (log stem, its leg's fit)
+  void add(const std::string& stem, const fit::TangentialFitResult& r) {
+    for (const auto& lf : r.legs)
+      if (lf.summary.usable) legs.push_back(lf.leg), fits.push_back({stem, lf});
+  }
+};
+
+nlohmann::json slip_scaling_json(const std::string& key, const fit::SlipScalingResult& s, const PairLegs& pair) {
+  nlohmann::json j;
+  j["schema"] = "graincal-slip-scaling/1";
+  j["pair"] = key;
+  j["mindlin_two_thirds"] = fit::to_json(s.mindlin);
+  j["free_exponent"] = fit::to_json(s.free);
+  j["likelihood_ratio"] = s.likelihood_ratio;
+  j["p_value"] = s.p_value;
+  j["preferred"] = s.preferred;
+  j["test"] = "nested models: chi2 difference / s2 of the free fit ~ chi2(1); BIC of each; free exponent "
+              "preferred only when p < 0.05 and its BIC is lower";
+  nlohmann::json legs_json = nlohmann::json::array();
+  for (const auto& [log, lf] : pair.fits)
+    legs_json.push_back({{"log", log}, {"normal_force_N", lf.leg.normal_force_N},
+                         {"delta_slip_m", lf.summary.find("delta_slip_m")->value},
+                         {"delta_slip_stderr_m", lf.summary.find("delta_slip_m")->std_error},
+                         {"kt0_N_per_m", lf.summary.find("kt0_N_per_m")->value},
+                         {"kt0_stderr_N_per_m", lf.summary.find("kt0_N_per_m")->std_error}});
+  j["legs"] = legs_json;
+  return j;
+}
+
+void test_slip_scaling(const fs::path& dir, const std::string& key, const PairLegs& pair, const fit::FitOptions& fo,
+                       bool plots) {
+  const auto s = fit::fit_slip_scaling(pair.legs, 1.0, fo);
+  if (!s.message.empty()) {
+    std::cout << "pair " << key << ": " << s.message << "\n";
+    return;
+  }
+  formats::write_json_file(dir / ("pair-" + key + ".slip_scaling.json"), slip_scaling_json(key, s, pair));
+  const auto* beta = s.free.find("slip_exponent");
+  std::cout << "pair " << key << ": delta_slip ~ N^beta, free beta = " << beta->value << " +- " << beta->std_error
+            << "; LR = " << s.likelihood_ratio << ", p = " << s.p_value << "; BIC 2/3: " << s.mindlin.goodness.bic
+            << ", free: " << s.free.goodness.bic << " -> data support " << s.preferred << "\n";
+  if (plots) note_plot(plot::plot_slip_scaling(s, pair.fits, dir / ("pair-" + key + ".png"), key));
+}
+
 }  // namespace
 
 Action configure_fit(CLI::App& sub) {
@@ -81,134 +238,37 @@ Action configure_fit(CLI::App& sub) {
     // (tests/bench/bench_fit.cpp does the same; --trim-heap there shows the difference).
     mallopt(M_TRIM_THRESHOLD, 256 << 20);
     mallopt(M_TOP_PAD, 16 << 20);
-    fs::create_directories(options->out);
+    const std::string clash = formats::clashing_output_names(options->logs, options->out, ".fit.json");
+    if (!clash.empty()) {
+      std::cerr << "fit: " << clash << "\n";
+      return 2;
+    }
+    const formats::OutputFolder folder(options->out);
     fit::FitOptions fo;
     fo.loss = options->robust == "huber" ? fit::RobustLoss::huber
               : options->robust == "cauchy" ? fit::RobustLoss::cauchy : fit::RobustLoss::none;
-    fit::NormalFitSettings ns;
-    ns.options = fo;
-    fit::TangentialFitSettings ts;
-    ts.options = fo;
-    std::map<std::string, std::vector<fit::ShearLeg>> pairs;
-    std::map<std::string, std::vector<std::pair<std::string, fit::ShearLegFit>>> pair_fits;
+    FitSettings settings;
+    settings.normal.options = fo;
+    settings.tangential.options = fo;
+    settings.robust = options->robust;
+    std::map<std::string, PairLegs> pairs;
     std::vector<std::pair<std::string, nlohmann::json>> documents;  // (sha, json) for the store
-    int unusable = 0;
     std::cout << std::left << std::setw(16) << "log" << std::setw(14) << "fit" << "parameter / value +- stderr [95 % interval] unit\n";
     const int rc = run_log_batch(options->logs, log_options->read_options(), [&](const ApparatusLog& log) {
-      const fs::path path(log.source_path);
-      const std::string stem = path.stem().string();
-      nlohmann::json j;
-      j["schema"] = "graincal-fit/1";
-      j["test"] = to_string(log.test);
-      j["specimen"] = log.specimen;
-      j["provenance"] = {{"source", log.source_path}, {"sha256", log.source_sha256}, {"tool", "graincal fit"},
-                         {"tool_version", version()}, {"robust_loss", options->robust}};
-      j["metadata"] = log.metadata;
-      bool usable = true;
-      std::string problems;
-      if (log.test == TestKind::normal || log.test == TestKind::combined) {
-        const auto r = fit::fit_normal_test(log, ns);
-        nlohmann::json n = fit::to_json(r.summary);
-        n["noise"] = {{"baseline_force_N", r.noise.baseline_force_N}, {"baseline_force_stderr_N", r.noise.baseline_force_stderr_N},
-                      {"force_sigma_N", r.noise.force_sigma_N}, {"disp_sigma_m", r.noise.disp_sigma_m}, {"approach_rows", r.noise.rows}};
-        n["contact_disp_initial_m"] = r.contact_disp_initial_m;
-        n["E_star_Pa"] = r.summary.usable ? nlohmann::json(r.E_star_Pa) : nlohmann::json();
-        n["R_star_m"] = r.R_star_m;
-        if (log.test == TestKind::normal) {
-          for (auto& [k, v] : n.items()) j[k] = v;
-        } else {
-          j["normal"] = n;
-        }
-        print_rows(stem, "normal", r.summary);
-        usable = usable && r.summary.usable;
-        if (!r.summary.usable) problems += r.summary.message;
-        if (options->plots && r.summary.usable) {
-          const std::string msg = plot::plot_normal_fit(r, fs::path(options->out) / (stem + ".png"), stem);
-          if (!msg.empty()) std::cerr << "fit: plot: " << msg << "\n";
-          const std::string msg2 = plot::plot_tangent_stiffness(r, fs::path(options->out) / (stem + ".stiffness.png"), stem);
-          if (!msg2.empty()) std::cerr << "fit: plot: " << msg2 << "\n";
-        }
-      }
-      if (log.test == TestKind::tangential || log.test == TestKind::combined) {
-        const auto r = fit::fit_tangential_test(log, ts);
-        nlohmann::json t = fit::to_json(r.combined);
-        t["normal_force_N"] = r.normal_force_N;
-        nlohmann::json legs = nlohmann::json::array();
-        for (const auto& lf : r.legs) {
-          nlohmann::json l = fit::to_json(lf.summary);
-          l["index"] = lf.leg.index;
-          l["direction"] = lf.leg.direction;
-          l["virgin"] = lf.leg.virgin;
-          l["normal_force_N"] = lf.leg.normal_force_N;
-          l["normal_force_stderr_N"] = lf.leg.normal_force_stderr_N;
-          l["origin_disp_m"] = lf.leg.origin_disp_m;
-          l["origin_force_N"] = lf.leg.origin_force_N;
-          l["reached_plateau"] = lf.reached_plateau;
-          legs.push_back(l);
-          print_rows(stem, "shear leg " + std::to_string(lf.leg.index), lf.summary);
-          if (lf.summary.usable && log.radius1_m && log.radius2_m) {
-            pairs[pair_key(log)].push_back(lf.leg);
-            pair_fits[pair_key(log)].push_back({stem, lf});
-          }
-        }
-        t["legs"] = legs;
-        if (log.test == TestKind::tangential) {
-          for (auto& [k, v] : t.items()) j[k] = v;
-        } else {
-          j["tangential"] = t;
-        }
-        print_rows(stem, "all legs", r.combined);
-        usable = usable && r.combined.usable;
-        if (!r.combined.usable) problems += (problems.empty() ? "" : "; ") + r.combined.message;
-        if (options->plots && !r.legs.empty()) {
-          const std::string msg = plot::plot_tangential_fit(r, fs::path(options->out) / (stem + ".png"), stem);
-          if (!msg.empty()) std::cerr << "fit: plot: " << msg << "\n";
-        }
-      }
-      const fs::path out = fs::path(options->out) / (stem + ".fit.json");
-      std::ofstream(out) << j.dump(1) << "\n";
-      documents.push_back({log.source_sha256, j});
-      if (!usable) {
-        ++unusable;
-        throw std::runtime_error(log.source_path + ": no usable fit: " + problems + " (see " + out.string() + ")");
-      }
+      const std::string stem = fs::path(log.source_path).stem().string();
+      const LogFit f = fit_log(log, settings);
+      print_log(stem, f);
+      if (f.tangential && log.radius1_m && log.radius2_m) pairs[pair_key(log)].add(stem, *f.tangential);
+      const fs::path out = folder.path() / (stem + ".fit.json");
+      formats::write_json_file(out, f.doc);
+      documents.push_back({log.source_sha256, f.doc});
+      if (options->plots) write_plots(folder.path(), stem, f);
+      if (!f.problems.empty())
+        throw std::runtime_error(log.source_path + ": no usable fit: " + f.problems + " (see " + out.string() + ")");
     }, std::cerr);
 
-    for (const auto& [key, legs] : pairs) {
-      if (legs.size() < 2) continue;
-      const auto s = fit::fit_slip_scaling(legs, 1.0, fo);
-      if (!s.message.empty()) {
-        std::cout << "pair " << key << ": " << s.message << "\n";
-        continue;
-      }
-      nlohmann::json j;
-      j["schema"] = "graincal-slip-scaling/1";
-      j["pair"] = key;
-      j["mindlin_two_thirds"] = fit::to_json(s.mindlin);
-      j["free_exponent"] = fit::to_json(s.free);
-      j["likelihood_ratio"] = s.likelihood_ratio;
-      j["p_value"] = s.p_value;
-      j["preferred"] = s.preferred;
-      j["test"] = "nested models: chi2 difference / s2 of the free fit ~ chi2(1); BIC of each; free exponent "
-                  "preferred only when p < 0.05 and its BIC is lower";
-      nlohmann::json legs_json = nlohmann::json::array();
-      for (const auto& [log, lf] : pair_fits[key])
-        legs_json.push_back({{"log", log}, {"normal_force_N", lf.leg.normal_force_N},
-                             {"delta_slip_m", lf.summary.find("delta_slip_m")->value},
-                             {"delta_slip_stderr_m", lf.summary.find("delta_slip_m")->std_error},
-                             {"kt0_N_per_m", lf.summary.find("kt0_N_per_m")->value},
-                             {"kt0_stderr_N_per_m", lf.summary.find("kt0_N_per_m")->std_error}});
-      j["legs"] = legs_json;
-      std::ofstream(fs::path(options->out) / ("pair-" + key + ".slip_scaling.json")) << j.dump(1) << "\n";
-      const auto* beta = s.free.find("slip_exponent");
-      std::cout << "pair " << key << ": delta_slip ~ N^beta, free beta = " << beta->value << " +- " << beta->std_error
-                << "; LR = " << s.likelihood_ratio << ", p = " << s.p_value << "; BIC 2/3: " << s.mindlin.goodness.bic
-                << ", free: " << s.free.goodness.bic << " -> data support " << s.preferred << "\n";
-      if (options->plots) {
-        const std::string msg = plot::plot_slip_scaling(s, pair_fits[key], fs::path(options->out) / ("pair-" + key + ".png"), key);
-        if (!msg.empty()) std::cerr << "fit: plot: " << msg << "\n";
-      }
-    }
+    for (const auto& [key, pair] : pairs)
+      if (pair.legs.size() >= 2) test_slip_scaling(folder.path(), key, pair, fo, options->plots);
 
     if (!options->store.empty() && !documents.empty()) {
       try {

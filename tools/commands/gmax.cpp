@@ -13,7 +13,9 @@
 //            the Coulomb limit slide. The active-set (first-loading) value is printed beside.
 //   probe  → the unload slope of the load–unload pair (the reversal).
 // Outputs in DIR: gmax.json, gmax_p.png (G_max–p′, log axes, the fitted law), probe_<p>.png
-// (q–ε_q with the fitted slope), and the states state_<p>kPa.h5 when prepared here.
+// (q–ε_q with the fitted slope), and the states state_<p>kPa.h5 when prepared here. The
+// JSON, plots and --table rows are written atomically (data_formats/text/atomic_write.hpp); a
+// DIR made by a run that fails before its first output is removed again.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -21,10 +23,13 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 #include "data_formats/params/dem_params.hpp"
 #include "data_formats/state/dem_state.hpp"
+#include "data_formats/text/output_folder.hpp"
+#include "data_formats/text/text_output.hpp"
 #include "dem_core/gmax/contact_network.hpp"
 #include "dem_core/gmax/contact_statistics.hpp"
 #include "dem_core/gmax/linear_response.hpp"
@@ -78,6 +83,15 @@ nlohmann::json moduli_json(const dem::Moduli& m) {
   return {{"valid", m.valid}, {"note", m.note}, {"G_triaxial_Pa", m.G_triaxial_Pa},
           {"G_isotropic_Pa", m.G_isotropic_Pa}, {"K_isotropic_Pa", m.K_isotropic_Pa},
           {"lateral_ratio", m.lateral_ratio}};
+}
+
+// A TSV table gets one more row (its header first when it is new or empty). The table is
+// read, extended and written whole: appending in place would leave a cut row on a full disk.
+void append_row(const std::string& table, const std::string& header, const std::string& row) {
+  std::ifstream in(table, std::ios::binary);
+  std::ostringstream old;
+  if (in) old << in.rdbuf();
+  formats::write_file_atomically(table, (old.str().empty() ? header : old.str()) + row);
 }
 
 struct Point {
@@ -199,11 +213,7 @@ Point measure(const formats::DemState& st, const GmaxOptions& o, const std::stri
   j["readiness"] = readiness(st);
   pt.json = j;
   if (!o.table.empty()) {
-    const bool fresh = !std::filesystem::exists(o.table);
-    std::ofstream t(o.table, std::ios::app);
-    if (fresh)
-      t << "label\tstate\tE_GPa\tmu\tp_kPa\te\tZ\tZ_mech\trattlers_pct\tnear_limit_pct\tG_affine_MPa\t"
-           "G_stick_MPa\tG_active_MPa\tsliding_contacts\tzero_modes_stick_active\tG_max_MPa\tsample\n";
+    std::ostringstream t;
     const auto run = [&](const char* k) {
       const auto it = st.run.find(k);
       return it == st.run.end() ? std::nan("") : it->second;
@@ -235,6 +245,10 @@ Point measure(const formats::DemState& st, const GmaxOptions& o, const std::stri
               : "-")
       << '\t' << (pt.ok ? num(pt.G_max_Pa / 1e6, 4) : std::string("MECHANISM (no G_max)")) << '\t'
       << j["readiness"].get<std::string>() << '\n';
+    append_row(o.table,
+               "label\tstate\tE_GPa\tmu\tp_kPa\te\tZ\tZ_mech\trattlers_pct\tnear_limit_pct\tG_affine_MPa\t"
+               "G_stick_MPa\tG_active_MPa\tsliding_contacts\tzero_modes_stick_active\tG_max_MPa\tsample\n",
+               t.str());
   }
   return pt;
 }
@@ -244,15 +258,13 @@ void hardin_row(const GmaxOptions& o, const std::string& which, const std::vecto
                 const std::vector<double>& G) {
   if (o.hardin_table.empty() || P.size() < 2) return;
   const fit::HardinFit h = fit::fit_hardin(P, G, o.reference_pressure_Pa);
-  const bool fresh = !std::filesystem::exists(o.hardin_table);
-  std::ofstream t(o.hardin_table, std::ios::app);
-  if (fresh) t << "label\tG_used\tpoints\tp_kPa_range\tA_MPa\tA_low_MPa\tA_high_MPa\tn\tn_low\tn_high\tscatter_lnG\n";
   char buf[512];
   std::snprintf(buf, sizeof buf, "%s\t%s\t%zu\t%.4g-%.4g\t%.4g\t%.4g\t%.4g\t%.4f\t%.4f\t%.4f\t%.3g\n",
                 o.label.c_str(), which.c_str(), h.points, *std::min_element(P.begin(), P.end()) / 1e3,
                 *std::max_element(P.begin(), P.end()) / 1e3, h.A_Pa / 1e6, h.A_low_Pa / 1e6, h.A_high_Pa / 1e6,
                 h.n, h.n_low, h.n_high, h.relative_scatter);
-  t << buf;
+  append_row(o.hardin_table, "label\tG_used\tpoints\tp_kPa_range\tA_MPa\tA_low_MPa\tA_high_MPa\tn\tn_low\tn_high\tscatter_lnG\n",
+             buf);
 }
 
 int run_gmax(const GmaxOptions& o) {
@@ -268,7 +280,9 @@ int run_gmax(const GmaxOptions& o) {
     std::fprintf(stderr, "graincal gmax: --params needs --pressures (kPa) and --out\n");
     return 2;
   }
-  if (!o.out.empty()) std::filesystem::create_directories(o.out);
+  // Made here, the folder goes again if the run fails before writing into it.
+  std::optional<formats::OutputFolder> folder;
+  if (!o.out.empty()) folder.emplace(o.out);
   tools::StopSignal stop;
   std::vector<Point> points;
   if (!o.states.empty()) {
@@ -359,10 +373,7 @@ int run_gmax(const GmaxOptions& o) {
       if (!msg.empty()) std::fprintf(stderr, "graincal gmax: plot: %s\n", msg.c_str());
     }
   }
-  if (!o.out.empty()) {
-    std::ofstream f(std::filesystem::path(o.out) / "gmax.json");
-    f << out.dump(2) << "\n";
-  }
+  if (!o.out.empty()) formats::write_json_file(std::filesystem::path(o.out) / "gmax.json", out, 2);
   for (const auto& pt : points)
     if (!pt.ok) return 3;
   return 0;

@@ -16,6 +16,7 @@
 
 #include "data_formats/hash/sha256.hpp"
 #include "data_formats/params/dem_params.hpp"
+#include "data_formats/text/atomic_write.hpp"
 #include "lib/calibration/parameter_ranges.hpp"
 #include "tools/commands/command.hpp"
 
@@ -93,10 +94,11 @@ int run_params(const ParamsOptions& o) {
 
   calibration::ParameterRanges r = calibration::derive_parameter_ranges(inputs, s);
   r.params.provenance.command = command_line(o);
-  // Validate what we write by reading it back with the one reader.
+  // Validate what we write by reading it back with the one reader; then written whole or
+  // not at all (a full disk must not leave an empty P.toml for `dem` or `gmax` to read).
   const std::string text = formats::format_dem_params(r.params);
   formats::parse_dem_params(text, o.out + " (as written)");
-  formats::write_dem_params(o.out, r.params);
+  formats::write_file_atomically(o.out, text);
 
   for (const auto& w : r.warnings) std::cerr << "graincal params: warning: " << w << "\n";
   const auto& E = r.params.ranges.at("E_Pa");

@@ -5,7 +5,9 @@
 //   → uncertainty band → DIR/pipeline.json and DIR/index.html.
 // Every stage records the hash of its inputs in the store (/stages/<stage>); a rerun skips
 // a stage whose inputs have not changed, and a killed run resumes at the stage (for the DEM:
-// the pressure) where it stopped. One progress line per stage with an ETA.
+// the pressure) where it stopped. One progress line per stage with an ETA. A log that the fit
+// or the diagnosis gives no result is named on that stage's line and in pipeline.json
+// ("rejected"; "params.left_out" when neither gave one), and the run exits 1.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -17,6 +19,7 @@
 #include <map>
 #include <numeric>
 #include <optional>
+#include <set>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -165,6 +168,29 @@ double param_value(const json& doc, const std::string& section, const std::strin
   return v.is_number() ? v.get<double>() : NAN;
 }
 
+// "; REJECTED: A (why); B (why)" for the logs `stage` gave no result, "" when none.
+std::string rejected_note(const json& rejected, const std::string& stage) {
+  std::string note;
+  for (const auto& x : rejected)
+    if (x["stage"] == stage)
+      note += (note.empty() ? "; REJECTED: " : "; ") + x["log"].get<std::string>() + " (" +
+              x["reason"].get<std::string>() + ")";
+  return note;
+}
+
+// The run goes on without a rejected log (the others still calibrate), but like `fit` and
+// `diagnose` it exits 1, naming them: a result that silently lacks a log is not a success.
+int exit_code(const pipeline_tool::PipelineResults& R) {
+  if (R.rejected.empty()) return 0;
+  std::set<std::string> names;
+  for (const auto& x : R.rejected) names.insert(x["log"].get<std::string>());
+  std::string list;
+  for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+  std::fprintf(stderr, "graincal pipeline: %zu of %zu logs rejected (%s): see \"rejected\" in pipeline.json\n",
+               names.size(), R.logs.size(), list.c_str());
+  return 1;
+}
+
 double mean_of(const std::vector<double>& v) {
   return v.empty() ? NAN : std::accumulate(v.begin(), v.end(), 0.0) / double(v.size());
 }
@@ -218,6 +244,7 @@ int run_pipeline(const PipelineOptions& o) {
 
   // --- fit and diagnose, per log
   int ran_fit = 0, ran_diag = 0;
+  int with_result[2] = {0, 0};  // logs the stage ran on this time and that got a result
   std::vector<calibration::RangeInput> range_inputs;
   for (std::size_t pass = 0; pass < 2; ++pass) {
     for (const auto& log : logs) {
@@ -227,6 +254,7 @@ int run_pipeline(const PipelineOptions& o) {
       const std::string group = std::string(pass == 0 ? "/pipeline/fits/" : "/pipeline/diagnoses/") + log.source_sha256;
       const std::string name = pass == 0 ? "fit" : "diagnosis";
       std::optional<json> doc = o.force ? std::nullopt : cached(store_path, stage, log.source_sha256, h, group, name);
+      const bool ran_now = !doc;
       pipeline_tool::LogResult* lr = nullptr;
       for (auto& x : R.logs)
         if (x.sha256 == log.source_sha256) lr = &x;
@@ -261,6 +289,9 @@ int run_pipeline(const PipelineOptions& o) {
         }
         lr->diagnosis = *doc;
       }
+      const std::string why = pipeline_tool::unusable_reason(*doc);
+      if (!why.empty()) R.rejected.push_back({{"log", stem}, {"stage", stage}, {"reason", why}});
+      with_result[pass] += why.empty() && ran_now;
       calibration::RangeInput in;
       in.file = stem + (pass == 0 ? ".fit.json" : ".diagnosis.json");
       in.sha256 = sha256_hex(doc->dump());
@@ -269,11 +300,12 @@ int run_pipeline(const PipelineOptions& o) {
       range_inputs.push_back(std::move(in));
     }
     if (pass == 0)
-      clock.done("fit", std::to_string(ran_fit) + " of " + std::to_string(logs.size()) + " logs fitted" +
-                            (ran_fit ? "" : " (unchanged: skipped)"));
+      clock.done("fit", std::to_string(with_result[0]) + " of " + std::to_string(logs.size()) + " logs fitted" +
+                            (ran_fit ? "" : " (unchanged: skipped)") + rejected_note(R.rejected, "fit"));
     else
-      clock.done("diagnose", std::to_string(ran_diag) + " of " + std::to_string(logs.size()) + " logs diagnosed" +
-                                 (ran_diag ? "" : " (unchanged: skipped)"));
+      clock.done("diagnose", std::to_string(with_result[1]) + " of " + std::to_string(logs.size()) +
+                                 " logs diagnosed" + (ran_diag ? "" : " (unchanged: skipped)") +
+                                 rejected_note(R.rejected, "diagnose"));
     R.stages[pass == 0 ? "fit" : "diagnose"] = (pass == 0 ? ran_fit : ran_diag) ? "ran" : "skipped";
   }
 
@@ -299,8 +331,11 @@ int run_pipeline(const PipelineOptions& o) {
   }
   R.params = params;
   R.ranges = ranges;
+  std::string left_out;
+  for (const auto& name : pipeline_tool::left_out_of_params(R)) left_out += (left_out.empty() ? "" : ", ") + name;
   clock.done("params", "E " + std::to_string(params.E.mean_Pa / 1e9).substr(0, 5) + " GPa, mu " +
-                           std::to_string(params.mu).substr(0, 5) + " -> params.toml");
+                           std::to_string(params.mu).substr(0, 5) + " -> params.toml" +
+                           (left_out.empty() ? "" : "; LEFT OUT (no usable fit or diagnosis): " + left_out));
 
   // --- DEM samples at the target pressures (one sample loaded in stages)
   pipeline_tool::SampleSettings ss;
@@ -704,7 +739,7 @@ int run_pipeline(const PipelineOptions& o) {
   // --- pipeline.json and the report
   pipeline_tool::write_results(R);
   clock.done("report", (dir / "pipeline.json").string() + ", " + (dir / "index.html").string());
-  return 0;
+  return exit_code(R);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // graincal ranges DIR... [--out FILE]: per fitted parameter across the *.fit.json in the
 // folders — count, mean, std, min, quartiles, max — as a table and as ranges.json
-// (default: the first DIR/ranges.json). Only usable fits count; unusable ones are listed.
+// (default: the first DIR/ranges.json, written atomically: data_formats/text/atomic_write.hpp).
+// Only usable fits count; unusable ones are listed.
 #include <gsl/gsl_sort.h>
 #include <gsl/gsl_statistics_double.h>
 
@@ -11,6 +12,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 
+#include "data_formats/text/text_output.hpp"
 #include "lib/version.hpp"
 #include "tools/commands/command.hpp"
 
@@ -100,7 +102,7 @@ Action configure_ranges(CLI::App& sub) {
     }
     for (const auto& u : unusable) std::cout << "not counted (no usable fit): " << u << "\n";
     const fs::path path = out->empty() ? fs::path(dirs->front()) / "ranges.json" : fs::path(*out);
-    std::ofstream(path) << result.dump(1) << "\n";
+    formats::write_json_file(path, result);
     std::cout << "wrote " << path.string() << "\n";
     return 0;
   };

@@ -173,6 +173,23 @@ void note_plot(const std::string& msg, const std::string& what) {
 
 }  // namespace
 
+std::string unusable_reason(const json& doc) {
+  if (!doc.is_object()) return "no result";
+  if (doc.contains("usable")) return doc.value("usable", false) ? "" : doc.value("message", std::string("not usable"));
+  std::string why;
+  for (const char* section : {"normal", "tangential"})
+    if (doc.contains(section) && !doc[section].value("usable", false))
+      why += (why.empty() ? "" : "; ") + doc[section].value("message", std::string(section) + ": not usable");
+  return why;
+}
+
+std::vector<std::string> left_out_of_params(const PipelineResults& r) {
+  std::vector<std::string> names;
+  for (const auto& l : r.logs)
+    if (!unusable_reason(l.fit).empty() && !unusable_reason(l.diagnosis).empty()) names.push_back(l.name);
+  return names;
+}
+
 json results_json(const PipelineResults& r) {
   json j;
   j["schema"] = "graincal-pipeline/1";
@@ -196,10 +213,12 @@ json results_json(const PipelineResults& r) {
     logs.push_back(e);
   }
   j["logs"] = logs;
+  j["rejected"] = r.rejected;
   j["params"] = {{"file", "params.toml"}, {"E_mean_Pa", r.params.E.mean_Pa}, {"E_std_Pa", r.params.E.std_Pa},
                  {"E_distribution", formats::to_string(r.params.E.kind)}, {"poisson", r.params.poisson},
                  {"mu", r.params.mu}, {"kt_ratio", r.params.tangential.kt_ratio},
-                 {"density_kg_m3", r.params.density_kg_m3}, {"warnings", r.ranges.warnings}};
+                 {"density_kg_m3", r.params.density_kg_m3}, {"warnings", r.ranges.warnings},
+                 {"left_out", left_out_of_params(r)}};
   json samples = json::array();
   for (std::size_t k = 0; k < r.samples.size(); ++k) {
     const auto& s = r.samples[k];
@@ -386,6 +405,11 @@ void write_results(const PipelineResults& r) {
     report::Table st{"Stages", {"stage", "this run"}, {}, ""};
     for (const auto& [k, v] : r.stages) st.rows.push_back({k, v});
     s.tables.push_back(st);
+    for (const auto& x : r.rejected)
+      s.paragraphs.push_back("REJECTED: " + x.value("log", std::string()) + " (" + x.value("stage", std::string()) +
+                             "): " + x.value("reason", std::string()));
+    for (const auto& name : left_out_of_params(r))
+      s.paragraphs.push_back("Left out of params.toml: " + name + " (neither a usable fit nor a usable diagnosis).");
     if (!r.loop_available) s.paragraphs.push_back("Sample-scale loop unavailable: " + r.loop_unavailable_reason);
     if (r.loop_available) s.paragraphs.push_back("Reading of the calibration: " + calibration_reading(r));
     if (!r.calibrated_params_file.empty())
@@ -431,7 +455,8 @@ void write_results(const PipelineResults& r) {
       write_json(dir / fit_json, l.fit);
       if (fs::exists(dir / fit_png)) s.figures.push_back({fit_png, fit_json, l.name + ": fit of the " + l.test + " test"});
       // residuals before / after diagnosis
-      if (l.diagnosis.contains("residual_rows")) {
+      // a rejected log's diagnosis has no residual to draw (it is named in the summary)
+      if (l.diagnosis.contains("residual_rows") && unusable_reason(l.diagnosis).empty()) {
         const auto& rr = l.diagnosis["residual_rows"];
         plot::Figure f;
         f.title = l.name + ": residual before / after diagnosis";

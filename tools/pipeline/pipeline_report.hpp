@@ -33,6 +33,9 @@ struct PipelineResults {
   std::filesystem::path out_dir;
   std::map<std::string, std::string> stages;  // name → "ran" | "skipped"
   std::vector<LogResult> logs;
+  // Logs a stage gave no result: {"log", "stage" (fit | diagnose), "reason"}. Any makes the
+  // run exit 1, as `graincal fit` and `diagnose` do for a rejected log.
+  nlohmann::json rejected = nlohmann::json::array();
   formats::DemParams params;
   calibration::ParameterRanges ranges;
   std::size_t particles = 0;
@@ -75,6 +78,12 @@ struct PipelineResults {
   std::optional<pipeline::GmaxComparison> rough_dynamic;
   double rough_dem_seconds = 0;  // E over 0.5..3x: what the target wants  // network G vs dem_core/gmax linear response
 };
+
+// Why a fit or diagnosis document gives no result, "" when it gives one. A combined test's
+// fit has no top-level "usable": each of its sections must be usable.
+std::string unusable_reason(const nlohmann::json& doc);
+// Logs with neither a usable fit nor a usable diagnosis: params.toml has nothing of them.
+std::vector<std::string> left_out_of_params(const PipelineResults& r);
 
 nlohmann::json results_json(const PipelineResults& r);
 // Writes pipeline.json, the plots and index.html into r.out_dir.

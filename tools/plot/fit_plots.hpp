@@ -1,7 +1,8 @@
 #pragma once
 // The fit's plots (gnuplot via tools/plot/gnuplot.hpp): per log the data, the fitted curve,
 // the window and the residuals below; the normal tangent-stiffness curve; per grain pair
-// δ_slip and k_t0 against N. Each returns "" or what failed.
+// δ_slip and k_t0 against N. Each returns "" or what failed (render_png: a file that cannot be
+// written throws formats::WriteError).
 #include <filesystem>
 #include <string>
 #include <utility>

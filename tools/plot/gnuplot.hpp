@@ -4,6 +4,8 @@
 // fit on top, its residuals below). Others reuse it for their own plots.
 //   Figure f{"title", {panel_fit, panel_residuals}};
 //   render_png(f, "out/LBS-N01.png");  // writes out/LBS-N01.png.gp and .dat files too
+// Every file is written atomically (data_formats/text/atomic_write.hpp): gnuplot renders into
+// a temporary that is renamed over the PNG only when it is whole.
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -31,7 +33,9 @@ struct Figure {
 };
 
 // Writes the data and the script next to png_path and runs gnuplot. Returns "" on success,
-// else a message saying what failed (gnuplot missing, script error with its output).
+// else a message saying what failed (gnuplot missing, script error with its output), and
+// then no PNG is written. A file that cannot be written (full disk, read-only folder) is not
+// a plotting problem but a failed output: it throws formats::WriteError naming the file.
 std::string render_png(const Figure& figure, const std::filesystem::path& png_path);
 
 }  // namespace graincal::plot
