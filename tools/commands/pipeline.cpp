@@ -722,7 +722,8 @@ int run_pipeline(const PipelineOptions& o) {
       std::sort(v.begin(), v.end());
       R.band_low_Pa.push_back(v.front());
       R.band_high_Pa.push_back(v.back());
-      R.band_median_Pa.push_back(v[v.size() / 2]);
+      const std::size_t m = v.size() / 2;  // an even count: the mean of the two middle draws
+      R.band_median_Pa.push_back(v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]));
     }
     R.band_draws = cfg.uncertainty_draws;
     R.band_G_draws_Pa = draws;

@@ -241,6 +241,16 @@ json results_json(const PipelineResults& r) {
   if (r.target.kind == pipeline::GmaxTarget::Kind::hardin)
     target["hardin"] = {{"A", r.target.A}, {"B", r.target.B}, {"n", r.target.n},
                         {"formula", "G_max = A (B - e)^2/(1 + e) p'^n, G_max and p' in kPa"}};
+  if (r.target.kind == pipeline::GmaxTarget::Kind::points) {
+    json p_Pa = json::array(), G_Pa = json::array(), e = json::array();
+    for (const auto& pt : r.target.points) {
+      p_Pa.push_back(pt.p_Pa);
+      G_Pa.push_back(pt.G_Pa);
+      e.push_back(pt.void_ratio ? json(*pt.void_ratio) : json(nullptr));
+    }
+    target["points"] = {{"p_Pa", p_Pa}, {"G_Pa", G_Pa}, {"void_ratio", e},
+                        {"interpolation", "log-log between the points, along the end segments beyond them"}};
+  }
   j["target"] = target;
   j["gmax"] = {{"smooth_hertz_mindlin", comparison_json(r.smooth)},
                {"smooth_parameters", stiffness_json(r.smooth_parameters)},
