@@ -69,6 +69,9 @@ nlohmann::json diagnosis_json(const diagnosis::DiagnosisResult& r, const Apparat
   j["provenance"] = {{"source", log.source_path}, {"sha256", log.source_sha256}, {"tool", "graincal diagnose"},
                      {"tool_version", version()}, {"base", o.base}, {"effects", o.effects},
                      {"screen_stride", o.screen_stride}};
+  // The metadata the diagnosis was computed with: the store refuses to file it under a log
+  // recorded with other metadata (data_formats/store, check_result_metadata).
+  j["metadata"] = log.metadata;
   return j;
 }
 
