@@ -1,21 +1,37 @@
 // Linear response (stiffness matrix) of DEM packings against independent references:
 //  - a compressed FCC crystal: every sphere is a centre of symmetry, so the non-affine
-//    relaxation vanishes and the relaxed moduli equal the affine ones (exact);
-//  - the isotropic (Voigt) average of the affine tensor equals Walton's (1987) affine
-//    moduli at the network's contacts (frictionless and no-slip forms) — an identity that
-//    checks the assembly and the stress increment independently of the solver;
-//  - a random packing relaxes: its G lies well below Walton's no-slip value (Makse et al.
-//    2004), sliding contacts only soften it, and the affine frictionless G is within ~15%
-//    of Walton's frictionless value (LAMMPS' affine step: 1.09–1.12×);
+//    relaxation vanishes and the relaxed moduli equal the affine ones (exact); with normal
+//    springs only C11 = 2k_n/a, C12 = C44 = k_n/a, and on the triaxial path along a cube
+//    axis G = (C11 − C12)/2 = k_n/(2a) (Born–Huang);
+//  - a simple cubic lattice of spheres overlapping by δ, built as a System so that the
+//    contact network's k_n, k_t and f_n come from the engine: against Hertz–Mindlin in
+//    closed form (Johnson 1985: k_n = 2E*a, k_t = 8G*a, f_n = 4/3 E*√R* δ^{3/2}), and
+//    C66 = k_t/(2s), C11 = k_n/s, C12 = 0 exactly for bare springs; with the engine's
+//    pre-stress terms C66 = k_t/(2s) − p′ and C12 = p′ (derived below);
+//  - the affine tensor of the random packing against its definition, summed here over the
+//    contacts (Walton's contact springs, no rotations): every component, and its triaxial
+//    G derived here from the tensor; its isotropic (Voigt) average against Walton's (1987)
+//    moduli;
+//  - the second method on the same random packing: the strain probe (a drained triaxial
+//    load–unload in the DEM, dem_core/gmax/strain_probe.hpp). Its unload slope is the
+//    all-sticking response (within the probe's 3% rate and servo error, see
+//    tests/dem/test_strain_probe.cpp), its first-loading slope the active set's;
+//  - the relaxed tensor of the bare (symmetric, positive semi-definite) network lies below
+//    the affine one in the Loewner order (minimum potential energy: C_affine − C_relaxed is
+//    positive semi-definite), and sliding contacts only soften it;
 //  - the two solvers (CHOLMOD-preconditioned BiCGSTAB on K, and Eigen's SparseLU on K)
 //    give the same tensors, sticking and with the active set.
 #include <gtest/gtest.h>
 
 #include <cmath>
 
+#include <Eigen/Eigenvalues>
+
 #include "dem_core/gmax/contact_network.hpp"
 #include "dem_core/gmax/contact_statistics.hpp"
 #include "dem_core/gmax/linear_response.hpp"
+#include "dem_core/gmax/strain_probe.hpp"
+#include "dem_core/prepare/system_state.hpp"
 #include "lib/laws/contact_geometry.hpp"
 #include "tests/dem/gmax_test_sample.hpp"
 
@@ -92,6 +108,91 @@ ContactNetwork preloaded_cubic_lattice(int n, double R, double delta, double mu,
   return net;
 }
 
+// --- references written out here, from their definitions -------------------------------
+
+// Particles that are not rattlers: iterated removal of those with fewer than 3 contacts
+// among the rest (contact_network.hpp's rule, with tangential springs).
+std::vector<bool> non_rattlers(const ContactNetwork& net) {
+  std::vector<bool> keep(net.particles, true);
+  for (bool changed = true; changed;) {
+    changed = false;
+    std::vector<int> z(net.particles, 0);
+    for (const auto& c : net.contacts)
+      if (keep[c.a] && keep[c.b]) { ++z[c.a]; ++z[c.b]; }
+    for (std::size_t i = 0; i < net.particles; ++i)
+      if (keep[i] && z[i] < 3) { keep[i] = false; changed = true; }
+  }
+  return keep;
+}
+
+// The affine stiffness of the bare spring network (Walton's contacts: k_n n nᵀ + k_t P, no
+// particle rotations, no pre-stress), Voigt order xx yy zz yz xz xy with engineering shear,
+// compression positive: column J is the stress (1/V) Σ Δf ⊗ l, symmetrised, under the unit
+// strain J, Δf = −k_n n (n·Δ) − k_t (Δ − n (n·Δ)) and Δ = −ε l the affine displacement of b
+// relative to a.
+Voigt6 affine_bare_tensor(const ContactNetwork& net, bool frictionless) {
+  const std::vector<bool> keep = non_rattlers(net);
+  static const int ij[6][2] = {{0, 0}, {1, 1}, {2, 2}, {1, 2}, {0, 2}, {0, 1}};
+  Voigt6 C = Voigt6::Zero();
+  for (int J = 0; J < 6; ++J) {
+    Eigen::Matrix3d eps = Eigen::Matrix3d::Zero();
+    if (J < 3) eps(J, J) = 1;
+    else eps(ij[J][0], ij[J][1]) = eps(ij[J][1], ij[J][0]) = 0.5;
+    Eigen::Matrix3d sigma = Eigen::Matrix3d::Zero();
+    for (const auto& c : net.contacts) {
+      if (!keep[c.a] || !keep[c.b]) continue;
+      const Eigen::Vector3d d = -eps * c.l, dn = c.n.dot(d) * c.n;
+      const Eigen::Vector3d df = -c.kn * dn - (frictionless ? 0.0 : c.kt) * (d - dn);
+      sigma += df * c.l.transpose();
+    }
+    const Eigen::Matrix3d sym = 0.5 * (sigma + sigma.transpose()) / net.volume_m3;
+    for (int I = 0; I < 6; ++I) C(I, J) = sym(ij[I][0], ij[I][1]);
+  }
+  return C;
+}
+
+// G on the drained triaxial path along z: axial strain 1, lateral stresses zero, cell shear
+// strains zero; G = Δq / (3 Δε_q) with q = σ_z − (σ_x + σ_y)/2, ε_q = (2/3)(ε_z − (ε_x + ε_y)/2).
+double triaxial_G(const Voigt6& C) {
+  Eigen::Matrix2d A;
+  A << C(0, 0), C(0, 1), C(1, 0), C(1, 1);
+  const Eigen::Vector2d lateral = A.inverse() * Eigen::Vector2d(-C(0, 2), -C(1, 2));
+  Eigen::Matrix<double, 6, 1> e = Eigen::Matrix<double, 6, 1>::Zero();
+  e << lateral[0], lateral[1], 1, 0, 0, 0;
+  const Eigen::Matrix<double, 6, 1> s = C * e;
+  return (s[2] - 0.5 * (s[0] + s[1])) / (3 * (2.0 / 3.0) * (e[2] - 0.5 * (e[0] + e[1])));
+}
+
+// Hertz–Mindlin between equal spheres of radius R at overlap δ (Johnson 1985, §4.2, §7.2).
+struct HertzMindlin {
+  double kn, kt, fn;
+};
+HertzMindlin hertz_mindlin(double E, double nu, double R, double delta) {
+  const double Es = E / (2 * (1 - nu * nu));            // 1/E* = 2(1 − ν²)/E
+  const double Gs = E / (2 * (1 + nu)) / (2 * (2 - nu)); // 1/G* = 2(2 − ν)/G
+  const double Rs = R / 2, a = std::sqrt(Rs * delta);
+  return {2 * Es * a, 8 * Gs * a, 4.0 / 3.0 * Es * std::sqrt(Rs) * std::pow(delta, 1.5)};
+}
+
+// A simple cubic lattice n³ of spheres R, spacing s = 2R − δ, axis-aligned, at rest.
+System simple_cubic_lattice(int n, double R, double delta, double E, double nu) {
+  const double s = 2 * R - delta;
+  Particles p;
+  p.resize(std::size_t(n * n * n));
+  std::size_t k = 0;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int l = 0; l < n; ++l, ++k) {
+        p.x[k] = (i + 0.5) * s;
+        p.y[k] = (j + 0.5) * s;
+        p.z[k] = (l + 0.5) * s;
+        p.radius[k] = R;
+      }
+  EngineSettings e;
+  e.threads = 1;
+  return System(PeriodicCell::cuboid(n * s, n * s, n * s), std::move(p), {Material{E, nu, 0.23, 2650.0}}, e);
+}
+
 class LinearResponseRandom : public ::testing::Test {
  protected:
   static void SetUpTestSuite() { sys_ = new System(gmax_testing::gmax_test_sample()); }
@@ -127,6 +228,10 @@ TEST(LinearResponseFcc, RelaxedEqualsAffineAndCubicSymmetry) {
   EXPECT_NEAR(f.stick.C(0, 0), 2 * kn / alat, 1e-6 * kn / alat);
   EXPECT_NEAR(f.stick.C(0, 1), kn / alat, 1e-6 * kn / alat);
   EXPECT_NEAR(f.stick.C(3, 3), kn / alat, 1e-6 * kn / alat);
+  // the triaxial path along a cube axis: G = (C11 − C12)/2 = k_n/(2a), relaxed = affine
+  EXPECT_NEAR(f.stick.G_triaxial_Pa, kn / (2 * alat), 1e-6 * kn / alat);
+  EXPECT_NEAR(f.affine.G_triaxial_Pa, kn / (2 * alat), 1e-6 * kn / alat);
+  EXPECT_NEAR(triaxial_G(f.stick.C), kn / (2 * alat), 1e-6 * kn / alat);  // the reference's own check
 }
 
 TEST_F(LinearResponseRandom, AffineIsotropicAverageIsWaltonAtTheContacts) {
@@ -144,8 +249,19 @@ TEST_F(LinearResponseRandom, AffineIsotropicAverageIsWaltonAtTheContacts) {
   ASSERT_TRUE(f.affine.valid) << f.affine.note;
   EXPECT_NEAR(f.affine.G_isotropic_Pa, w.G_frictionless_Pa, 1e-9 * w.G_frictionless_Pa);
   EXPECT_NEAR(f.affine.G_isotropic_Pa, 0.6 * f.affine.K_isotropic_Pa, 1e-9 * f.affine.K_isotropic_Pa);
-  // the triaxial-path affine modulus sees the real fabric: near Walton's isotropic value
-  EXPECT_NEAR(f.affine.G_triaxial_Pa / w.G_frictionless_Pa, 1.0, 0.15);
+  // every component of the affine tensor, with and without tangential springs, against the
+  // sum over the contacts written out here; the triaxial-path G (which sees the fabric,
+  // not only its isotropic average) against the reference tensor's
+  for (const bool frictionless : {false, true}) {
+    const Voigt6 ref = affine_bare_tensor(net, frictionless);
+    const Voigt6& C = frictionless ? f.affine.C : r.affine.C;
+    const double scale = ref.cwiseAbs().maxCoeff();
+    for (int i = 0; i < 6; ++i)
+      for (int j = 0; j < 6; ++j)
+        EXPECT_NEAR(C(i, j), ref(i, j), 1e-9 * scale) << i << "," << j << (frictionless ? " frictionless" : " no-slip");
+    const double G_ref = triaxial_G(ref);
+    EXPECT_NEAR((frictionless ? f : r).affine.G_triaxial_Pa, G_ref, 1e-9 * G_ref);
+  }
   std::printf("  affine frictionless G (triaxial path) / Walton frictionless = %.4f\n",
               f.affine.G_triaxial_Pa / w.G_frictionless_Pa);
 }
@@ -161,20 +277,64 @@ TEST_F(LinearResponseRandom, FrictionlessNetworkOfAFrictionalPackingIsAMechanism
   EXPECT_NE(f.stick.note.find("mechanism"), std::string::npos) << f.stick.note;
 }
 
-TEST_F(LinearResponseRandom, RelaxedFarBelowWaltonAndSlidingSoftens) {
+// The second method on the same state: the strain probe with the real μ. Its unload slope
+// is the all-sticking response (on a reversal every contact sticks again), its load slope
+// the first-loading one. The linear response's sticking G must match the unload slope
+// within the probe's own 3% (its rate and servo error: tests/dem/test_strain_probe.cpp),
+// and the active set's G the load slope: from above by at most that 3%, from below by at
+// most 7% — the active set is the tangent at ε → 0, the probe's slope a fit over its ramp
+// (to ε_q ~ 1e-6), on which more contacts reach the Coulomb limit. How well this tells first
+// loading from sticking depends on how many contacts are at the limit: on the sample of
+// session 5 (56 sliding, G_stick/G_active 1.126) the probe gave load/active 0.967, and the
+// window excluded the sticking value; with the preparation that also servoes the shear
+// stresses, few contacts end at the limit (2 slide, G_stick/G_active 1.002), and the check
+// is of the two methods' first-loading values only. (A state with many contacts at the
+// limit — the committed 500-sphere state re-equilibrated at μ 0.1, 14% at the limit and 42%
+// within 1% of it — is no test of a tangent: its load slope over 1e-6 is 0.82 of the active
+// set's, and its unload slope 0.73 of the sticking one, contacts sliding on the way back.)
+TEST_F(LinearResponseRandom, StickingAndFirstLoadingMatchTheStrainProbe) {
+  const ContactNetwork net = contact_network(*sys_);
+  const LinearResponseResult r = linear_response(net);
+  ASSERT_TRUE(r.stick.valid) << r.stick.note;
+  ASSERT_TRUE(r.has_active);
+  ASSERT_TRUE(r.active_settled) << r.active_iterations << " iterations";
+  ASSERT_TRUE(r.active.valid) << r.active.note;
+  const StrainProbeResult pr = strain_probe(to_state(*sys_), StrainProbeSettings{});
+  ASSERT_TRUE(pr.valid) << pr.note;
+  EXPECT_NEAR(pr.G_unload_Pa / r.stick.G_triaxial_Pa, 1.0, 0.03);
+  EXPECT_LT(pr.G_load_Pa / r.active.G_triaxial_Pa, 1.03);
+  EXPECT_GT(pr.G_load_Pa / r.active.G_triaxial_Pa, 0.93);
+  EXPECT_LE(pr.G_load_Pa, pr.G_unload_Pa * 1.01);  // first loading is not stiffer than reversal
+  std::printf("  probe (mu 0.23): unload %.5g Pa / linear stick %.5g = %.4f; load %.5g / active set %.5g = %.4f "
+              "(%zu sliding in the linear response, up to %zu in the probe; stick/active %.4f)\n",
+              pr.G_unload_Pa, r.stick.G_triaxial_Pa, pr.G_unload_Pa / r.stick.G_triaxial_Pa, pr.G_load_Pa,
+              r.active.G_triaxial_Pa, pr.G_load_Pa / r.active.G_triaxial_Pa, r.sliding_contacts,
+              pr.max_sliding_contacts, r.stick.G_triaxial_Pa / r.active.G_triaxial_Pa);
+}
+
+TEST_F(LinearResponseRandom, RelaxedBelowAffineAndSlidingSoftens) {
   const ContactNetwork net = contact_network(*sys_);
   const WaltonModuli w = walton_moduli(net);
   const LinearResponseResult r = linear_response(net);
   ASSERT_TRUE(r.stick.valid) << r.stick.note;
-  EXPECT_GT(r.stick.G_triaxial_Pa, 0.05 * w.G_no_slip_Pa);
-  EXPECT_LT(r.stick.G_triaxial_Pa, 0.8 * w.G_no_slip_Pa);   // non-affine relaxation
   EXPECT_LT(r.stick.G_triaxial_Pa, r.affine.G_triaxial_Pa);
   EXPECT_LT(r.stick.K_isotropic_Pa, r.affine.K_isotropic_Pa * 1.0001);
   ASSERT_TRUE(r.has_active);
-  if (r.active.valid) {
-    EXPECT_LE(r.active.G_triaxial_Pa, r.stick.G_triaxial_Pa * (1 + 1e-9));
-  }
+  ASSERT_TRUE(r.active.valid) << r.active.note;
+  EXPECT_LE(r.active.G_triaxial_Pa, r.stick.G_triaxial_Pa * (1 + 1e-9));
   EXPECT_LE(r.sliding_contacts, r.near_limit_contacts);
+  // the bare network (symmetric, positive semi-definite K): the relaxed tensor is below the
+  // affine one in the Loewner order — minimum potential energy, for every strain, not only
+  // on the triaxial path
+  LinearResponseSettings bare;
+  bare.geometric_terms = false;
+  bare.engine_tangential_terms = false;
+  bare.active_set = false;
+  const LinearResponseResult b = linear_response(net, bare);
+  ASSERT_TRUE(b.stick.valid) << b.stick.note;
+  const Voigt6 D = b.affine.C - b.stick.C;
+  const Eigen::SelfAdjointEigenSolver<Voigt6> eig(0.5 * (D + D.transpose()));
+  EXPECT_GT(eig.eigenvalues().minCoeff(), -1e-9 * b.affine.C.cwiseAbs().maxCoeff()) << eig.eigenvalues().transpose();
   // the pre-stress term softens (repulsive forces): a small effect, p′/G ~ 1e-3
   LinearResponseSettings ng;
   ng.geometric_terms = false;
@@ -182,10 +342,10 @@ TEST_F(LinearResponseRandom, RelaxedFarBelowWaltonAndSlidingSoftens) {
   const LinearResponseResult g = linear_response(net, ng);
   EXPECT_GT(g.stick.G_triaxial_Pa, r.stick.G_triaxial_Pa);
   EXPECT_LT(g.stick.G_triaxial_Pa, 1.05 * r.stick.G_triaxial_Pa);
-  std::printf("  random packing: Z %.2f  phi %.4f  rattlers %zu  G affine %.4g  stick %.4g  active %.4g (%zu sliding)  Walton no-slip %.4g  frictionless %.4g Pa\n",
+  std::printf("  random packing: Z %.2f  phi %.4f  rattlers %zu  G affine %.4g  stick %.4g  active %.4g (%zu sliding)  Walton no-slip %.4g  frictionless %.4g Pa (stick/no-slip %.3f)\n",
               2.0 * double(r.contacts) / double(r.particles), net.solid_fraction, r.rattlers,
               r.affine.G_triaxial_Pa, r.stick.G_triaxial_Pa, r.active.G_triaxial_Pa, r.sliding_contacts,
-              w.G_no_slip_Pa, w.G_frictionless_Pa);
+              w.G_no_slip_Pa, w.G_frictionless_Pa, r.stick.G_triaxial_Pa / w.G_no_slip_Pa);
 }
 
 TEST_F(LinearResponseRandom, ContactStatisticsAreConsistent) {
@@ -226,10 +386,9 @@ TEST_F(LinearResponseRandom, CholmodPathAgreesWithSparseLU) {
   EXPECT_EQ(a.zero_modes_active, b.zero_modes_active);
   EXPECT_EQ(a.alternating_contacts, b.alternating_contacts);
   EXPECT_EQ(a.sliding_contacts, b.sliding_contacts);
-  EXPECT_EQ(a.active.valid, b.active.valid);
-  if (b.active.valid) {
-    EXPECT_NEAR(a.active.G_triaxial_Pa, b.active.G_triaxial_Pa, 1e-7 * b.active.G_triaxial_Pa);
-  }
+  ASSERT_TRUE(a.active.valid) << a.active.note;
+  ASSERT_TRUE(b.active.valid) << b.active.note;
+  EXPECT_NEAR(a.active.G_triaxial_Pa, b.active.G_triaxial_Pa, 1e-7 * b.active.G_triaxial_Pa);
 }
 
 TEST_F(LinearResponseRandom, SinglePrecisionPreconditionerAndLooseToleranceKeepG) {
@@ -266,9 +425,9 @@ TEST_F(LinearResponseRandom, SinglePrecisionPreconditionerAndLooseToleranceKeepG
   EXPECT_TRUE(a.active_settled && b.active_settled) << a.active_iterations << " / " << b.active_iterations << " iterations";
   EXPECT_EQ(a.alternating_contacts, b.alternating_contacts);
   EXPECT_EQ(a.sliding_contacts, b.sliding_contacts);
-  if (b.active.valid) {
-    EXPECT_NEAR(a.active.G_triaxial_Pa, b.active.G_triaxial_Pa, 1e-6 * b.active.G_triaxial_Pa);
-  }
+  ASSERT_TRUE(a.active.valid) << a.active.note;
+  ASSERT_TRUE(b.active.valid) << b.active.note;
+  EXPECT_NEAR(a.active.G_triaxial_Pa, b.active.G_triaxial_Pa, 1e-6 * b.active.G_triaxial_Pa);
   std::printf("  G active: former %.12g Pa, default %.12g (%zu sliding, %zu alternating, %d / %d solves)\n",
               b.active.G_triaxial_Pa, a.active.G_triaxial_Pa, a.sliding_contacts, a.alternating_contacts,
               a.active_iterations, b.active_iterations);
@@ -326,3 +485,62 @@ TEST(LinearResponseLattice, PreShearedCubicLatticeIsAMechanismOnceItsLimitContac
   EXPECT_EQ(u.sliding_contacts, 0u);
   EXPECT_NEAR(u.active.G_triaxial_Pa, G_exact, 1e-8 * G_exact);
 }
+
+// A simple cubic lattice as a System (axis-aligned, spacing s = 2R − δ, 5³ spheres: an odd
+// period, so the contact graph is not bipartite and has no gear modes — with an even period,
+// rows of spheres counter-rotating like gears about each axis stretch no spring: 3n zero
+// modes that carry no stress). Every sphere is a centre of symmetry and the torques of its
+// x and y contacts cancel under shear in xy, so relaxed = affine and, with bare springs, C66 = k_t/(2s) (each x- and y-bond carries a
+// tangential spring of s γ/2), C11 = k_n/s, C12 = 0, and the triaxial G along a cube axis
+// (C11 − C12)/2 = k_n/(2s). With the engine's pre-stress terms (at rest: f_t = 0, ξ = 0, so
+// the Δk_t ξ terms vanish): under γ in xy the normal force f_n turns with the bond
+// (Δf = f_n PΔ/s) and f ⊗ Δl adds −f_n s γ/2 per bond, so C66 = k_t/(2s) − f_n/s² =
+// k_t/(2s) − p′; under ε_zz the z-bond's f ⊗ Δl (−f_n s ε) cancels the volume term −σ tr E
+// in σ_zz and leaves +p′ε in σ_xx: C11 = k_n/s, C12 = p′, G_triaxial = (k_n/s − p′)/2.
+TEST(LinearResponseLattice, SimpleCubicLatticeIsHertzMindlinInClosedForm) {
+  const double R = 1e-3, delta = 2e-6, E = 5e9, nu = 0.12, s = 2 * R - delta;
+  const System sys = simple_cubic_lattice(5, R, delta, E, nu);
+  const ContactNetwork net = contact_network(sys);
+  ASSERT_EQ(net.contacts.size(), 3u * 125u);
+  const HertzMindlin hm = hertz_mindlin(E, nu, R, delta);
+  for (const auto& c : net.contacts) {
+    ASSERT_NEAR(c.delta, delta, 1e-12 * R);
+    ASSERT_NEAR(c.kn, hm.kn, 1e-9 * hm.kn);
+    ASSERT_NEAR(c.kt, hm.kt, 1e-9 * hm.kt);
+    ASSERT_NEAR(c.fn, hm.fn, 1e-9 * hm.fn);
+    ASSERT_LT(c.ft.norm(), 1e-12 * hm.fn);
+  }
+  const double p = hm.fn / (s * s);  // p′ = (1/3V) Σ f·l = 3 f_n s / (3 s³)
+  EXPECT_NEAR(sys.measures().mean_stress_Pa, p, 1e-9 * p);
+
+  LinearResponseSettings bare;
+  bare.geometric_terms = false;
+  bare.engine_tangential_terms = false;
+  const LinearResponseResult b = linear_response(net, bare);
+  ASSERT_TRUE(b.stick.valid) << b.stick.note;
+  EXPECT_EQ(b.rattlers, 0u);
+  EXPECT_EQ(b.zero_modes_stick, 0u);
+  const double c66 = hm.kt / (2 * s), c11 = hm.kn / s;
+  for (int k = 3; k < 6; ++k) EXPECT_NEAR(b.stick.C(k, k), c66, 1e-8 * c66) << k;
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(b.stick.C(k, k), c11, 1e-8 * c11) << k;
+  EXPECT_NEAR(b.stick.C(0, 1), 0.0, 1e-8 * c11);
+  EXPECT_NEAR(b.stick.C(0, 2), 0.0, 1e-8 * c11);
+  EXPECT_NEAR(b.stick.G_triaxial_Pa, c11 / 2, 1e-8 * c11);
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) EXPECT_NEAR(b.stick.C(i, j), b.affine.C(i, j), 1e-8 * c11) << i << "," << j;
+  // nothing at the Coulomb limit (f_t = 0): the active set is the sticking response
+  ASSERT_TRUE(b.active.valid) << b.active.note;
+  EXPECT_EQ(b.near_limit_contacts, 0u);
+  EXPECT_NEAR(b.active.G_triaxial_Pa, b.stick.G_triaxial_Pa, 1e-9 * b.stick.G_triaxial_Pa);
+
+  // the engine's full tangent: the pre-stress corrections in closed form
+  const LinearResponseResult d = linear_response(net);
+  ASSERT_TRUE(d.stick.valid) << d.stick.note;
+  for (int k = 3; k < 6; ++k) EXPECT_NEAR(d.stick.C(k, k), c66 - p, 1e-8 * c66) << k;
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(d.stick.C(k, k), c11, 1e-8 * c11) << k;
+  EXPECT_NEAR(d.stick.C(0, 1), p, 1e-8 * c11);
+  EXPECT_NEAR(d.stick.G_triaxial_Pa, (c11 - p) / 2, 1e-8 * c11);
+  std::printf("  simple cubic lattice: C66 %.8g Pa (k_t/2s %.8g, - p' %.8g), C11 %.8g (k_n/s %.8g), C12 %.6g (p' %.6g)\n",
+              d.stick.C(5, 5), c66, c66 - p, d.stick.C(0, 0), c11, d.stick.C(0, 1), p);
+}
+

@@ -4,6 +4,7 @@
 
 #include <cstdio>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -86,6 +87,13 @@ TEST(SamplePreparationCompression, QuartzStiffnessConvergesHoldsWithoutCreepAndC
   for (double sk : r.sigma_Pa) EXPECT_NEAR(sk, 1.0e5, 0.005 * 1.0e5);
   EXPECT_LT(std::abs(r.creep_relative_change), 1e-3);
   EXPECT_NEAR(r.creep_interval_s, 2e-4, sys.time_step());
+  // the step the creep interval is counted in: 0.17 × the Rayleigh time of the smallest
+  // sphere, π R_min √(ρ/G)/(0.1631 ν + 0.8766), G = E/(2(1 + ν)) (≈ 1,700 steps in 0.2 ms)
+  double r_min = 1;
+  for (double ri : sys.particles().radius) r_min = std::min(r_min, ri);
+  const double dt_rayleigh = 0.17 * std::numbers::pi * r_min * std::sqrt(2650.0 / (50e9 / (2 * 1.12))) / (0.1631 * 0.12 + 0.8766);
+  EXPECT_NEAR(sys.time_step(), dt_rayleigh, 1e-12 * dt_rayleigh);
+  EXPECT_NEAR(r.creep_interval_s / sys.time_step(), 2e-4 / dt_rayleigh, 1.0);
   EXPECT_LT(r.unbalanced_force_ratio, 1e-3);
   EXPECT_LT(r.Z_mechanical_change, 0.02);
   EXPECT_LT(r.max_inertial_number, 1e-3);

@@ -17,11 +17,13 @@
 // linear response on the original state (with its own springs) is printed beside, to show
 // what the lost history changes. With friction on (LAMMPS, μ = 0.23 in the probe), the
 // difference to the sticking value is reported and only checked for its sign.
-// Engines missing on the machine skip their tests (GTEST_SKIP says which).
+// A missing engine fails under ./tools/check and skips, saying which, elsewhere
+// (GRAINCAL_REQUIRE_PEER, tests/test_data.hpp).
 #include <gtest/gtest.h>
 
 #include <unistd.h>
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -34,8 +36,10 @@
 #include "data_formats/state/dem_state.hpp"
 #include "dem_core/gmax/contact_network.hpp"
 #include "dem_core/gmax/linear_response.hpp"
+#include "dem_core/gmax/strain_probe.hpp"
 #include "dem_core/prepare/system_state.hpp"
 #include "tests/tools/run_command.hpp"
+#include "tests/test_data.hpp"
 
 namespace graincal {
 namespace {
@@ -46,7 +50,6 @@ using testing::run_shell;
 const std::string kData = std::string(GRAINCAL_SOURCE_DIR) + "/tests/data/dem/";
 const std::string kMpi = "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun --oversubscribe -np 2 ";
 
-bool have(const std::string& exe) { return run_shell("command -v " + exe).exit_code == 0; }
 
 std::string tail(const std::string& s, std::size_t n = 4000) { return s.size() > n ? s.substr(s.size() - n) : s; }
 
@@ -141,7 +144,7 @@ std::string export_deck(const std::string& state, const std::string& engine, con
 // ---------------------------------------------------------------------------------------
 // LAMMPS, 2,000 spheres at 100 kPa (E 50 GPa, μ 0.23): one test for issue 6 and issue 7.
 TEST(GmaxCrossEngine, LammpsStickWithinFivePercentOfOurLinearResponseOnTheSameState) {
-  if (!have("lmp")) GTEST_SKIP() << "lmp not installed";
+  GRAINCAL_REQUIRE_PEER("lmp");
   const std::string state_path = kData + "p2000_100kPa.h5";
   const formats::DemState st = formats::read_dem_state(state_path);
   ASSERT_EQ(st.particles(), 2000u);
@@ -151,7 +154,10 @@ TEST(GmaxCrossEngine, LammpsStickWithinFivePercentOfOurLinearResponseOnTheSameSt
   const std::string deck = export_deck(state_path, "lammps", dir, 3000, 3000, st);
 
   // sliding suppressed in the probe (μ 1000), 2 MPI ranks
-  const std::string launcher = have("mpirun") ? kMpi : "";
+  const std::string no_mpi = graincal::test::missing_peer("mpirun");
+  if (!no_mpi.empty() && graincal::test::peers_required()) ADD_FAILURE() << no_mpi;
+  if (!no_mpi.empty()) std::printf("[  SKIPPED ] 2 MPI ranks: %s; LAMMPS runs serially\n", no_mpi.c_str());
+  const std::string launcher = no_mpi.empty() ? kMpi : "";
   const EngineGmax stick =
       run_deck("cd " + deck + " && " + launcher + "lmp -in in.graincal -var mu_probe 1000 -log none -echo none");
   ASSERT_TRUE(stick.g.count("G_Pa"));
@@ -191,10 +197,17 @@ TEST(GmaxCrossEngine, LammpsStickWithinFivePercentOfOurLinearResponseOnTheSameSt
   fs::remove_all(dir);
 }
 
-// Issue 6's references on the same 2,000-sphere state: the isotropic average of the affine
-// tensor is Walton's (1987) affine moduli at its contacts (an identity of the assembly), and
-// the relaxed (sticking) G lies well below Walton's no-slip value (Makse et al. 2004).
-TEST(GmaxCrossEngine, AffineIsWaltonAndRelaxedFarBelowWaltonOnTheLammpsState) {
+// Issue 6's references on the same 2,000-sphere state, without a peer engine:
+//  - the affine tensor against its definition: the isotropic (Voigt) average is Walton's
+//    (1987) moduli at the contacts, and the simple-shear component the engines probe is the
+//    contact sum C66 = (1/V) Σ |l|² [(k_n − k_t) n_x² n_y² + k_t (n_x² + n_y²)/4] over the
+//    non-rattlers (k_t = 0 frictionless), written out here;
+//  - the relaxed (sticking) G against the second method on the same state: our strain probe
+//    (a drained triaxial load–unload in the DEM with μ → ∞), within the probe's 3%
+//    (tests/dem/test_strain_probe.cpp);
+//  - the relaxed tensor of the bare network lies below the affine one in the Loewner order
+//    (minimum potential energy: C_affine − C_relaxed positive semi-definite).
+TEST(GmaxCrossEngine, AffineIsItsContactSumAndRelaxedMatchesOurStrainProbeOnTheLammpsState) {
   const formats::DemState st = formats::read_dem_state(kData + "p2000_100kPa.h5");
   const dem::System sys = dem::system_from_state(st, 1);
   const dem::ContactNetwork net = dem::contact_network(sys);
@@ -204,24 +217,59 @@ TEST(GmaxCrossEngine, AffineIsWaltonAndRelaxedFarBelowWaltonOnTheLammpsState) {
   bare.engine_tangential_terms = false;  // Walton's contacts: k_n and k_t springs only
   bare.active_set = false;
   const dem::LinearResponseResult b = dem::linear_response(net, bare);
+  ASSERT_TRUE(b.stick.valid) << b.stick.note;
   EXPECT_NEAR(b.affine.G_isotropic_Pa, w.G_no_slip_Pa, 1e-9 * w.G_no_slip_Pa);
   EXPECT_NEAR(b.affine.K_isotropic_Pa, w.K_Pa, 1e-9 * w.K_Pa);
   bare.frictionless = true;
   const dem::LinearResponseResult f = dem::linear_response(net, bare);
   ASSERT_TRUE(f.affine.valid) << f.affine.note;
   EXPECT_NEAR(f.affine.G_isotropic_Pa, w.G_frictionless_Pa, 1e-9 * w.G_frictionless_Pa);
-  // the simple-shear affine frictionless modulus sees the real fabric: near Walton's
-  // (LAMMPS' affine positions-only step came out 1.09–1.12× Walton's frictionless value)
-  EXPECT_NEAR(simple_shear_xy(f.affine.C) / w.G_frictionless_Pa, 1.0, 0.15);
+  // the simple-shear affine component, summed here over the contacts between non-rattlers
+  std::vector<bool> keep(net.particles, true);
+  for (bool changed = true; changed;) {
+    changed = false;
+    std::vector<int> z(net.particles, 0);
+    for (const auto& c : net.contacts)
+      if (keep[c.a] && keep[c.b]) { ++z[c.a]; ++z[c.b]; }
+    for (std::size_t i = 0; i < net.particles; ++i)
+      if (keep[i] && z[i] < 3) { keep[i] = false; changed = true; }
+  }
+  double c66_frictionless = 0, c66_no_slip = 0;
+  for (const auto& c : net.contacts) {
+    if (!keep[c.a] || !keep[c.b]) continue;
+    const double l2 = c.l.squaredNorm(), nx2 = c.n.x() * c.n.x(), ny2 = c.n.y() * c.n.y();
+    c66_frictionless += l2 * c.kn * nx2 * ny2;
+    c66_no_slip += l2 * ((c.kn - c.kt) * nx2 * ny2 + c.kt * (nx2 + ny2) / 4);
+  }
+  c66_frictionless /= net.volume_m3;
+  c66_no_slip /= net.volume_m3;
+  EXPECT_NEAR(simple_shear_xy(f.affine.C), c66_frictionless, 1e-9 * c66_frictionless);
+  EXPECT_NEAR(simple_shear_xy(b.affine.C), c66_no_slip, 1e-9 * c66_no_slip);
+  // the bare network relaxes below its affine tensor for every strain
+  const dem::Voigt6 D = b.affine.C - b.stick.C;
+  const Eigen::SelfAdjointEigenSolver<dem::Voigt6> eig(0.5 * (D + D.transpose()));
+  EXPECT_GT(eig.eigenvalues().minCoeff(), -1e-9 * b.affine.C.cwiseAbs().maxCoeff()) << eig.eigenvalues().transpose();
+
+  // the second method: our strain probe, sliding suppressed, on the very state
   const dem::LinearResponseResult& r = ours_on_p2000();
   ASSERT_TRUE(r.stick.valid) << r.stick.note;
-  EXPECT_LT(r.stick.G_isotropic_Pa, 0.8 * w.G_no_slip_Pa);
-  EXPECT_GT(r.stick.G_isotropic_Pa, 0.05 * w.G_no_slip_Pa);
+  dem::StrainProbeSettings ps;
+  ps.stick = true;
+  const dem::StrainProbeResult pr = dem::strain_probe(st, ps);
+  ASSERT_TRUE(pr.valid) << pr.note;
+  EXPECT_EQ(pr.max_sliding_contacts, 0u);
+  // (measured 1.0268, the same with 2× and 4× longer ramps: not the probe's rate error but a
+  // difference the two methods keep on this state; 1.012 on tests/dem's 300-sphere sample)
+  EXPECT_NEAR(pr.G_Pa / r.stick.G_triaxial_Pa, 1.0, 0.03);
+  EXPECT_NEAR(pr.G_load_Pa / pr.G_unload_Pa, 1.0, 0.01);  // nothing slides: no hysteresis
   std::printf("[walton] no-slip %.5g MPa  frictionless %.5g MPa  K %.5g MPa | affine frictionless G_xy %.5g MPa (%.3f x)  "
               "relaxed stick G_iso %.5g MPa (%.3f of no-slip)\n",
               w.G_no_slip_Pa / 1e6, w.G_frictionless_Pa / 1e6, w.K_Pa / 1e6, simple_shear_xy(f.affine.C) / 1e6,
               simple_shear_xy(f.affine.C) / w.G_frictionless_Pa, r.stick.G_isotropic_Pa / 1e6,
               r.stick.G_isotropic_Pa / w.G_no_slip_Pa);
+  std::printf("[probe --stick] G %.5g MPa (load %.5g, unload %.5g; %ld steps, %.1f s) / linear G_triaxial %.5g MPa = %.4f\n",
+              pr.G_Pa / 1e6, pr.G_load_Pa / 1e6, pr.G_unload_Pa / 1e6, pr.steps, pr.seconds,
+              r.stick.G_triaxial_Pa / 1e6, pr.G_Pa / r.stick.G_triaxial_Pa);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -238,7 +286,7 @@ class GmaxCrossEngineSmall : public ::testing::TestWithParam<EngineCase> {};
 
 TEST_P(GmaxCrossEngineSmall, StickProbeMatchesOurLinearResponseOnTheRelaxedState) {
   const EngineCase c = GetParam();
-  if (!have(c.binary)) GTEST_SKIP() << c.binary << " not installed";
+  GRAINCAL_REQUIRE_PEER(c.binary);
   const std::string state_path = kData + "p500_100kPa.h5";
   const formats::DemState st = formats::read_dem_state(state_path);
   const fs::path dir = scratch(c.engine);

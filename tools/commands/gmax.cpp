@@ -79,6 +79,14 @@ std::string readiness(const formats::DemState& st) {
   return "NOT READY: " + last.value("failure", std::string("?"));
 }
 
+// Whether a measured point may enter the Hardin fit: its preparation converged (the record
+// written by this run, else the state's own). "unknown" (a state without a record) enters,
+// and says so in the point's readiness.
+bool prepared_ready(const nlohmann::json& point) {
+  if (point.contains("preparation")) return point["preparation"].value("converged", false);
+  return point.value("readiness", std::string("unknown")).rfind("NOT READY", 0) != 0;
+}
+
 nlohmann::json moduli_json(const dem::Moduli& m) {
   return {{"valid", m.valid}, {"note", m.note}, {"G_triaxial_Pa", m.G_triaxial_Pa},
           {"G_isotropic_Pa", m.G_isotropic_Pa}, {"K_isotropic_Pa", m.K_isotropic_Pa},
@@ -331,18 +339,24 @@ int run_gmax(const GmaxOptions& o) {
   nlohmann::json out = {{"reference_pressure_Pa", o.reference_pressure_Pa}, {"method", o.method},
                         {"points", nlohmann::json::array()}};
   std::vector<double> P, G, Pa, Ga;
+  nlohmann::json left_out = nlohmann::json::array();  // measured, but not a prepared sample
   std::printf("\n%10s %8s %7s %12s  %s\n", "p' (kPa)", "e", "Z", "G_max (MPa)", "definition");
   for (const auto& pt : points) {
     out["points"].push_back(pt.json);
     std::printf("%10.4g %8.4f %7.3f %12s  %s\n", pt.p_Pa / 1e3, pt.json["void_ratio"].get<double>(),
                 pt.json["Z"].get<double>(), pt.ok ? std::to_string(pt.G_max_Pa / 1e6).c_str() : "none",
                 pt.ok ? pt.label.c_str() : pt.label == "MECHANISM" ? "MECHANISM: no G_max (see notes)" : "no G_max (see notes)");
+    if (pt.ok && !prepared_ready(pt.json)) {
+      left_out.push_back({{"state", pt.json["state"]}, {"p_Pa", pt.p_Pa},
+                          {"why", "its preparation did not reach the stop criteria; G_max is in its point"}});
+      continue;
+    }
     if (pt.ok) { P.push_back(pt.p_Pa); G.push_back(pt.G_max_Pa); }
     if (pt.active_ok) { Pa.push_back(pt.p_Pa); Ga.push_back(pt.G_active_Pa); }
   }
   if (points.size() >= 2) {
     hardin_row(o, "G_max (sticking)", P, G);
-    if (Pa.size() == points.size()) hardin_row(o, "G_active (first loading)", Pa, Ga);
+    if (Pa.size() == P.size()) hardin_row(o, "G_active (first loading)", Pa, Ga);
   }
   if (P.size() >= 2) {
     const fit::HardinFit h = fit::fit_hardin(P, G, o.reference_pressure_Pa);
@@ -350,7 +364,10 @@ int run_gmax(const GmaxOptions& o) {
                      {"n_interval", {h.n_low, h.n_high}}, {"confidence", h.confidence},
                      {"has_intervals", h.has_intervals}, {"relative_scatter", h.relative_scatter},
                      {"points", h.points}, {"reference_pressure_Pa", h.reference_pressure_Pa},
-                     {"law", "G_max = A (p'/p_a)^n"}};
+                     {"law", "G_max = A (p'/p_a)^n"}, {"left_out", left_out}};
+    for (const auto& l : left_out)
+      std::printf("Hardin fit leaves out %s (p' %.4g kPa): %s\n", l["state"].get<std::string>().c_str(),
+                  l["p_Pa"].get<double>() / 1e3, l["why"].get<std::string>().c_str());
     std::printf("Hardin: G_max = A (p'/%.0f kPa)^n, A = %.4g MPa [%.4g, %.4g], n = %.4f [%.4f, %.4f] (%.0f%%)%s\n",
                 o.reference_pressure_Pa / 1e3, h.A_Pa / 1e6, h.A_low_Pa / 1e6, h.A_high_Pa / 1e6, h.n, h.n_low,
                 h.n_high, 100 * h.confidence, h.has_intervals ? "" : " — 2 points, no interval");
