@@ -57,6 +57,10 @@ struct ApparatusLog {
   std::vector<Phase> phases;
   bool phases_from_column = false;
 
+  // What the reader assumed rather than read (a unit a column does not name, an arm without
+  // columns), one line each as FILE:LINE:COLUMN: text; `inspect` shows them.
+  std::vector<std::string> warnings;
+
   std::size_t rows() const { return time_s.size(); }
 };
 

@@ -186,4 +186,36 @@ std::optional<SuffixMatch> match_alias_with_unit_suffix(std::string_view normali
   return SuffixMatch{*quantity, std::string(unit)};
 }
 
+std::optional<SuffixMatch> match_alias_with_unknown_suffix(std::string_view normalised_name) {
+  // Longest alias first: "normal force x" is normal_force, not a name starting with "normal".
+  for (std::size_t space = normalised_name.rfind(' '); space != std::string_view::npos && space > 0;
+       space = normalised_name.rfind(' ', space - 1)) {
+    const auto quantity = quantity_for_alias(normalised_name.substr(0, space));
+    if (!quantity || *quantity == LogQuantity::phase) continue;
+    const std::string_view unit = normalised_name.substr(space + 1);
+    if (unit_to_si(dimension_of(*quantity), unit)) return std::nullopt;  // a known unit: not a miss
+    return SuffixMatch{*quantity, std::string(unit)};
+  }
+  return std::nullopt;
+}
+
+std::string echo(std::string_view text) {
+  std::size_t cut = text.size();
+  if (cut > kEchoBytes) {
+    cut = kEchoBytes;
+    // Back off continuation bytes (10xxxxxx) so no UTF-8 character is split.
+    while (cut > 0 && (static_cast<unsigned char>(text[cut]) & 0xC0) == 0x80) --cut;
+  }
+  std::string out;
+  for (char c : text.substr(0, cut)) {
+    const auto byte = static_cast<unsigned char>(c);
+    if (byte >= 0x20 && byte != 0x7F) out.push_back(c);
+    else if (c == '\r') out += "\\r";
+    else if (c == '\t') out += "\\t";
+    else out += "\\x" + std::string{"0123456789ABCDEF"[byte >> 4], "0123456789ABCDEF"[byte & 0xF]};
+  }
+  if (cut < text.size()) out += "\xE2\x80\xA6";  // U+2026 HORIZONTAL ELLIPSIS
+  return out;
+}
+
 }  // namespace graincal::log_detail

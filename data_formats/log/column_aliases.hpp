@@ -4,6 +4,7 @@
 // Names are compared after normalising (ASCII lower case; '_', '-' and runs of
 // blanks become one space), so `Vertical Load`, `vertical_load` and `VERTICAL-LOAD`
 // are one name.
+#include <cstddef>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -45,6 +46,18 @@ struct SuffixMatch {
   std::string unit;
 };
 std::optional<SuffixMatch> match_alias_with_unit_suffix(std::string_view normalised_name);
+
+// For a field without brackets whose name is "<alias> <words>" where the words are no unit
+// of the alias' dimension (`normal_force_furlongs`): the quantity and those words, so the
+// reader can say the unit is unknown instead of ignoring the column (and zero-filling its
+// quantity). Phase has no unit and never matches.
+std::optional<SuffixMatch> match_alias_with_unknown_suffix(std::string_view normalised_name);
+
+// Text from a file as a message quotes it: at most kEchoBytes bytes (cut at a UTF-8 character
+// boundary, then "…"), control bytes written as \r, \t or \xNN, so a 10 MB field or a stray
+// CR cannot swamp or break the one-line message.
+inline constexpr std::size_t kEchoBytes = 40;
+std::string echo(std::string_view text);
 
 std::string_view trim(std::string_view text);
 

@@ -27,9 +27,9 @@ double number_value(const std::string& key_name, const MetadataValue& entry) {
   if (first != last && *first == '+') ++first;
   const auto result = fast_float::from_chars(first, last, value);
   if (text.empty() || result.ec != std::errc() || result.ptr != last)
-    fail_at(entry.origin, key + " is '" + std::string(text) + "'; expected a number");
+    fail_at(entry.origin, key + " is '" + echo(text) + "'; expected a number");
   if (!std::isfinite(value))
-    fail_at(entry.origin, key + " is '" + std::string(text) + "'; expected a finite number");
+    fail_at(entry.origin, key + " is '" + echo(text) + "'; expected a finite number");
   return value;
 }
 
@@ -37,9 +37,20 @@ double positive_radius_m(const std::string& key_name, const MetadataValue& entry
   const double mm = number_value(key_name, entry);
   const std::string key = entry.from_command_line ? key_name + " (from the command line)" : key_name;
   if (mm <= 0.0)
-    fail_at(entry.origin, key + " is " + std::string(trim(entry.value)) +
+    fail_at(entry.origin, key + " is " + echo(trim(entry.value)) +
                               "; expected a positive grain radius in mm");
   return mm * 1e-3;
+}
+
+// The format versions this reader knows; a later version may mean columns or units it would
+// misread, so it is refused rather than guessed at.
+constexpr std::string_view kKnownFormatVersion = "1";
+
+void check_format_version(const MetadataValue& entry) {
+  if (trim(entry.value) == kKnownFormatVersion) return;
+  fail_at(entry.origin, std::string("graincal-log is '") + echo(trim(entry.value)) +
+                            "', a format version this reader does not know; expected " +
+                            std::string(kKnownFormatVersion) + " (a newer graincal may read it)");
 }
 
 }  // namespace
@@ -63,7 +74,7 @@ void apply_metadata(const MetadataSource& merged, ApparatusLog& log, bool& test_
       else if (kind == "tangential") log.test = TestKind::tangential;
       else if (kind == "combined") log.test = TestKind::combined;
       else
-        fail_at(entry.origin, "test is '" + entry.value + "'; expected normal, tangential or combined");
+        fail_at(entry.origin, "test is '" + echo(entry.value) + "'; expected normal, tangential or combined");
       test_given = true;
     } else if (key == "specimen") {
       log.specimen = entry.value;
@@ -76,8 +87,10 @@ void apply_metadata(const MetadataSource& merged, ApparatusLog& log, bool& test_
     } else if (key == "poisson") {
       const double nu = number_value(key, entry);
       if (!(nu > -1.0 && nu < 0.5))
-        fail_at(entry.origin, "poisson is " + entry.value + "; expected a Poisson ratio in (-1, 0.5)");
+        fail_at(entry.origin, "poisson is " + echo(entry.value) + "; expected a Poisson ratio in (-1, 0.5)");
       log.poisson = nu;
+    } else if (key == "graincal-log") {
+      check_format_version(entry);
     } else if (key == "normal_force_setpoint_N") {
       log.normal_force_setpoint_N = number_value(key, entry);
     }

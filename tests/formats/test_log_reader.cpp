@@ -204,11 +204,12 @@ TEST(LogReaderNumbers, PlainRowPathAgreesWithGeneralPathAndKeepsLineNumbers) {
     rows.push_back({std::to_string(i) + "." + std::to_string(i % 7), std::to_string(value(rng)) + ".0" +
                                                                          std::to_string(i % 10),
                     std::to_string(value(rng) / 1000.0)});
-  const std::string header = "time_s,normal_disp_um,extra,normal_force_N\n";
+  // `note`: a header column the reader does not need, so rows may leave it out.
+  const std::string header = "time_s,normal_disp_um,extra,normal_force_N,note\n";
   std::string plain = header, general = header;
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const auto& r = rows[i];
-    // plain: CRLF on odd rows, a trailing unread column on every third
+    // plain: CRLF on odd rows, the trailing unread column on every third
     plain += r[0] + "," + r[1] + ",x y," + r[2] + (i % 3 == 0 ? ",tail" : "") + (i % 2 ? "\r\n" : "\n");
     // general: a space after each delimiter, quotes, a leading '+' where positive
     const std::string force = r[2][0] == '-' ? r[2] : "+" + r[2];
@@ -241,8 +242,35 @@ TEST(LogReaderNumbers, PlainRowPathAgreesWithGeneralPathAndKeepsLineNumbers) {
             "bad.csv:5:1: time 1.5 is earlier than the time on line 4; expected time that never runs backwards");
   EXPECT_NE(message_of(head + "3,1\n").find("bad.csv:5:4: row has 2 fields; expected at least 3"), std::string::npos);
   EXPECT_NE(message_of(head + "# comment\n\n3,1,x\n").find("bad.csv:7:5: field 'x'"), std::string::npos);
-  EXPECT_NE(message_of(head + "3,1,2\r\r\n").find("bad.csv:5:5: field '2\r'"), std::string::npos);
+  // (a stray CR is quoted as \r: a raw one would break the one-line message)
+  EXPECT_NE(message_of(head + "3,1,2\r\r\n").find("bad.csv:5:5: field '2\\r'"), std::string::npos);
   // A last row without a newline, with and without a CR.
   EXPECT_EQ(parse_apparatus_log(head + "3,1,2", "end.csv", options).rows(), 4u);
   EXPECT_EQ(parse_apparatus_log(head + "3,1,2\r", "end.csv", options).rows(), 4u);
+}
+
+// Issue 16: what the reader assumes, it says (ApparatusLog::warnings; inspect shows them).
+TEST(LogReaderWarnings, UnitAssumedForAColumnWithoutOneIsSaid) {
+  const ApparatusLog log = parse_apparatus_log("time_s,dn,normal_force_N,dt,Ft [N]\n0,2,0,3,0\n", "w.csv");
+  EXPECT_DOUBLE_EQ(log.normal_disp_m[0], 2e-6);  // read as um, as before
+  EXPECT_DOUBLE_EQ(log.tangential_disp_m[0], 3e-6);
+  ASSERT_EQ(log.warnings.size(), 2u);
+  EXPECT_EQ(log.warnings[0].rfind("w.csv:1:8: column 'dn' names no unit; read as um, the canonical unit of normal_disp", 0),
+            0u)
+      << log.warnings[0];
+  EXPECT_EQ(log.warnings[1].rfind("w.csv:1:26: column 'dt' names no unit", 0), 0u) << log.warnings[1];
+  const ApparatusLog mapped = parse_apparatus_log("time_s,normal_disp,normal_force_N,tangential_disp_um,tangential_force_N\n"
+                                                  "0,0,0,0,0\n",
+                                                  "m.csv");
+  ASSERT_EQ(mapped.warnings.size(), 1u);
+  EXPECT_NE(mapped.warnings[0].find("--column normal_disp=normal_disp:UNIT"), std::string::npos) << mapped.warnings[0];
+  EXPECT_TRUE(parse_apparatus_log(kCanonical, "c.csv").warnings.empty());
+}
+
+TEST(LogReaderWarnings, AbsentTangentialArmIsSaid) {
+  const ApparatusLog log = parse_apparatus_log("time_s,normal_disp_um,normal_force_N\n0,0,0\n1,1,1\n", "n.csv");
+  ASSERT_EQ(log.tangential_force_N.size(), 2u);
+  ASSERT_EQ(log.warnings.size(), 1u);
+  EXPECT_EQ(log.warnings[0].rfind("n.csv:1:1: no tangential columns: the tangential arm is taken as still", 0), 0u)
+      << log.warnings[0];
 }

@@ -90,3 +90,56 @@ TEST(CorpusInspectCli, ForeignExportNeedsItsMappingAndMissingRadiiWarn) {
   EXPECT_NE(read.out.find("rows: 5304"), std::string::npos) << read.out;
   EXPECT_NE(read.out.find("warning: missing radius"), std::string::npos) << read.out;
 }
+
+// Issues 16 and 18: the command line around the reader.
+
+TEST(InspectCli, RepeatedOptionsBeforeTheLogLeaveItAsTheLog) {
+  const std::string log = "'" + kBench + "LBS-N01.csv'";
+  const Result meta = run("inspect --meta a=1 --meta b=2 " + log + " --json");
+  EXPECT_EQ(meta.exit_code, 0) << meta.out;
+  EXPECT_NE(meta.out.find("LBS-N01"), std::string::npos) << meta.out;
+  // (CLI11 leaves a last argument to a required positional; an option after the log did not.)
+  const Result columns = run("inspect --column time=time_s --column normal_force=normal_force_N " + log + " --json");
+  EXPECT_EQ(columns.exit_code, 0) << columns.out;
+  EXPECT_NE(columns.out.find("\"phases_from\":\"arm motion\""), std::string::npos) << columns.out;
+  // The report's case: fit with the log between repeated --meta and --out.
+  const auto dir = std::filesystem::temp_directory_path() / ("graincal-inspect-meta-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  const Result fit = run("fit --meta a=1 --meta b=2 " + log + " --out '" + dir.string() + "'");
+  EXPECT_EQ(fit.out.find("logs is required"), std::string::npos) << fit.out;
+  EXPECT_EQ(fit.exit_code, 0) << fit.out;
+  EXPECT_TRUE(std::filesystem::exists(dir / "LBS-N01.fit.json")) << fit.out;
+  std::filesystem::remove_all(dir);
+}
+
+TEST(InspectCli, NegativeSkipLinesIsRefusedNamingTheOption) {
+  const Result r = run("inspect --skip-lines -1 '" + kBench + "LBS-N01.csv'");
+  EXPECT_NE(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("--skip-lines"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("'-1' is not a number of lines; expected a whole number, 0 or more"), std::string::npos)
+      << r.out;
+  EXPECT_EQ(r.out.find("18446744073709551615"), std::string::npos) << r.out;
+}
+
+TEST(InspectCli, DirectoryIsSaidToBeADirectory) {
+  const auto dir = std::filesystem::temp_directory_path() / ("graincal-inspect-dir-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const Result r = run("inspect '" + dir.string() + "'");
+  EXPECT_NE(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find(dir.string() + ":0:0: is a directory, not a log file"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("bad_alloc"), std::string::npos) << r.out;
+  std::filesystem::remove_all(dir);
+}
+
+TEST(InspectCli, ShowsTheUnitTheReaderAssumed) {
+  const auto dir = std::filesystem::temp_directory_path() / ("graincal-inspect-unit-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto log = dir / "unitless.csv";
+  std::ofstream(log) << "time_s,dn,normal_force_N,tangential_disp_um,tangential_force_N\n0,0,0,0,0\n1,1,1,0,0\n";
+  const Result r = run("inspect '" + log.string() + "'");
+  EXPECT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("  warning: " + log.string() + ":1:8: column 'dn' names no unit; read as um"),
+            std::string::npos)
+      << r.out;
+  std::filesystem::remove_all(dir);
+}

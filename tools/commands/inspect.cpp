@@ -73,7 +73,7 @@ nlohmann::json describe(const ApparatusLog& log) {
   out["sample_rate_Hz"] = step > 0 ? 1.0 / step : 0.0;
   out["phases_from"] = log.phases_from_column ? "column" : "arm motion";
 
-  std::vector<std::string> warnings;
+  std::vector<std::string> warnings = log.warnings;  // the reader's first: what it assumed
   json phases = json::array();
   bool unclassified = false;
   bool any_shear = false, any_load = false;

@@ -1,5 +1,6 @@
 #include "tools/commands/log_batch.hpp"
 
+#include <new>
 #include <ostream>
 
 namespace graincal::cli {
@@ -13,6 +14,9 @@ int run_log_batch(const std::vector<std::string>& paths, const ReadOptions& opti
       action(log);
     } catch (const LogReadError& e) {
       errors << e.what() << "\n";
+      ++rejected;
+    } catch (const std::bad_alloc&) {  // "std::bad_alloc" alone says nothing to the user
+      errors << path << ":0:0: out of memory while reading or processing the log; expected a log that fits in memory\n";
       ++rejected;
     } catch (const std::exception& e) {
       errors << path << ":0:0: " << e.what() << "\n";

@@ -1,8 +1,18 @@
 #include "tools/commands/log_options.hpp"
 
 #include <stdexcept>
+#include <string>
 
 namespace graincal::cli {
+namespace {
+
+// CLI11 reads "-1" into a std::size_t as 2^64 - 1; a count of lines is checked as text first.
+std::string non_negative_count(std::string& text) {
+  const bool digits = !text.empty() && text.find_first_not_of("0123456789") == std::string::npos;
+  return digits ? std::string() : "'" + text + "' is not a number of lines; expected a whole number, 0 or more";
+}
+
+}  // namespace
 
 std::shared_ptr<LogOptions> add_log_options(CLI::App& sub) {
   auto o = std::make_shared<LogOptions>();
@@ -14,13 +24,18 @@ std::shared_ptr<LogOptions> add_log_options(CLI::App& sub) {
   sub.add_option("--radius2-mm", o->radius2_mm, "radius of grain 2 in mm")->group(group);
   sub.add_option("--poisson", o->poisson, "Poisson's ratio of the grains")->group(group);
   sub.add_option("--normal-force-setpoint-N", o->normal_force_setpoint_N, "normal force held in shear, N")->group(group);
-  sub.add_option("--meta", o->meta, "any metadata KEY=VALUE (repeatable)")->group(group);
+  // One value per occurrence: a vector option would otherwise also take the log path after
+  // `--meta a=1 --meta b=2 LOG` and leave the command without its positional logs.
+  sub.add_option("--meta", o->meta, "any metadata KEY=VALUE (repeatable)")->group(group)->allow_extra_args(false);
   const char* foreign = "Foreign exports";
   sub.add_option("--column", o->columns,
                  "map a column: QUANTITY=NAME[:UNIT] or QUANTITY=#INDEX[:UNIT], QUANTITY one of time, "
                  "normal_disp, normal_force, tangential_disp, tangential_force, phase (repeatable)")
-      ->group(foreign);
-  sub.add_option("--skip-lines", o->skip_lines, "raw lines to skip before the metadata/header")->group(foreign);
+      ->group(foreign)
+      ->allow_extra_args(false);
+  sub.add_option("--skip-lines", o->skip_lines, "raw lines to skip before the metadata/header")
+      ->group(foreign)
+      ->check(CLI::Validator(non_negative_count, "N>=0"));
   sub.add_option("--encoding", o->encoding, "text encoding: utf-8 (default) or latin1")->group(foreign);
   sub.add_flag("--no-sidecar", o->no_sidecar, "ignore LOG.meta.toml beside the log")->group(foreign);
   return o;
