@@ -16,6 +16,7 @@
 #include "lib/apparatus/virtual_apparatus.hpp"
 #include "lib/fit/slip_scaling.hpp"
 #include "lib/fit/tangential_fit.hpp"
+#include "tests/lib/interval_coverage.hpp"
 #include "tests/test_data.hpp"
 
 using namespace graincal;
@@ -93,50 +94,8 @@ ApparatusLog closed_form_tangential_log(const MindlinTruth& m, int idle, double 
   return log;
 }
 
-struct Coverage {
-  int hits = 0, n = 0;
-  std::vector<double> estimates, std_errors;
-  void add(const fit::FitSummary& s, const char* name, double truth) {
-    const auto* p = s.find(name);
-    ASSERT_NE(p, nullptr) << name;
-    ++n;
-    hits += p->ci95_low <= truth && truth <= p->ci95_high;
-    estimates.push_back(p->value);
-    std_errors.push_back(p->std_error);
-  }
-  double scatter_ratio() const {  // Monte-Carlo scatter over seeds / rms stated std error
-    double mean = 0, ss = 0, se2 = 0;
-    for (double e : estimates) mean += e / double(n);
-    for (double e : estimates) ss += (e - mean) * (e - mean);
-    for (double s : std_errors) se2 += s * s / double(n);
-    return std::sqrt(ss / double(n - 1)) / std::sqrt(se2);
-  }
-};
-
-// The fewest hits of n honest 95 % intervals that still passes: P(hits < min) <= 2 %
-// (binomial tail, the false-alarm rate stated whatever n is). n = 20: 17.
-int min_hits(int n) {
-  for (int k = n; k >= 0; --k) {  // P(X <= k - 1), X ~ Binomial(n, 0.95)
-    double tail = 0;
-    for (int x = 0; x < k; ++x)
-      tail += std::exp(std::lgamma(n + 1.0) - std::lgamma(x + 1.0) - std::lgamma(n - x + 1.0) + x * std::log(0.95) +
-                       (n - x) * std::log(0.05));
-    if (tail <= 0.02) return k;
-  }
-  return 0;
-}
-
-// Coverage by the rule above; the Monte-Carlo scatter over the stated error within
-// [0.6, 1.5] (chi-square, 19 dof: 0.4 % + 0.15 % false alarms).
-void expect_honest(const Coverage& c, const std::string& what) {
-  ASSERT_GE(c.n, 10) << what << ": too few usable fits to judge their intervals";
-  EXPECT_GE(c.hits, min_hits(c.n)) << what << ": the 95 % interval holds the truth in " << c.hits << " of " << c.n;
-  const double r = c.scatter_ratio();
-  EXPECT_GT(r, 0.6) << what << ": stated standard error larger than the scatter over seeds (" << r << ")";
-  EXPECT_LT(r, 1.5) << what << ": stated standard error smaller than the scatter over seeds (" << r << ")";
-  std::printf("%s: truth inside the 95 %% interval in %d of %d seeds; scatter / stated error %.3f\n", what.c_str(),
-              c.hits, c.n, r);
-}
+using test::Coverage;
+using test::expect_honest;
 
 }  // namespace
 
