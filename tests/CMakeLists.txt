@@ -1,15 +1,16 @@
 # One test executable per test file; each test file mirrors the unit it tests.
 # Tests find their data in tests/data (GRAINCAL_TEST_DATA_DIR), the foreign records in
-# ../shared (GRAINCAL_SHARED_DIR, optional) and the tool through GRAINCAL_EXE.
+# the shared folder beside the clone (GRAINCAL_SHARED_DIR, optional) and the tool through GRAINCAL_EXE.
 #
 # Labels (ctest -L / -LE), one group per file from its folder unless the table says more:
 #   unit     tests/formats, tests/lib: a unit against an analytic or independent reference
 #   physics  tests/dem and the statistical lib tests: families of seeds, false-alarm rates
 #   cli      tests/tools: the graincal program end to end
 #   peer     runs LAMMPS, LIGGGHTS, YADE or mpirun
-#   corpus   the real records in ../shared/data/foreign (test suites named Corpus*)
+#   corpus   the real records in the shared folder's data/foreign (test suites named Corpus*)
 #   slow     more than ~20 s on 2 cores; left out of ./tools/check --quick
-set(GRAINCAL_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" CACHE PATH "The shared/ folder beside the project (optional)")
+get_filename_component(GRAINCAL_BESIDE_CLONE "${PROJECT_SOURCE_DIR}" DIRECTORY)
+set(GRAINCAL_SHARED_DIR "${GRAINCAL_BESIDE_CLONE}/shared" CACHE PATH "The shared/ folder beside the project (optional)")
 set(GRAINCAL_TEST_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/data")
 
 set(GRAINCAL_PHYSICS_TESTS

@@ -2,7 +2,7 @@
 // Where the tests find their data.
 //  - tests/data/ (in the repository): the bench logs and their truth, DEM states. Always
 //    present; a test that needs them never skips.
-//  - ../shared/data/foreign/ (beside the repository, not in it: the records' licences are
+//  - data/foreign/ of the shared folder (GRAINCAL_SHARED_DIR, beside the repository, not in it: the records' licences are
 //    not the project's): real instrument records. Tests that read them belong to the
 //    `corpus` group (test suites named Corpus*, labelled `corpus` by tests/CMakeLists.txt)
 //    and skip visibly, saying what is missing, when the folder is absent.
@@ -29,7 +29,7 @@ inline std::filesystem::path foreign_data_dir() {
 inline std::string missing_foreign_record(const std::filesystem::path& record) {
   if (std::filesystem::exists(record)) return {};
   return "corpus: " + record.string() +
-         " is absent (the foreign records stay in ../shared/data/foreign beside the clone; "
+         " is absent (the foreign records stay in the shared folder beside the clone; "
          "their licences keep them out of the repository)";
 }
 

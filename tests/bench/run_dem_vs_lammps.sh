@@ -29,7 +29,7 @@ WORK=$BUILD/dem_vs_lammps
 for a in "${@:2}"; do
   if [ "$a" = "--no-scaling" ]; then SCALING=0; elif [ "$a" = "--phases" ]; then PHASES=1; else WORK=$a; fi
 done
-SHARED=$(cd "$(dirname "$0")/../../../shared" && pwd)
+SHARED=${GRAINCAL_SHARED_DIR:-$(cd "$(dirname "$0")/../../.." && pwd)/shared}
 P2000=$(cd "$(dirname "$0")/../data/dem" && pwd)/p2000_100kPa.h5
 BENCH=$(cd "$BUILD" && pwd)/bench/bench_dem
 [ -x "$BENCH" ] || { echo "build bench_dem first: cmake --build $BUILD --target bench_dem" >&2; exit 1; }

@@ -284,8 +284,8 @@ TEST_F(LinearResponseRandom, FrictionlessNetworkOfAFrictionalPackingIsAMechanism
 // and the active set's G the load slope: from above by at most that 3%, from below by at
 // most 7% — the active set is the tangent at ε → 0, the probe's slope a fit over its ramp
 // (to ε_q ~ 1e-6), on which more contacts reach the Coulomb limit. How well this tells first
-// loading from sticking depends on how many contacts are at the limit: on the sample of
-// session 5 (56 sliding, G_stick/G_active 1.126) the probe gave load/active 0.967, and the
+// loading from sticking depends on how many contacts are at the limit: on the sample that
+// the preparation before commit b3b52a5 made (56 sliding, G_stick/G_active 1.126) the probe gave load/active 0.967, and the
 // window excluded the sticking value; with the preparation that also servoes the shear
 // stresses, few contacts end at the limit (2 slide, G_stick/G_active 1.002), and the check
 // is of the two methods' first-loading values only. (A state with many contacts at the

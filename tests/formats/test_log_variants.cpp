@@ -141,7 +141,7 @@ TEST(LogVariants, PhaseColumnGivesPhasesAndShearLegDirections) {
 }
 
 namespace {
-// A real nanoindenter export (corpus group: skipped, saying so, without ../shared).
+// A real nanoindenter export (corpus group: skipped, saying so, without the shared folder).
 const std::filesystem::path kForeign =
     graincal::test::foreign_data_dir() / "hysitron-steel" / "RobinSteel0000LC.txt";
 }

@@ -345,7 +345,7 @@ TEST_F(DiagnosisTangential, SlipHardeningPartnersAreNamedWithTheirMagnitude) {
               misses.c_str());
 }
 
-// The bench's tangential logs (../shared/data/bench, truth.json: pure Mindlin, no effect)
+// The bench's tangential logs (tests/data/bench, truth.json: pure Mindlin, no effect)
 // start with the sled already moving. Each must name nothing, also with every candidate
 // fitted on every row (--screen-stride 1), and give mu and delta_slip of the truth. Before
 // the first leg's origin was fitted with the law, LBS-T02 at stride 1 named

@@ -81,7 +81,7 @@ TEST(VirtualApparatus, AsperityLayerOffsetsHertzAndIsNotRecoveredOnUnloading) {
 
 TEST(VirtualApparatus, PresetTruthMatchesBenchTruthJson) {
   std::ifstream in(graincal::test::bench_log("truth.json"));
-  ASSERT_TRUE(in) << "needs ../shared/data/bench/truth.json";
+  ASSERT_TRUE(in) << "needs tests/data/bench/truth.json";
   const auto bench = nlohmann::json::parse(in);
   for (const auto& [file, N] : {std::pair{"LBS-T02.csv", 2.0}, {"LBS-T05.csv", 5.0}, {"LBS-T10.csv", 10.0}}) {
     const VirtualRun run = simulate_apparatus(lbs_tangential_test(N, 1));
