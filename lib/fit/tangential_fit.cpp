@@ -273,21 +273,7 @@ void evaluate_leg(const double* disp_m, std::size_t begin, std::size_t end, doub
   for (std::size_t k = begin; k < end; ++k) {
     // u: the virgin curve's argument.
     const double u = kVirgin ? disp_m[k] - origin : 0.5 * (origin - disp_m[k]);
-    const double s = u < 0 ? -1.0 : 1.0;
-    const double x = s * u * inv_slip;
-    double f, df_dmu, df_dslip, df_du;
-    if (x < 1.0) {
-      const double r = 1.0 - x, root = std::sqrt(r);
-      f = s * muN * (1.0 - r * root);
-      df_dmu = s * normal_force_N * (1.0 - r * root);
-      df_dslip = -1.5 * s * muN * root * x * inv_slip;
-      df_du = 1.5 * muN * root * inv_slip;
-    } else {
-      f = s * muN;
-      df_dmu = s * normal_force_N;
-      df_dslip = 0.0;
-      df_du = 0.0;
-    }
+    const auto [f, df_dmu, df_dslip, df_du] = laws::mindlin_virgin_with_derivatives(u, mu, normal_force_N, inv_slip);
     double T = origin_force_N + gain * f;
     double dT[3] = {gain * df_dmu, gain * df_dslip, kVirgin ? -df_du : 0.0};
     if (T > muN || T < -muN) {  // Coulomb
@@ -348,18 +334,7 @@ void MindlinOriginsBatch::evaluate(const double* p, double* value, double* dvalu
         continue;
       }
       const double u = run.virgin ? disp_m_[k] - origin : 0.5 * (origin - disp_m_[k]);
-      const double s = u < 0 ? -1.0 : 1.0;
-      const double x = s * u * inv_slip;
-      double f, df_dmu, df_dslip, df_du;
-      if (x < 1.0) {
-        const double r = 1.0 - x, root = std::sqrt(r);
-        f = s * muN * (1.0 - r * root);
-        df_dmu = s * N * (1.0 - r * root);
-        df_dslip = -1.5 * s * muN * root * x * inv_slip;
-        df_du = 1.5 * muN * root * inv_slip;
-      } else {
-        f = s * muN, df_dmu = s * N, df_dslip = 0.0, df_du = 0.0;
-      }
+      const auto [f, df_dmu, df_dslip, df_du] = laws::mindlin_virgin_with_derivatives(u, mu, N, inv_slip);
       if (run.virgin) {  // T = T_o + f(δ − origin): no clamp beyond f's own
         value[k] = T0 + f;
         if (d) {

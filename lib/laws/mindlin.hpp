@@ -23,6 +23,21 @@ T mindlin_virgin_force(const T& delta, const T& mu, const T& N, const T& delta_s
   return s * mu * N * (T(1) - r * sqrt(r));
 }
 
+// The virgin curve f(δ) with its partial derivatives in double, for fits that carry an
+// analytic Jacobian (lib/fit/tangential_fit.cpp); mindlin_virgin_force under Jet is the
+// reference they are tested against.
+struct MindlinVirginValue {
+  double f, df_dmu, df_dslip, df_ddelta;
+};
+inline MindlinVirginValue mindlin_virgin_with_derivatives(double delta, double mu, double N, double inv_slip) {
+  const double s = delta < 0 ? -1.0 : 1.0;
+  const double x = s * delta * inv_slip, muN = mu * N;
+  if (!(x < 1.0)) return {s * muN, s * N, 0.0, 0.0};
+  const double r = 1.0 - x, root = std::sqrt(r);
+  return {s * muN * (1.0 - r * root), s * N * (1.0 - r * root), -1.5 * s * muN * root * x * inv_slip,
+          1.5 * muN * root * inv_slip};
+}
+
 // Masing branch after a reversal at (delta_rev, force_rev).
 template <class T>
 T mindlin_masing_force(const T& delta, const T& delta_rev, const T& force_rev, const T& mu,
