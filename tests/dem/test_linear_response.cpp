@@ -34,6 +34,7 @@
 #include "dem_core/prepare/system_state.hpp"
 #include "lib/laws/contact_geometry.hpp"
 #include "tests/dem/gmax_test_sample.hpp"
+#include "tests/dem/rattlers_reference.hpp"
 
 using namespace graincal::dem;
 
@@ -110,20 +111,7 @@ ContactNetwork preloaded_cubic_lattice(int n, double R, double delta, double mu,
 
 // --- references written out here, from their definitions -------------------------------
 
-// Particles that are not rattlers: iterated removal of those with fewer than 3 contacts
-// among the rest (contact_network.hpp's rule, with tangential springs).
-std::vector<bool> non_rattlers(const ContactNetwork& net) {
-  std::vector<bool> keep(net.particles, true);
-  for (bool changed = true; changed;) {
-    changed = false;
-    std::vector<int> z(net.particles, 0);
-    for (const auto& c : net.contacts)
-      if (keep[c.a] && keep[c.b]) { ++z[c.a]; ++z[c.b]; }
-    for (std::size_t i = 0; i < net.particles; ++i)
-      if (keep[i] && z[i] < 3) { keep[i] = false; changed = true; }
-  }
-  return keep;
-}
+using graincal::test::non_rattlers;
 
 // The affine stiffness of the bare spring network (Walton's contacts: k_n n nᵀ + k_t P, no
 // particle rotations, no pre-stress), Voigt order xx yy zz yz xz xy with engineering shear,

@@ -13,6 +13,8 @@
 
 #include <glog/logging.h>
 
+#include "tests/lib/interval_coverage.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -253,14 +255,7 @@ void check_effect_cases(bool sizes_must_hold) {
   EXPECT_GE(mu_ok / n, 0.9) << mu_ok << " of " << cases.size() << misses;
   EXPECT_GE(biased_before / n, 0.9) << biased_before << " of " << cases.size() << ": the base fit should be biased by the effect";
   // binomial(sizes, 0.95): the fewest inside with P(fewer) <= 1 %
-  int min_inside = sizes;
-  for (; min_inside > 0; --min_inside) {
-    double tail = 0;
-    for (int x = 0; x < min_inside; ++x)
-      tail += std::exp(std::lgamma(sizes + 1.0) - std::lgamma(x + 1.0) - std::lgamma(sizes - x + 1.0) +
-                       x * std::log(0.95) + (sizes - x) * std::log(0.05));
-    if (tail <= 0.01) break;
-  }
+  const int min_inside = test::min_hits(sizes, 0.01);
   // Known defect, kept visible: the diagnosis' intervals for the tangential effect sizes are
   // too narrow (19 of 36 inside where the binomial floor is 31; sled friction low by 3-5 mN in
   // every sled case). The diagnosis takes a leg's origin and reversal point from single

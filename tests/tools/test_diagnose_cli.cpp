@@ -17,6 +17,7 @@
 #include "data_formats/apparatus_config/apparatus_config_toml.hpp"
 #include "data_formats/log/log_reader.hpp"
 #include "lib/apparatus/virtual_apparatus.hpp"
+#include "tests/lib/virtual_log_noise.hpp"
 #include "tests/test_data.hpp"
 
 namespace fs = std::filesystem;
@@ -39,34 +40,7 @@ nlohmann::json read(const fs::path& p) {
 }
 const std::string kBench = graincal::test::bench_data_dir().string() + "/";
 
-// The noise of a normal-test log in the diagnosis' force units (as tests/lib/test_diagnosis.cpp
-// computes it): contact rows k·e_d − e_F, approach rows e_F, with the reading errors from the
-// run's true signals and k = dF/d(arm) along the branch.
-double realised_noise_rms_N(const graincal::apparatus::VirtualRun& run, const graincal::apparatus::Config& c) {
-  using graincal::PhaseKind;
-  const auto& S = run.signals;
-  const auto& L = run.log;
-  const double Fb = c.effects.normal_force_baseline_N, v = c.effects.normal_drift_m_per_s;
-  double ss = 0, k = 0;
-  std::size_t n = 0;
-  for (std::size_t i = 0; i < L.rows(); ++i) {
-    const PhaseKind ph = run.true_phase[i];
-    const double eF = L.normal_force_N[i] - S.normal_force_N[i] - Fb;
-    if (ph == PhaseKind::approach) {
-      if (S.normal_force_N[i] == 0.0) ss += eF * eF, ++n;
-      continue;
-    }
-    if (ph != PhaseKind::load && ph != PhaseKind::hold && ph != PhaseKind::unload) continue;
-    if (ph != PhaseKind::hold && i > 0 && i + 1 < L.rows() && run.true_phase[i - 1] == ph && run.true_phase[i + 1] == ph) {
-      const double da = S.normal_arm_m[i + 1] - S.normal_arm_m[i - 1];
-      if (da != 0) k = (S.normal_force_N[i + 1] - S.normal_force_N[i - 1]) / da;
-    }
-    if (L.normal_force_N[i] - Fb < 0.04) continue;
-    const double r = k * (L.normal_disp_m[i] - S.normal_arm_m[i] - v * L.time_s[i]) - eF;
-    ss += r * r, ++n;
-  }
-  return std::sqrt(ss / double(n));
-}
+using graincal::test::realised_noise_rms_N;
 }  // namespace
 
 TEST(DiagnoseCli, WritesTheSchemaForABenchLog) {

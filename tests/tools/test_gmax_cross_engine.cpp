@@ -38,6 +38,7 @@
 #include "dem_core/gmax/linear_response.hpp"
 #include "dem_core/gmax/strain_probe.hpp"
 #include "dem_core/prepare/system_state.hpp"
+#include "tests/dem/rattlers_reference.hpp"
 #include "tests/tools/run_command.hpp"
 #include "tests/test_data.hpp"
 
@@ -225,15 +226,7 @@ TEST(GmaxCrossEngine, AffineIsItsContactSumAndRelaxedMatchesOurStrainProbeOnTheL
   ASSERT_TRUE(f.affine.valid) << f.affine.note;
   EXPECT_NEAR(f.affine.G_isotropic_Pa, w.G_frictionless_Pa, 1e-9 * w.G_frictionless_Pa);
   // the simple-shear affine component, summed here over the contacts between non-rattlers
-  std::vector<bool> keep(net.particles, true);
-  for (bool changed = true; changed;) {
-    changed = false;
-    std::vector<int> z(net.particles, 0);
-    for (const auto& c : net.contacts)
-      if (keep[c.a] && keep[c.b]) { ++z[c.a]; ++z[c.b]; }
-    for (std::size_t i = 0; i < net.particles; ++i)
-      if (keep[i] && z[i] < 3) { keep[i] = false; changed = true; }
-  }
+  const std::vector<bool> keep = test::non_rattlers(net);
   double c66_frictionless = 0, c66_no_slip = 0;
   for (const auto& c : net.contacts) {
     if (!keep[c.a] || !keep[c.b]) continue;

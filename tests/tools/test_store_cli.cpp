@@ -18,6 +18,7 @@
 #include "data_formats/store/store.hpp"
 #include "tests/test_data.hpp"
 #include "tests/tools/run_command.hpp"
+#include "tests/formats/hdf5_damage.hpp"
 
 namespace fs = std::filesystem;
 using graincal::testing::CommandResult;
@@ -35,38 +36,7 @@ std::string file_bytes(const fs::path& path) {
 
 std::string sha_of(const std::string& log) { return graincal::read_apparatus_log(log).source_sha256; }
 
-// File offset of the first stored byte of `dataset`: the data of a contiguous dataset, or
-// its first chunk when chunked (as the checksummed datasets are).
-haddr_t data_offset(const fs::path& file, const std::string& dataset) {
-  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-  const hid_t d = H5Dopen2(f, dataset.c_str(), H5P_DEFAULT);
-  const hid_t creation = H5Dget_create_plist(d);
-  haddr_t at = HADDR_UNDEF;
-  if (H5Pget_layout(creation) == H5D_CHUNKED) {
-    hsize_t origin[1] = {0}, size = 0;
-    unsigned mask = 0;
-    H5Dget_chunk_info_by_coord(d, origin, &mask, &at, &size);
-  } else {
-    at = H5Dget_offset(d);
-  }
-  H5Pclose(creation);
-  H5Dclose(d);
-  H5Fclose(f);
-  return at;
-}
-
-// 4 KiB of garbage (5e307 and NaN, as in the report) 1 KiB into the stored bytes of `dataset`.
-void corrupt_dataset(const fs::path& file, const std::string& dataset) {
-  const haddr_t at = data_offset(file, dataset);
-  ASSERT_NE(at, HADDR_UNDEF) << dataset;
-  std::vector<double> garbage(512);
-  for (std::size_t i = 0; i < garbage.size(); ++i)
-    garbage[i] = i % 2 ? std::numeric_limits<double>::quiet_NaN() : 5e307;
-  std::fstream out(file, std::ios::in | std::ios::out | std::ios::binary);
-  out.seekp(static_cast<std::streamoff>(at + 1024));
-  out.write(reinterpret_cast<const char*>(garbage.data()), 4096);
-  ASSERT_TRUE(out.good());
-}
+using graincal::test::corrupt_dataset;
 
 std::vector<fs::path> leftovers(const fs::path& dir) {
   std::vector<fs::path> found;
