@@ -16,13 +16,13 @@ set(GRAINCAL_TEST_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/data")
 set(GRAINCAL_PHYSICS_TESTS
   test_diagnosis test_diagnosis_tangential test_fit_coverage test_fit_robust
   test_virtual_apparatus test_gmax_calibration test_pipeline_rough_hertz
-  test_pipeline_asperity_reversibility test_pipeline_sample_gmax)
+  test_pipeline_asperity_reversibility test_pipeline_sample_gmax test_diagnosis_false_alarms)
 set(GRAINCAL_PEER_TESTS test_export_engines test_gmax_cross_engine test_lammps_writer)
 set(GRAINCAL_SLOW_TESTS
   test_diagnosis_tangential test_sample_preparation test_linear_response test_strain_probe
   test_gmax_cross_engine test_export_engines test_pipeline_cli test_gmax_cli test_dem_cli
   test_gmax_calibration test_pipeline_sample_gmax test_fit_coverage test_isotropic_compression
-  test_pipeline_points_target)
+  test_pipeline_points_target test_diagnosis_false_alarms)
 
 function(graincal_test_labels name src out)
   get_filename_component(dir ${src} DIRECTORY)

@@ -72,6 +72,23 @@ Setter optional_number_field(Section Config::*section, std::optional<double> Sec
   };
 }
 template <class Section>
+Setter number_list_field(Section Config::*section, std::vector<double> Section::*field) {
+  return [=](Config& c, ConfigRun&, const toml::node& n, const std::string& key, const Reader& r) {
+    const toml::array* a = n.as_array();
+    if (!a) r.fail(n, key, "expected an array of numbers, e.g. [2.0, 4.0], found " + describe(n));
+    (c.*section.*field).clear();
+    for (std::size_t i = 0; i < a->size(); ++i) (c.*section.*field).push_back(r.number((*a)[i], key));
+  };
+}
+template <class Section>
+Setter bool_field(Section Config::*section, bool Section::*field) {
+  return [=](Config& c, ConfigRun&, const toml::node& n, const std::string& key, const Reader& r) {
+    const auto v = n.value<bool>();
+    if (!v || !n.is_boolean()) r.fail(n, key, "expected true or false, found " + describe(n));
+    c.*section.*field = *v;
+  };
+}
+template <class Section>
 Setter string_field(Section Config::*section, std::string Section::*field) {
   return [=](Config& c, ConfigRun&, const toml::node& n, const std::string& key, const Reader& r) {
     c.*section.*field = r.text(n, key);
@@ -129,6 +146,8 @@ const std::map<std::string, Setter>& fields() {
     f["normal.cycle_unload_force_N"] = number_field(&Config::normal, &NormalProtocol::cycle_unload_force_N);
     f["normal.hold_bottom_s"] = number_field(&Config::normal, &NormalProtocol::hold_bottom_s);
     f["normal.retract_past_separation_m"] = number_field(&Config::normal, &NormalProtocol::retract_past_separation_m);
+    f["normal.step_forces_N"] = number_list_field(&Config::normal, &NormalProtocol::step_forces_N);
+    f["normal.step_hold_s"] = number_field(&Config::normal, &NormalProtocol::step_hold_s);
     f["tangential.normal_force_N"] = number_field(&Config::tangential, &TangentialProtocol::normal_force_N);
     f["tangential.shear_rate_m_per_s"] = number_field(&Config::tangential, &TangentialProtocol::shear_rate_m_per_s);
     f["tangential.hold_before_shear_s"] = number_field(&Config::tangential, &TangentialProtocol::hold_before_shear_s);
@@ -168,6 +187,12 @@ const std::map<std::string, Setter>& fields() {
     f["disturbances.step_m"] = number_field(&Config::disturbances, &D::step_m);
     f["disturbances.step_at_force_N"] = optional_number_field(&Config::disturbances, &D::step_at_force_N);
     f["disturbances.step_at_time_s"] = optional_number_field(&Config::disturbances, &D::step_at_time_s);
+    f["disturbances.popin_m"] = number_field(&Config::disturbances, &D::popin_m);
+    f["disturbances.popin_at_force_N"] = number_list_field(&Config::disturbances, &D::popin_at_force_N);
+    f["recording.start_at_force_N"] = optional_number_field(&Config::recording, &Recording::start_at_force_N);
+    f["recording.normal_disp_sign"] = number_field(&Config::recording, &Recording::normal_disp_sign);
+    f["recording.time_restarts_each_phase"] = bool_field(&Config::recording, &Recording::time_restarts_each_phase);
+    f["recording.disp_zero_before_contact"] = bool_field(&Config::recording, &Recording::disp_zero_before_contact);
     f["noise.force_sigma_N"] = number_field(&Config::noise, &Noise::force_sigma_N);
     f["noise.disp_sigma_m"] = number_field(&Config::noise, &Noise::disp_sigma_m);
     f["noise.held_force_sigma_N"] = number_field(&Config::noise, &Noise::held_force_sigma_N);
@@ -178,7 +203,7 @@ const std::map<std::string, Setter>& fields() {
   return table;
 }
 
-const char* const kSections[] = {"pair", "normal", "tangential", "grain", "effects", "disturbances", "noise"};
+const char* const kSections[] = {"pair", "normal", "tangential", "grain", "effects", "disturbances", "noise", "recording"};
 
 bool is_section(std::string_view key) {
   for (const char* s : kSections)

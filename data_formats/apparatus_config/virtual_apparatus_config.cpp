@@ -69,6 +69,17 @@ void validate(const Config& c) {
         throw ConfigError("normal.cycle_unload_force_N", "must be below normal.max_force_N (" +
                                                              show(c.normal.max_force_N) + " N), got " +
                                                              show(c.normal.cycle_unload_force_N));
+      double previous_step = 0.0;
+      for (const double f : c.normal.step_forces_N) {
+        positive("normal.step_forces_N", f);
+        if (!(f > previous_step) || !(f < c.normal.max_force_N))
+          throw ConfigError("normal.step_forces_N", "must rise and stay below normal.max_force_N (" +
+                                                        show(c.normal.max_force_N) + " N), got " + show(f) + " N");
+        previous_step = f;
+      }
+      non_negative("normal.step_hold_s", c.normal.step_hold_s);
+      if (!c.normal.step_forces_N.empty() && !(c.normal.step_hold_s > 0))
+        throw ConfigError("normal.step_hold_s", "must be > 0 when normal.step_forces_N is set");
     }
   }
   if (shear_part) {
@@ -122,6 +133,21 @@ void validate(const Config& c) {
   if (d.step_at_time_s) non_negative("disturbances.step_at_time_s", *d.step_at_time_s);
   if (d.step_m > 0 && !d.step_at_force_N && !d.step_at_time_s)
     throw ConfigError("disturbances.step_m", "needs disturbances.step_at_force_N or disturbances.step_at_time_s");
+
+  non_negative("disturbances.popin_m", d.popin_m);
+  for (const double f : d.popin_at_force_N) positive("disturbances.popin_at_force_N", f);
+  if (d.popin_m > 0 && d.popin_at_force_N.empty())
+    throw ConfigError("disturbances.popin_m", "needs disturbances.popin_at_force_N (the loads of the pop-ins)");
+
+  const Recording& rec = c.recording;
+  if (rec.start_at_force_N) {
+    positive("recording.start_at_force_N", *rec.start_at_force_N);
+    if (c.test == TestKind::normal && !(*rec.start_at_force_N < c.normal.max_force_N))
+      throw ConfigError("recording.start_at_force_N", "must be below normal.max_force_N (" +
+                                                          show(c.normal.max_force_N) + " N)");
+  }
+  if (rec.normal_disp_sign != 1.0 && rec.normal_disp_sign != -1.0)
+    throw ConfigError("recording.normal_disp_sign", "must be 1 or -1, got " + show(rec.normal_disp_sign));
 
   non_negative("noise.force_sigma_N", c.noise.force_sigma_N);
   non_negative("noise.disp_sigma_m", c.noise.disp_sigma_m);

@@ -46,6 +46,10 @@ struct NormalProtocol {
   double cycle_unload_force_N = 0.5;       // between cycles, unload down to this force...
   double hold_bottom_s = 0.0;              // ...and hold it (force control) this long
   double retract_past_separation_m = 0.8e-6;  // last unloading goes on this far past F = 0
+  // Stepped loading: on its way to max_force_N the first loading pauses at each of these
+  // forces (ascending, below max_force_N) for a force-controlled hold of step_hold_s.
+  std::vector<double> step_forces_N = {};
+  double step_hold_s = 0.0;
 };
 
 // Tangential test (and the shear part of a combined test): the normal arm holds
@@ -92,6 +96,22 @@ struct Disturbances {
   double step_m = 0.0;                         // an asperity breaks: the normal contact takes
   std::optional<double> step_at_force_N;       //   step_m more plastic offset, once, at the
   std::optional<double> step_at_time_s;        //   first sample at/above this force or time
+  // Pop-ins: at the first loading sample at/above each force the contact gives way by
+  // popin_m at constant load (the arm follows, as a load-controlled indenter's does).
+  double popin_m = 0.0;
+  std::vector<double> popin_at_force_N = {};
+};
+
+// How the record is written, apart from the sensors: things real exports do that the
+// bench's logs do not (all off by default). Applied to the finished log; the per-row
+// truth follows the rows that are kept.
+struct Recording {
+  std::optional<double> start_at_force_N;      // the record begins at the first sample whose contact
+                                               //   force is at/above it: no approach, already in contact
+  double normal_disp_sign = 1.0;               // -1: the displacement column falls as the load rises
+  bool time_restarts_each_phase = false;       // time restarts from 0 at the start of every phase
+  bool disp_zero_before_contact = false;       // an indentation column: 0 before the contact point,
+                                               //   displacement past it after
 };
 
 struct Noise {
@@ -111,6 +131,7 @@ struct Config {
   ApparatusEffects effects;
   Disturbances disturbances;
   Noise noise;
+  Recording recording;
   double sample_rate_Hz = 2.0;
   std::uint64_t seed = 1;
   double max_duration_s = 1e6;           // guard against a protocol that never ends

@@ -912,7 +912,12 @@ void finish_phases(ApparatusLog& log, const std::vector<PhaseKind>& row_phases, 
     log.phases = phases_from_rows(log, row_phases);
     log.phases_from_column = true;
   } else if (options.infer_phases) {
-    log.phases = segment_phases(log);
+    // What the segmentation assumed (a reversed sign, a restarting clock, no approach) is
+    // said like the reader's own assumptions, at the header line.
+    SegmentationReport report = segment_phases_with_report(log);
+    log.phases = std::move(report.phases);
+    for (const std::string& w : report.warnings)
+      log.warnings.push_back(located(log.source_path, log.header_line, 1, "phases: " + w));
   }
   if (test_given) return;
   // No `test` anywhere: judge it from what the arms did.

@@ -4,14 +4,19 @@
 // (0.01 um) between samples. w grows until the noise of that slope is a small part of
 // the arm's typical speed. An arm moves where |slope| exceeds both a noise threshold
 // and a fraction of its typical speed; contact is the smoothed normal force above its
-// baseline by more than the load cell's noise. Runs shorter than a few rows (a
-// velocity crossing zero at a reversal, a noise spike) are merged into a neighbour.
+// baseline band (noise plus any slow ripple, measured before contact) for good. Runs
+// shorter than a few rows (a velocity crossing zero at a reversal, a noise spike) are
+// merged into a neighbour, and the boundaries between load, hold and unload are then
+// moved to where the force and the arm bend (the windows lag a change by part of their
+// length). Every scale is the log's own: noise, resolution, peak force, typical speed.
 #include "data_formats/log/phase_segmentation.hpp"
 
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <string>
 
 namespace graincal {
@@ -150,32 +155,37 @@ void window_slope(const SlopeSums& sums, std::size_t n, std::size_t w, std::vect
 }
 
 struct ArmMotion {
-  std::vector<int> sign;  // +1 advancing, -1 retracting, 0 still
+  std::vector<int> sign;    // +1 advancing, -1 retracting, 0 still
+  std::vector<char> slow;   // |speed| below half the arm's typical speed (creeping, not driven)
   std::size_t window = 4;
   bool moves = false;
+  double noise = 0.0;       // per-sample noise of the signal
 };
 
 ArmMotion arm_motion(const std::vector<double>& x, double resolution) {
   ArmMotion out;
   const std::size_t n = x.size();
   out.sign.assign(n, 0);
+  out.slow.assign(n, 1);
+  out.noise = resolution;
   if (n < 3) return out;
   // An arm whose whole travel is within a few resolution steps did not move.
   const auto [lowest, highest] = std::minmax_element(x.begin(), x.end());
   if (*highest - *lowest <= 10.0 * resolution) return out;
   const double noise = sample_noise(x, resolution);
+  out.noise = noise;
   const std::size_t stride = std::max<std::size_t>(1, n / 100000);  // typical speed from a sample
   const std::size_t cap = std::max<std::size_t>(4, std::min<std::size_t>(64, n / 20));
   const SlopeSums sums(x);
   std::vector<double> slope, speed;
-  double threshold = 0.0;
+  double threshold = 0.0, typical = 0.0;
   for (std::size_t w = 4;; w = std::min(cap, w + w / 2)) {
     window_slope(sums, n, w, slope);
     const double m = static_cast<double>(2 * w + 1);
     const double slope_noise = noise / std::sqrt(m * (m * m - 1.0) / 12.0);
     speed.clear();
     for (std::size_t i = 0; i < slope.size(); i += stride) speed.push_back(std::abs(slope[i]));
-    const double typical = quantile_in_place(speed, 0.9);
+    typical = quantile_in_place(speed, 0.9);
     const double noise_threshold = 5.0 * slope_noise;
     out.window = w;
     out.moves = typical > 2.0 * noise_threshold;
@@ -183,7 +193,10 @@ ArmMotion arm_motion(const std::vector<double>& x, double resolution) {
     if (noise_threshold <= 0.15 * typical || w >= cap) break;
   }
   if (!out.moves) return out;
-  for (std::size_t i = 0; i < n; ++i) out.sign[i] = slope[i] > threshold ? 1 : slope[i] < -threshold ? -1 : 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    out.sign[i] = slope[i] > threshold ? 1 : slope[i] < -threshold ? -1 : 0;
+    out.slow[i] = std::abs(slope[i]) < 0.5 * typical;
+  }
   return out;
 }
 
@@ -254,15 +267,6 @@ void merge_short_runs(std::vector<Run>& runs, std::size_t min_rows) {
   }
 }
 
-double baseline_of(const std::vector<double>& force, double force_resolution) {
-  const std::size_t head = std::min<std::size_t>(force.size(), std::max<std::size_t>(10, force.size() / 50));
-  std::vector<double> first(force.begin(), force.begin() + static_cast<std::ptrdiff_t>(head));
-  const double median = quantile(std::move(first), 0.5);
-  // A log that starts far above the load cell's resolution starts in contact (a
-  // tangential test under its normal force): the zero of the load cell is the baseline.
-  return std::abs(median) < 10.0 * force_resolution ? median : 0.0;
-}
-
 std::vector<double> moving_average(const std::vector<double>& x, std::size_t w) {
   const std::size_t n = x.size();
   std::vector<double> prefix(n + 1, 0.0), out(n, 0.0);
@@ -285,6 +289,302 @@ double effective_resolution(const std::vector<double>& x, double declared, bool 
     if (step > 0.0 && step < smallest) smallest = step;
   }
   return smallest;
+}
+
+std::string number_text(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4g", v);
+  return buf;
+}
+
+// Time that goes backwards (an export that restarts its clock in each segment) is made
+// monotone: each restart continues one median sample interval after the row before it.
+// The phases do not use time; the fits that do get the monotone copy from the report.
+void make_time_monotone(const std::vector<double>& time, SegmentationReport& report) {
+  report.monotone_time_s = time;
+  std::vector<double> steps;
+  for (std::size_t i = 1; i < time.size(); ++i)
+    if (time[i] > time[i - 1]) steps.push_back(time[i] - time[i - 1]);
+  const double dt = steps.empty() ? 1.0 : quantile(std::move(steps), 0.5);
+  double offset = 0.0;
+  std::size_t first = 0;
+  for (std::size_t i = 1; i < time.size(); ++i) {
+    if (time[i] < time[i - 1]) {
+      if (report.time_restarts++ == 0) first = i;
+      offset = report.monotone_time_s[i - 1] + dt - time[i];
+    }
+    report.monotone_time_s[i] = time[i] + offset;
+  }
+  if (report.time_restarts > 0)
+    report.warnings.push_back("time goes back " + std::to_string(report.time_restarts) + " time(s), first at data row " +
+                              std::to_string(first + 1) + " (" + number_text(time[first - 1]) + " s, then " +
+                              number_text(time[first]) + " s), as in a record whose clock restarts in each segment; "
+                              "phases were found from the arms and the force, and a monotone time continues each "
+                              "restart one median sample interval (" + number_text(dt) + " s) later");
+}
+
+// The normal displacement as compression-positive: in contact, more force goes with more
+// compression, so a column that falls as the load rises (a tip position, a gap) is read
+// with its sign reversed. Judged only where the force rises well above its noise: a held
+// normal force (a tangential test) says nothing about the sign.
+std::vector<double> oriented_normal_disp(const ApparatusLog& log, double force_resolution, SegmentationReport& report) {
+  std::vector<double> x = log.normal_disp_m;
+  const std::vector<double>& f = log.normal_force_N;
+  if (x.size() < 8) return x;
+  const double low = quantile(f, 0.05), peak = quantile(f, 0.995);
+  if (!(peak - low > 20.0 * force_resolution)) return x;
+  const double floor = low + 0.2 * (peak - low);
+  double sf = 0, sx = 0, m = 0;
+  for (std::size_t i = 0; i < x.size(); ++i)
+    if (f[i] > floor) sf += f[i], sx += x[i], ++m;
+  if (m < 8) return x;
+  const double mf = sf / m, mx = sx / m;
+  double cov = 0, vf = 0, vx = 0;
+  for (std::size_t i = 0; i < x.size(); ++i)
+    if (f[i] > floor) {
+      cov += (f[i] - mf) * (x[i] - mx);
+      vf += (f[i] - mf) * (f[i] - mf);
+      vx += (x[i] - mx) * (x[i] - mx);
+    }
+  const double r = vf > 0 && vx > 0 ? cov / std::sqrt(vf * vx) : 0.0;
+  if (r < -0.5) {
+    for (double& v : x) v = -v;
+    report.normal_disp_reversed = true;
+    report.warnings.push_back("the normal displacement falls as the load rises (correlation " + number_text(r) +
+                              " over " + std::to_string(static_cast<std::size_t>(m)) +
+                              " rows above a fifth of the peak force): phases were found with its sign reversed "
+                              "(compression positive); the column itself is as read");
+  }
+  return x;
+}
+
+// Where the force leaves its out-of-contact level for good. The level and the band around
+// it come from the rows before the force is a tenth of the way to its peak (their first
+// half, clear of the contact's foot): the band holds the sample noise and any slow
+// fluctuation (a ripple, a servo oscillation) that second differences do not see. The
+// contact row is where the smoothed force last enters the band above, walking back from
+// half-way up the loading, so an excursion of the ripple before contact is not a touch.
+struct ContactBand {
+  double baseline = 0.0, half_width = 0.0;
+  std::size_t contact_row = 0;
+};
+
+ContactBand contact_band(const std::vector<double>& force, const std::vector<double>& smooth, std::size_t smooth_rows,
+                         double resolution, double noise, bool arm_moves, SegmentationReport& report) {
+  const std::size_t n = force.size();
+  const std::size_t head = std::min<std::size_t>(n, std::max<std::size_t>(10, n / 50));
+  const double head_median = quantile(std::vector<double>(force.begin(), force.begin() + static_cast<std::ptrdiff_t>(head)), 0.5);
+  const double floor_band = std::max(3.0 * noise, 1.5 * resolution);
+  ContactBand band{head_median, floor_band, 0};
+  auto starts_in_contact = [&](double first_force) {
+    band.baseline = 0.0;
+    band.contact_row = 0;
+    report.starts_in_contact = true;
+    report.baseline_source = "not measured: the log starts in contact; the load cell's zero (0 N) is taken";
+    if (arm_moves)
+      report.warnings.push_back(
+          "the log starts in contact (" + number_text(first_force) + " N over its first rows, against a noise of " +
+          number_text(noise) + " N): there are no approach rows, so the force baseline is not measured and the load "
+          "cell's zero (0 N) is taken; an offset of the load cell cannot be told from contact force, and the contact "
+          "point lies before the first row: it is extrapolated from the loading curve");
+  };
+  // A log whose first rows carry a compressive force far above the load cell's resolution
+  // and noise, and a fair part of its peak, starts in contact (a tangential test under its
+  // normal force, a record cut after the touch); a smaller level is a load-cell offset.
+  const double peak_force = *std::max_element(smooth.begin(), smooth.end());
+  if (head_median >= 10.0 * std::max(resolution, noise) && head_median >= 0.02 * peak_force) {
+    starts_in_contact(head_median);
+    band.half_width = floor_band;
+    report.force_baseline_N = 0.0;
+    report.force_band_N = floor_band;
+    return band;
+  }
+  const double peak = *std::max_element(smooth.begin(), smooth.end());
+  std::size_t half = 0;
+  while (half < n && smooth[half] <= head_median + 0.5 * (peak - head_median)) ++half;
+  // The quiet rows and the contact row settle each other: the band from the rows before the
+  // contact (its last fifth left out: a soft contact's foot), the contact from the band.
+  std::size_t quiet = head, c = half;
+  double slow = 0.0;
+  for (int pass = 0; pass < 4; ++pass) {
+    band.baseline = quantile(std::vector<double>(force.begin(), force.begin() + static_cast<std::ptrdiff_t>(quiet)), 0.5);
+    std::vector<double> deviation(quiet);
+    for (std::size_t i = 0; i < quiet; ++i) deviation[i] = std::abs(smooth[i] - band.baseline);
+    slow = 1.25 * quantile(std::move(deviation), 0.9);  // a sine's |value| is above 0.99 of its amplitude a tenth of the time
+    band.half_width = std::max(floor_band, slow);
+    if (!(peak - band.baseline > 2.0 * band.half_width)) {  // the force never leaves its band: no contact to see
+      band.contact_row = n;
+      report.force_baseline_N = band.baseline;
+      report.force_band_N = band.half_width;
+      report.baseline_source = "median of data rows 1-" + std::to_string(quiet) + " (no contact seen)";
+      return band;
+    }
+    c = half;
+    while (c > 0 && smooth[c - 1] > band.baseline + band.half_width) --c;
+    const std::size_t next = std::min(n, std::max(head, c - c / 5));
+    if (next == quiet) break;
+    quiet = next;
+  }
+  band.contact_row = c;
+  report.force_baseline_N = band.baseline;
+  report.force_band_N = band.half_width;
+  report.baseline_source = "median of data rows 1-" + std::to_string(quiet) + ", before contact";
+  if (c == 0) starts_in_contact(smooth[0]);
+  // Reported when the smoothed force strays further than its averaged noise can take it
+  // (four of its sigmas, plus half a resolution step: a reading that flips between two
+  // levels averages to anything between them).
+  const double averaged_noise = noise / std::sqrt(static_cast<double>(smooth_rows));
+  if (slow / 1.25 > 4.0 * averaged_noise + 0.5 * resolution)
+    report.warnings.push_back(
+        "the force before contact fluctuates by +-" + number_text(slow / 1.25) + " N, more than its sample noise (" +
+        number_text(noise) + " N): a ripple or servo oscillation; contact is taken where the force leaves that band "
+        "for good (data row " + std::to_string(c + 1) + "), so the first rows of a soft contact may count as approach");
+  return band;
+}
+
+// The residual sum of squares of a continuous two-line fit of y over rows [a, b) with its
+// corner at each row k in [a + 2, b - 2) (level + slope before + slope after), in order.
+std::vector<double> hinge_sse(const std::vector<double>& y, std::size_t a, std::size_t b) {
+  std::vector<double> out;
+  const double origin = y[a];
+  for (std::size_t k = a + 2; k + 2 < b; ++k) {
+    double s1 = 0, su = 0, sv = 0, suu = 0, svv = 0, sy = 0, suy = 0, svy = 0, syy = 0;
+    for (std::size_t i = a; i < b; ++i) {
+      const double t = static_cast<double>(i) - static_cast<double>(k);
+      const double u = std::min(t, 0.0), v = std::max(t, 0.0), yi = y[i] - origin;
+      s1 += 1, su += u, sv += v, suu += u * u, svv += v * v;
+      sy += yi, suy += u * yi, svy += v * yi, syy += yi * yi;
+    }
+    // Normal equations [[s1 su sv] [su suu 0] [sv 0 svv]] beta = [sy suy svy] (u v = 0).
+    const double det = s1 * suu * svv - su * su * svv - sv * sv * suu;
+    double sse = syy;
+    if (std::abs(det) > 0) {
+      const double b0 = (sy * suu * svv - su * suy * svv - sv * svy * suu) / det;
+      const double bu = (suy - su * b0) / suu, bv = (svy - sv * b0) / svv;
+      sse = syy - (b0 * sy + bu * suy + bv * svy);
+    }
+    out.push_back(std::max(sse, 0.0));
+  }
+  return out;
+}
+
+// The corner both signals share: the row that maximises their joint likelihood with each
+// signal's noise unknown, i.e. minimises the sum of log SSE. No weights to choose: a
+// signal whose bend stands out against its own scatter (a displacement-controlled arm
+// where the force carries a ripple, a load-controlled force where the displacement
+// creeps) dominates by itself. A floor of the sensor's own noise keeps a noiseless
+// signal from taking log 0.
+std::size_t shared_corner(const std::vector<double>& force, const std::vector<double>& disp, std::size_t a,
+                          std::size_t b, double force_floor, double disp_floor) {
+  const std::vector<double> f = hinge_sse(force, a, b), x = hinge_sse(disp, a, b);
+  const double m = static_cast<double>(b - a);
+  std::size_t best = 0;
+  double best_score = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < f.size(); ++k) {
+    const double score = std::log(f[k] + m * force_floor * force_floor) + std::log(x[k] + m * disp_floor * disp_floor);
+    if (score < best_score) best_score = score, best = k;
+  }
+  return a + 2 + best;
+}
+
+bool is_normal_contact(RowLabel label) {
+  return label == RowLabel::load || label == RowLabel::hold || label == RowLabel::unload;
+}
+
+// A hold is a force that stays within its band; a "hold" whose force goes on rising (or
+// falling) by several bands from its start to its end is a slow loading (unloading): the
+// early, slow part of a load-controlled indenter's ramp that the relative speed
+// threshold calls still.
+void relabel_moving_holds(std::vector<Run>& runs, const std::vector<double>& smooth_force, double band) {
+  for (Run& r : runs) {
+    if (r.label != RowLabel::hold || r.size() < 4) continue;
+    const std::size_t k = std::max<std::size_t>(2, r.size() / 10);
+    const double start = quantile(std::vector<double>(smooth_force.begin() + static_cast<std::ptrdiff_t>(r.begin),
+                                                      smooth_force.begin() + static_cast<std::ptrdiff_t>(r.begin + k)), 0.5);
+    const double end = quantile(std::vector<double>(smooth_force.begin() + static_cast<std::ptrdiff_t>(r.end - k),
+                                                    smooth_force.begin() + static_cast<std::ptrdiff_t>(r.end)), 0.5);
+    if (std::abs(end - start) > 4.0 * band) r.label = end > start ? RowLabel::load : RowLabel::unload;
+  }
+  coalesce(runs);
+}
+
+// Moves each boundary between loading, holding and unloading to where the force and the
+// normal displacement bend (shared_corner): the windowed slopes that found the phases lag
+// a change of motion by a part of their window, a corner does not. The fit spans from the
+// middle of the phase before to the middle of the phase after (at most four windows each
+// side), so the phases' other ends stay out of it; the corner row is the last of the phase
+// before (a new motion shows in the sample after it).
+void refine_normal_boundaries(std::vector<Run>& runs, const std::vector<double>& force,
+                              const std::vector<double>& disp, std::size_t window, double force_noise,
+                              double disp_noise) {
+  const std::size_t reach = 4 * window;
+  for (std::size_t j = 1; j < runs.size(); ++j) {
+    Run& before = runs[j - 1];
+    Run& after = runs[j];
+    if (!is_normal_contact(before.label) || !is_normal_contact(after.label)) continue;
+    const std::size_t boundary = after.begin;
+    const std::size_t a = std::max(before.begin + before.size() / 2, boundary > reach ? boundary - reach : 0);
+    const std::size_t b = std::min(after.begin + (after.size() + 1) / 2, boundary + reach);
+    if (b < a + 8) continue;
+    const std::size_t corner = shared_corner(force, disp, a, b, 0.1 * force_noise, 0.1 * disp_noise);
+    const std::size_t moved = std::clamp(corner + 1, before.begin + 1, after.end - 1);
+    before.end = after.begin = moved;
+  }
+}
+
+// Pop-ins: inside a loading phase, a run of rows whose displacement step stands far out of
+// the steps around it (by four times a step's noise, from the sensor's own noise) and stays
+// (the readings after it stand above those before) while the
+// force rises by much less than the loading's stiffness would give for that step.
+void find_pop_ins(SegmentationReport& report, const std::vector<double>& disp, const std::vector<double>& force,
+                  double disp_noise) {
+  for (const Phase& p : report.phases) {
+    if (p.kind != PhaseKind::load || p.end < p.begin + 16) continue;
+    const double travel = disp[p.end - 1] - disp[p.begin];
+    if (!(travel > 0)) continue;
+    const double stiffness = (force[p.end - 1] - force[p.begin]) / travel;
+    std::vector<double> steps;
+    for (std::size_t i = p.begin + 1; i < p.end; ++i) steps.push_back(disp[i] - disp[i - 1]);
+    // the steps around each row (a load-controlled indenter's steps change along the loading)
+    const std::size_t half = 15;
+    std::vector<double> typical(steps.size());
+    for (std::size_t i = 0; i < steps.size(); ++i) {
+      const std::size_t lo = i > half ? i - half : 0, hi = std::min(steps.size(), i + half + 1);
+      typical[i] = quantile(std::vector<double>(steps.begin() + static_cast<std::ptrdiff_t>(lo),
+                                                steps.begin() + static_cast<std::ptrdiff_t>(hi)), 0.5);
+    }
+    const double spread = std::sqrt(2.0) * disp_noise;  // of one step, from the sensor's noise
+    auto local = [&](std::size_t r) { return typical[r - p.begin - 1]; };
+    for (std::size_t i = p.begin + 1; i < p.end; ++i) {
+      auto bursts = [&](std::size_t r) {
+        const double dx = disp[r] - disp[r - 1];
+        if (!(dx - local(r) > 4.0 * spread) || !(force[r] - force[r - 1] < 0.25 * stiffness * dx)) return false;
+        // and it stays: the four readings after stand above the four before by more than
+        // the advance (a noise spike comes back); the means' noise is a step's / sqrt(4).
+        if (r < p.begin + 4 || r + 4 > p.end) return true;
+        double before = 0.0, after = 0.0;
+        for (std::size_t k = 0; k < 4; ++k) before += disp[r - 1 - k], after += disp[r + k];
+        return (after - before) / 4.0 - 4.0 * local(r) > 6.0 * spread / 2.0;
+      };
+      if (!bursts(i)) continue;
+      PopIn pop{i, i, 0.0, force[i - 1]};
+      while (pop.end < p.end && bursts(pop.end)) {
+        pop.size_m += disp[pop.end] - disp[pop.end - 1] - local(pop.end);
+        ++pop.end;
+      }
+      report.pop_ins.push_back(pop);
+      i = pop.end;
+    }
+  }
+  if (!report.pop_ins.empty()) {
+    std::string list;
+    for (const PopIn& pop : report.pop_ins)
+      list += (list.empty() ? "" : ", ") + number_text(pop.size_m * 1e6) + " um at " + number_text(pop.force_N) +
+              " N (data row " + std::to_string(pop.begin + 1) + ")";
+    report.warnings.push_back(std::to_string(report.pop_ins.size()) +
+                              " pop-in(s), displacement bursts at about constant load, kept inside their loading "
+                              "phase: " + list);
+  }
 }
 
 }  // namespace
@@ -330,30 +630,56 @@ void orient_shear_legs(std::vector<Phase>& phases) {
 }
 
 std::vector<Phase> segment_phases(const ApparatusLog& log, const SegmentationSettings& settings) {
+  return segment_phases_with_report(log, settings).phases;
+}
+
+SegmentationReport segment_phases_with_report(const ApparatusLog& log, const SegmentationSettings& settings) {
+  SegmentationReport report;
   const std::size_t n = log.rows();
-  if (n == 0) return {};
+  if (n == 0) return report;
+  make_time_monotone(log.time_s, report);
   const bool force_declared = log.metadata.count("force_resolution_N") > 0;
   const bool disp_declared = log.metadata.count("disp_resolution_um") > 0;
   const double force_resolution = effective_resolution(
       log.normal_force_N, metadata_number(log, "force_resolution_N", settings.force_resolution_N), force_declared);
   const double disp_default = metadata_number(log, "disp_resolution_um", settings.disp_resolution_m * 1e6) * 1e-6;
 
-  const ArmMotion normal =
-      arm_motion(log.normal_disp_m, effective_resolution(log.normal_disp_m, disp_default, disp_declared));
+  const std::vector<double> normal_disp = oriented_normal_disp(log, force_resolution, report);
+  const ArmMotion normal = arm_motion(normal_disp, effective_resolution(normal_disp, disp_default, disp_declared));
   const ArmMotion tangential =
       arm_motion(log.tangential_disp_m, effective_resolution(log.tangential_disp_m, disp_default, disp_declared));
+  const ArmMotion force_motion = arm_motion(log.normal_force_N, force_resolution);
 
-  const double force_noise = sample_noise(log.normal_force_N, force_resolution);
-  const double baseline = baseline_of(log.normal_force_N, force_resolution);
-  const std::vector<double> smooth_force = moving_average(log.normal_force_N, std::max<std::size_t>(2, normal.window / 2));
-  const double contact_threshold = baseline + std::max(3.0 * force_noise, 1.5 * force_resolution);
+  report.force_noise_N = sample_noise(log.normal_force_N, force_resolution);
+  const std::size_t smooth_half = std::max<std::size_t>(2, normal.window / 2);
+  const std::vector<double> smooth_force = moving_average(log.normal_force_N, smooth_half);
+  const ContactBand band = contact_band(log.normal_force_N, smooth_force, 2 * smooth_half + 1, force_resolution,
+                                        report.force_noise_N, normal.moves, report);
+  report.contact_row = band.contact_row;
+  const double contact_threshold = band.baseline + band.half_width;
 
+  auto force_swing = [&](std::size_t i) {
+    const std::size_t w = force_motion.window, a = i > w ? i - w : 0, b = std::min(n - 1, i + w);
+    return std::abs(smooth_force[b] - smooth_force[a]);
+  };
   std::vector<RowLabel> labels(n, RowLabel::idle);
   for (std::size_t i = 0; i < n; ++i) {
-    const bool contact = smooth_force[i] > contact_threshold;
+    const bool touched = i >= band.contact_row;  // the force has left its baseline band for good
+    const bool contact = touched && smooth_force[i] > contact_threshold;
+    // A force-controlled hold: the force stays within its band while the arm creeps at
+    // most (a slow advance that is not loading: the force does not rise with it).
+    const bool force_held = contact && force_motion.moves && force_motion.sign[i] == 0 && normal.sign[i] >= 0 &&
+                            normal.slow[i];
     if (tangential.sign[i] != 0) labels[i] = tangential.sign[i] > 0 ? RowLabel::shear_forward : RowLabel::shear_back;
-    else if (normal.sign[i] > 0) labels[i] = contact ? RowLabel::load : RowLabel::approach;
+    else if (!touched) labels[i] = RowLabel::approach;  // whichever way the arm moves before the first touch
+    else if (force_held) labels[i] = RowLabel::hold;
+    else if (normal.sign[i] > 0) labels[i] = RowLabel::load;
     else if (normal.sign[i] < 0) labels[i] = RowLabel::unload;  // retraction, also past separation
+    // A still arm under a moving force: a load-controlled instrument (an indenter's tip
+    // barely moves while a plastic contact unloads); the force says which way, when it
+    // moves across a window by more than its band (a ripple's swing) can take it.
+    else if (contact && force_motion.moves && force_motion.sign[i] != 0 && force_swing(i) > 2.0 * band.half_width)
+      labels[i] = force_motion.sign[i] > 0 ? RowLabel::load : RowLabel::unload;
     else if (contact) labels[i] = RowLabel::hold;
   }
   // Idle rows (still, out of contact) continue the phase before them; at the start, approach.
@@ -363,14 +689,18 @@ std::vector<Phase> segment_phases(const ApparatusLog& log, const SegmentationSet
   std::vector<Run> runs = runs_of(labels);
   const std::size_t window = std::max(normal.moves ? normal.window : 0, tangential.moves ? tangential.window : 0);
   merge_short_runs(runs, std::max(settings.min_phase_rows, window));
+  relabel_moving_holds(runs, smooth_force, band.half_width);
+  merge_short_runs(runs, std::max(settings.min_phase_rows, window));
+  refine_normal_boundaries(runs, log.normal_force_N, normal_disp, std::max<std::size_t>(window, 4), report.force_noise_N,
+                           normal.noise);
 
-  std::vector<Phase> phases;
-  phases.reserve(runs.size());
+  report.phases.reserve(runs.size());
   for (const Run& r : runs)
-    phases.push_back(Phase{kind_of(r.label), r.begin, r.end,
-                           r.label == RowLabel::shear_forward ? 1 : r.label == RowLabel::shear_back ? -1 : 0});
-  orient_shear_legs(phases);
-  return phases;
+    report.phases.push_back(Phase{kind_of(r.label), r.begin, r.end,
+                                  r.label == RowLabel::shear_forward ? 1 : r.label == RowLabel::shear_back ? -1 : 0});
+  orient_shear_legs(report.phases);
+  find_pop_ins(report, normal_disp, log.normal_force_N, normal.noise);
+  return report;
 }
 
 std::vector<PhaseKind> phase_kind_per_row(const std::vector<Phase>& phases, std::size_t rows) {

@@ -8,6 +8,9 @@
 #include <sstream>
 #include <toml++/toml.h>
 
+#include "lib/laws/material_parameters.hpp"
+#include "lib/laws/normal_law_registry.hpp"
+
 namespace graincal::formats {
 
 DemParamsError::DemParamsError(const std::string& file, int line, int column, const std::string& key,
@@ -28,33 +31,58 @@ const char* to_string(ModulusDistribution::Kind kind) {
   return "?";
 }
 
+laws::ParameterValues normal_law_values(const NormalLawParams& normal) {
+  const laws::NormalLawRow& row = laws::normal_law_row(laws::normal_law_index(normal.law));
+  laws::ParameterValues v;
+  for (const auto& spec : row.parameters) {
+    const std::string name(spec.name);
+    const auto it = normal.parameters.find(name);
+    v[name] = it != normal.parameters.end() ? it->second : spec.default_value;
+  }
+  // the rough_hertz spellings, for callers that set those (see NormalLawParams)
+  if (normal.law == laws::RoughHertzLaw::name && normal.parameters.empty()) {
+    v[std::string(laws::kRoughness.name)] = normal.roughness_m;
+    v[std::string(laws::kRoughnessForce.name)] = normal.roughness_force_N;
+  }
+  return v;
+}
+
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// The physical range of a number and what to say when it is outside.
-struct Range {
-  double lo, hi;
-  bool lo_open, hi_open;
-  const char* expect;
-  bool contains(double v) const {
-    return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
-  }
-};
+// The physical range of each number, as a ParameterSpec (lib/laws/parameter.hpp): the
+// grain's E and ν and the normal laws' parameters are the laws' own specs; the rest are the
+// file's. `meaning` is what a value is expected to be, for the message.
+using laws::ParameterSpec;
+constexpr ParameterSpec kModulus = laws::kYoungModulus;
+constexpr ParameterSpec kModulusStd{.unit = "Pa", .lower = 0, .upper = 1e13, .meaning = "a standard deviation in Pa, >= 0",
+                                    .upper_open = true};
+constexpr ParameterSpec kModulusBound{.unit = "Pa", .lower = 0, .upper = kInf, .meaning = "a truncation bound in Pa, >= 0"};
+constexpr ParameterSpec kPoisson = laws::kPoissonRatio;
+constexpr ParameterSpec kDensity{.unit = "kg/m^3", .lower = 0, .upper = 1e5, .meaning = "a density in kg/m^3, > 0",
+                                 .lower_open = true, .upper_open = true};
+constexpr ParameterSpec kFriction{.unit = "1", .lower = 0, .upper = 100, .meaning = "a friction coefficient >= 0",
+                                  .upper_open = true};
+constexpr ParameterSpec kRatio{.unit = "1", .lower = 0, .upper = 1e3, .meaning = "a stiffness ratio > 0",
+                               .lower_open = true, .upper_open = true};
+constexpr ParameterSpec kRestitution{.unit = "1", .lower = 0, .upper = 1, .meaning = "a restitution coefficient in (0, 1]",
+                                     .lower_open = true};
+constexpr ParameterSpec kLocalDamping{.unit = "1", .lower = 0, .upper = 1,
+                                      .meaning = "a local damping coefficient in [0, 1)", .upper_open = true};
+constexpr ParameterSpec kNonNegative{.unit = "1", .lower = 0, .upper = kInf, .meaning = "a number >= 0", .upper_open = true};
+constexpr ParameterSpec kAny{.unit = "1", .lower = -kInf, .upper = kInf, .meaning = "a finite number",
+                             .lower_open = true, .upper_open = true};
 
-constexpr Range kModulus{0, 1e13, true, true, "a Young's modulus in Pa, > 0 (and below 1e13)"};
-constexpr Range kModulusStd{0, 1e13, false, true, "a standard deviation in Pa, >= 0"};
-constexpr Range kModulusBound{0, kInf, false, false, "a truncation bound in Pa, >= 0"};
-constexpr Range kPoisson{-1, 0.5, true, true, "a Poisson's ratio in (-1, 0.5)"};
-constexpr Range kDensity{0, 1e5, true, true, "a density in kg/m^3, > 0"};
-constexpr Range kFriction{0, 100, false, true, "a friction coefficient >= 0"};
-constexpr Range kRatio{0, 1e3, true, true, "a stiffness ratio > 0"};
-constexpr Range kOffset{0, 1e-2, false, true, "a length in m, >= 0 (and below 1 cm)"};
-constexpr Range kForce{0, 1e6, true, true, "a force in N, > 0"};
-constexpr Range kRestitution{0, 1, true, false, "a restitution coefficient in (0, 1]"};
-constexpr Range kLocalDamping{0, 1, false, true, "a local damping coefficient in [0, 1)"};
-constexpr Range kNonNegative{0, kInf, false, true, "a number >= 0"};
-constexpr Range kAny{-kInf, kInf, true, true, "a finite number"};
+// What to say a value is expected to be: "Young's modulus ... in [1e+08, 2e+12] Pa".
+std::string expected(const ParameterSpec& s) {
+  const bool infinite = std::isinf(s.lower) || std::isinf(s.upper);
+  return std::string(s.meaning) + (infinite ? std::string() : " in " + s.range_text());
+}
+bool admits(const ParameterSpec& s, double v) {
+  if (v == kInf && s.upper == kInf && !s.upper_open) return true;
+  return s.admits(v);
+}
 
 // One table's keys: name (with unit), and for keys with a unit, the unit-less stem so that
 // `E` or `E_GPa` get "missing/wrong unit" instead of a bare "unknown key".
@@ -149,19 +177,18 @@ class Reader {
   }
 
   std::optional<double> number(const toml::table& t, const char* key, const std::string& prefix,
-                               const Range& range, bool required) const {
+                               const ParameterSpec& range, bool required) const {
     const toml::node* node = t.get(key);
     const std::string dotted = prefix.empty() ? key : prefix + "." + key;
     if (!node) {
-      if (required) fail(&t, dotted, std::string("missing, expected ") + range.expect);
+      if (required) fail(&t, dotted, "missing, expected " + expected(range));
       return std::nullopt;
     }
     if (!(node->is_integer() || node->is_floating_point()))
-      fail(node, dotted, std::string("must be a number, ") + range.expect);
+      fail(node, dotted, "must be a number, " + expected(range));
     const double v = node->value<double>().value();
-    if (!std::isfinite(v) && !(range.hi == kInf && v == kInf))
-      fail(node, dotted, std::string("must be finite, expected ") + range.expect);
-    if (!range.contains(v)) fail(node, dotted, "= " + g17(v) + " is outside its physical range, expected " + range.expect);
+    if (!std::isfinite(v) && !admits(range, v)) fail(node, dotted, "must be finite, expected " + expected(range));
+    if (!admits(range, v)) fail(node, dotted, "= " + g17(v) + " is outside its physical range, expected " + expected(range));
     return v;
   }
 
@@ -235,6 +262,94 @@ void read_material(const Reader& rd, const toml::table& root, DemParams& p) {
   if (!(p.E.min_Pa < p.E.max_Pa)) rd.fail(d.get("min") ? d.get("min") : &d, pre + ".min", "must be below max");
   if (!(p.E.mean_Pa >= p.E.min_Pa && p.E.mean_Pa <= p.E.max_Pa))
     rd.fail(d.get("mean"), pre + ".mean", "lies outside the truncation [min, max]");
+}
+
+// A key under its former name: read as the new one, with a warning that names the new key.
+const toml::node* key_or_former(const toml::table& t, const ParameterSpec& spec, const std::string& prefix,
+                                const Reader& rd, DemParams& p) {
+  const std::string name(spec.name), former(spec.former_name);
+  const toml::node* node = t.get(name);
+  const toml::node* old = former.empty() ? nullptr : t.get(former);
+  if (old && node) rd.fail(old, prefix + "." + former, "is the former name of '" + name + "'; give only '" + name + "'");
+  if (old) {
+    const auto& r = old->source();
+    p.warnings.push_back(rd.source() + ":" + std::to_string(r.begin.line) + ":" + std::to_string(r.begin.column) + ": '" +
+                         prefix + "." + former + "' is the former name of '" + prefix + "." + name +
+                         "': read as such; write '" + name + "' (graincal params writes it so)");
+  }
+  return old ? old : node;
+}
+
+// One number under its spec's name or former name (see key_or_former).
+std::optional<double> spec_number(const toml::table& t, const ParameterSpec& spec, const std::string& prefix,
+                                  bool required, const Reader& rd, DemParams& p) {
+  const toml::node* node = key_or_former(t, spec, prefix, rd, p);
+  if (!node) {
+    if (required) rd.fail(&t, prefix + "." + std::string(spec.name), "missing, expected " + expected(spec));
+    return std::nullopt;
+  }
+  const std::string key(spec.name);
+  if (!(node->is_integer() || node->is_floating_point()))
+    rd.fail(node, prefix + "." + key, "must be a number, " + expected(spec));
+  const double v = node->value<double>().value();
+  if (!admits(spec, v)) rd.fail(node, prefix + "." + key, "= " + g17(v) + " is outside its physical range, expected " + expected(spec));
+  return v;
+}
+
+// [normal] law = a row of lib/laws/normal_law_registry.hpp, with that row's parameters under
+// their spec names; a parameter of another row is refused, naming its law.
+void read_normal(const Reader& rd, const toml::table& root, DemParams& p) {
+  const toml::table* t = rd.table(root, "normal", "", false, &root);
+  if (!t) return;
+  std::vector<KeySpec> keys = {{"law", nullptr, nullptr}};
+  std::vector<std::string> names;
+  std::vector<std::string> stems;  // "roughness" of roughness_m: `roughness = ...` gets "has no unit"
+  stems.reserve(2 * laws::kMaxNormalLawParameters * laws::normal_law_rows().size());
+  for (const auto& row : laws::normal_law_rows()) {
+    names.emplace_back(row.name);
+    for (const auto& spec : row.parameters)
+      for (const std::string_view k : {spec.name, spec.former_name}) {
+        if (k.empty()) continue;
+        stems.emplace_back(k.substr(0, k.rfind('_')));
+        keys.push_back({k.data(), stems.back().c_str(), spec.unit.data()});
+      }
+  }
+  rd.check_keys(*t, "normal", keys);
+  p.normal.law = rd.string(*t, "law", "normal", names, false).value_or("hertz");
+  const laws::NormalLawRow& chosen = laws::normal_law_row(laws::normal_law_index(p.normal.law));
+  for (const auto& row : laws::normal_law_rows()) {
+    if (row.name == chosen.name) continue;
+    for (const auto& spec : row.parameters) {
+      bool shared = false;
+      for (const auto& own : chosen.parameters) shared = shared || own.name == spec.name;
+      for (const std::string_view k : {spec.name, spec.former_name})
+        if (const toml::node* n = k.empty() || shared ? nullptr : t->get(k))
+          rd.fail(n, "normal." + std::string(k),
+                  "is a " + std::string(row.name) + " parameter; set law = \"" + std::string(row.name) + "\" or remove it");
+    }
+  }
+  for (const auto& spec : chosen.parameters)
+    p.normal.parameters[std::string(spec.name)] = *spec_number(*t, spec, "normal", true, rd, p);
+  if (p.normal.law == laws::RoughHertzLaw::name) {
+    p.normal.roughness_m = p.normal.parameters.at(std::string(laws::kRoughness.name));
+    p.normal.roughness_force_N = p.normal.parameters.at(std::string(laws::kRoughnessForce.name));
+  }
+}
+
+// [roughness]: what the grain tests' diagnosis found (informational for the engine); the
+// asperity layer's two parameters under the laws' names (lib/laws/rough_hertz.hpp).
+void read_roughness(const Reader& rd, const toml::table& root, DemParams& p) {
+  const toml::table* t = rd.table(root, "roughness", "", false, &root);
+  if (!t) return;
+  rd.check_keys(*t, "roughness", {{"model", nullptr, nullptr}, {"roughness_m", "roughness", "m"},
+                                  {"roughness_force_N", "roughness_force", "N"},
+                                  {"plastic_offset_m", "plastic_offset", "m"},
+                                  {"soft_start_force_N", "soft_start_force", "N"}});
+  RoughnessParams r;
+  r.model = *rd.string(*t, "model", "roughness", {"asperity_layer"}, true);
+  r.plastic_offset_m = *spec_number(*t, laws::kRoughness, "roughness", true, rd, p);
+  r.soft_start_force_N = spec_number(*t, laws::kRoughnessForce, "roughness", false, rd, p);
+  p.roughness = r;
 }
 
 void read_ranges(const Reader& rd, const toml::table& root, DemParams& p) {
@@ -352,29 +467,8 @@ DemParams parse_dem_params(std::string_view text, const std::string& src) {
     p.tangential.law = rd.string(*t, "law", "tangential", {"mindlin"}, false).value_or("mindlin");
     p.tangential.kt_ratio = rd.number(*t, "kt_ratio", "tangential", kRatio, false).value_or(1.0);
   }
-  if (const toml::table* t = rd.table(root, "normal", "", false, &root)) {
-    rd.check_keys(*t, "normal", {{"law", nullptr, nullptr}, {"roughness_m", "roughness", "m"},
-                                 {"roughness_force_N", "roughness_force", "N"}});
-    p.normal.law = rd.string(*t, "law", "normal", {"hertz", "rough_hertz"}, false).value_or("hertz");
-    const bool rough = p.normal.law == "rough_hertz";
-    if (!rough) {
-      for (const char* k : {"roughness_m", "roughness_force_N"})
-        if (const toml::node* n = t->get(k))
-          rd.fail(n, std::string("normal.") + k, "is a rough_hertz parameter; set law = \"rough_hertz\" or remove it");
-    } else {
-      p.normal.roughness_m = *rd.number(*t, "roughness_m", "normal", kOffset, true);
-      p.normal.roughness_force_N = *rd.number(*t, "roughness_force_N", "normal", kForce, true);
-    }
-  }
-  if (const toml::table* t = rd.table(root, "roughness", "", false, &root)) {
-    rd.check_keys(*t, "roughness", {{"model", nullptr, nullptr}, {"plastic_offset_m", "plastic_offset", "m"},
-                                    {"soft_start_force_N", "soft_start_force", "N"}});
-    RoughnessParams r;
-    r.model = *rd.string(*t, "model", "roughness", {"asperity_layer"}, true);
-    r.plastic_offset_m = *rd.number(*t, "plastic_offset_m", "roughness", kOffset, true);
-    r.soft_start_force_N = rd.number(*t, "soft_start_force_N", "roughness", kForce, false);
-    p.roughness = r;
-  }
+  read_normal(rd, root, p);
+  read_roughness(rd, root, p);
   if (const toml::table* t = rd.table(root, "damping", "", false, &root)) {
     rd.check_keys(*t, "damping", {{"restitution", nullptr, nullptr}, {"local", nullptr, nullptr},
                                   {"tangential_ratio", nullptr, nullptr}});
@@ -398,7 +492,7 @@ DemParams read_dem_params(const std::string& path) {
 std::string format_dem_params(const DemParams& p) {
   std::ostringstream o;
   o << "# GrainCal DEM parameter file. SI units: the unit is part of each key's name\n"
-    << "# (E_Pa, density_kg_m3, plastic_offset_m); keys without one are dimensionless.\n"
+    << "# (E_Pa, density_kg_m3, roughness_m); keys without one are dimensionless.\n"
     << "format = " << quoted(kDemParamsFormat) << "\n"
     << "version = " << kDemParamsVersion << "\n\n"
     << "[material]\n"
@@ -422,18 +516,20 @@ std::string format_dem_params(const DemParams& p) {
   o << "\n[tangential]\n"
     << "law = " << quoted(p.tangential.law) << "\n"
     << "kt_ratio = " << g17(p.tangential.kt_ratio) << "  # k_t0 / (8 G* a); 1 = Mindlin's no-slip stiffness\n";
-  if (p.normal.law != "hertz") {
+  if (p.normal.law != laws::HertzNormalLaw::name) {
+    const laws::NormalLawRow& row = laws::normal_law_row(laws::normal_law_index(p.normal.law));
     o << "\n[normal]\n"
-      << "law = " << quoted(p.normal.law) << "  # the DEM core's normal contact law\n";
-    if (p.normal.law == "rough_hertz")
-      o << "roughness_m = " << g17(p.normal.roughness_m) << "  # delta_r: asperity-layer compliance in full\n"
-        << "roughness_force_N = " << g17(p.normal.roughness_force_N) << "  # F_r: force that flattens it\n";
+      << "law = " << quoted(p.normal.law) << "  # the DEM core's normal contact law: " << row.formula << "\n";
+    const laws::ParameterValues values = normal_law_values(p.normal);
+    for (const auto& spec : row.parameters)
+      o << spec.name << " = " << g17(values.at(std::string(spec.name))) << "  # " << spec.meaning << "\n";
   }
   if (p.roughness) {
     o << "\n[roughness]\n"
       << "model = " << quoted(p.roughness->model) << "\n"
-      << "plastic_offset_m = " << g17(p.roughness->plastic_offset_m) << "\n";
-    if (p.roughness->soft_start_force_N) o << "soft_start_force_N = " << g17(*p.roughness->soft_start_force_N) << "\n";
+      << laws::kRoughness.name << " = " << g17(p.roughness->plastic_offset_m) << "\n";
+    if (p.roughness->soft_start_force_N)
+      o << laws::kRoughnessForce.name << " = " << g17(*p.roughness->soft_start_force_N) << "\n";
   }
   o << "\n[damping]\n"
     << "restitution = " << g17(p.damping.restitution) << "  # Tsuji viscous damping from e\n"

@@ -4,8 +4,8 @@
 // read. Files only, no physics: values are checked against their physical range, not
 // derived here (lib/calibration/parameter_ranges.hpp does that).
 //
-// Units are in the key names, SI only (E_Pa, density_kg_m3, plastic_offset_m,
-// soft_start_force_N); dimensionless keys (poisson, mu, kt_ratio, restitution) have none.
+// Units are in the key names, SI only (E_Pa, density_kg_m3, roughness_m,
+// roughness_force_N); dimensionless keys (poisson, mu, kt_ratio, restitution) have none.
 // Inside a distribution table the entries take the unit of the table's key
 // ([material.E_Pa] mean/std/min/max are in Pa).
 //
@@ -16,12 +16,14 @@
 //                    (normal/lognormal: mean and std of E itself; min/max truncate, optional)
 //   [friction]   mu, mu_prep (optional: friction while a sample is prepared)
 //   [tangential] law = "mindlin", kt_ratio (k_t0 / Mindlin's 8 G* a; 1 = Mindlin as is)
-//   [normal]     optional: law = "hertz" (default) | "rough_hertz" — the normal contact law the
-//                DEM core evaluates; rough_hertz needs roughness_m (δ_r, m, ≥ 0) and
-//                roughness_force_N (F_r, N, > 0): δ = δ_r(1 − e^{−F/F_r}) + δ_Hertz(F)
-//                (lib/laws/rough_hertz.hpp); both keys are refused with law = "hertz"
-//   [roughness]  optional: model = "asperity_layer", plastic_offset_m, soft_start_force_N (opt.)
-//                (what the diagnosis found in the grain tests; informational for the engine)
+//   [normal]     optional: law = a normal law of lib/laws/normal_law_registry.hpp ("hertz", the
+//                default, "rough_hertz", "linear_hertz"), with that law's parameters under
+//                their spec names, each required and checked against its spec: rough_hertz
+//                roughness_m (δ_r), roughness_force_N (F_r); linear_hertz linear_limit_force_N
+//                (F_c). Another law's parameter is refused, naming its law.
+//   [roughness]  optional: model = "asperity_layer", roughness_m, roughness_force_N (optional)
+//                (what the diagnosis found in the grain tests; informational for the engine);
+//                the former keys plastic_offset_m, soft_start_force_N are read with a warning
 //   [damping]    restitution (Tsuji, (0,1]), local (PFC non-viscous α, [0,1)),
 //                tangential_ratio (η_t/η_n)
 //   [ranges.<name>]  optional, informational: n, mean, std, std_measurement, min, q1,
@@ -78,18 +80,28 @@ struct TangentialParams {
   double kt_ratio = 1.0;  // fitted k_t0 / (8 G* a)
 };
 
+// [roughness]: the asperity layer the grain tests' diagnosis found. In the file its keys are
+// the laws' names, roughness_m and roughness_force_N (lib/laws/rough_hertz.hpp); the former
+// plastic_offset_m / soft_start_force_N are read with a warning.
 struct RoughnessParams {
   std::string model = "asperity_layer";
-  double plastic_offset_m = 0;
-  std::optional<double> soft_start_force_N;
+  double plastic_offset_m = 0;                // δ_r, the file's roughness_m
+  std::optional<double> soft_start_force_N;   // F_r, the file's roughness_force_N
 };
 
-// The engine's normal contact law ([normal]).
+// The engine's normal contact law ([normal]): a row of lib/laws/normal_law_registry.hpp by
+// name and its parameters by their spec names.
 struct NormalLawParams {
-  std::string law = "hertz";  // "hertz" | "rough_hertz"
+  std::string law = "hertz";  // "hertz" | "rough_hertz" | "linear_hertz" | ...
+  std::map<std::string, double, std::less<>> parameters;  // the row's, e.g. {"roughness_m", 4.5e-7}
+  // rough_hertz's two parameters as fields: filled by the reader, and read by the writer when
+  // `parameters` is empty (tools/commands/pipeline.cpp and dem_core/prepare/sample_recipe.cpp
+  // use them; to go once they use `parameters`).
   double roughness_m = 0;        // δ_r (rough_hertz)
   double roughness_force_N = 0;  // F_r (rough_hertz)
 };
+// The row's parameters of `normal` by name (spec defaults for those not given).
+std::map<std::string, double, std::less<>> normal_law_values(const NormalLawParams& normal);
 
 struct DampingParams {
   double restitution = 0.5;
@@ -134,6 +146,9 @@ struct DemParams {
   DampingParams damping;
   std::map<std::string, RangeSummary> ranges;
   Provenance provenance;
+  // What the reader accepted but the file should change (a key under its former name), one
+  // line each with file:line:column; the tools print them.
+  std::vector<std::string> warnings;
 };
 
 inline constexpr const char* kDemParamsFormat = "graincal-dem-params";

@@ -1,5 +1,7 @@
 #include "dem_core/prepare/contact_change.hpp"
 
+#include "dem_core/prepare/system_state.hpp"
+
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -9,15 +11,7 @@ namespace graincal::dem {
 void apply_contact_change(formats::DemState& st, const ContactChange& c) {
   bool forces_stale = false;
   if (c.normal_law) {
-    validate(*c.normal_law);
-    st.text["normal_law"] = to_string(c.normal_law->kind);
-    if (c.normal_law->kind == NormalLawSettings::Kind::rough_hertz) {
-      st.run["roughness_m"] = c.normal_law->roughness_m;
-      st.run["roughness_force_N"] = c.normal_law->roughness_force_N;
-    } else {
-      st.run.erase("roughness_m");
-      st.run.erase("roughness_force_N");
-    }
+    write_normal_law(st, *c.normal_law);
     forces_stale = true;
   }
   if (c.E_Pa) {

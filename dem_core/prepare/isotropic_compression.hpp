@@ -34,6 +34,7 @@
 // Density scaling is NOT used: at a given I the number of steps does not depend on it
 // (steps ∝ ε d √(ρ/p′)/(I dt) and dt ∝ √ρ), so it would only add inertia error.
 #include <functional>
+#include <map>
 #include <string>
 
 #include "dem_core/system.hpp"
@@ -55,9 +56,58 @@ struct CompressionSettings {
   double reload_from = 0.98;       // 0 or 1: no unload–reload
   long check_every = 200;          // steps between measures
   long max_steps = 2'000'000;
-  std::function<bool()> stop_requested;                    // polled between chunks
+  std::function<bool()> stop_requested;                    // polled between chunks (every check_every steps at most)
   std::function<void(double fraction, const std::string& stage)> progress;
 };
+
+// Where a compression stands: the stage of its state machine and everything that decides
+// its later steps — the servo's averaged σ, the hold's reference Z and length, the creep
+// test's p′ at its start and steps done —, with the report's running values. A stop
+// (stop_requested) can come at any chunk boundary of the servo, the hold, the hold's
+// undamped tail and the creep test; compress_isotropic then hands back the progress with
+// the System exactly at that boundary. Started again from that progress on the System
+// restored from a checkpoint of that moment (same thread count), it takes the steps, and
+// gives the bits and the report, of a run that was never stopped.
+struct CompressionProgress {
+  enum class Stage : int {
+    start = 0,            // nothing done yet
+    compress = 1,         // servo to p′_t (from the gas where the sample is loose)
+    unload = 2,           // servo to reload_from × p′_t
+    reload = 3,           // servo back to p′_t
+    hold = 4,             // fixed cell, damped, until balanced
+    hold_tail = 5,        // the undamped end of a hold
+    correct_hold = 6,     // servo after a hold that left σ off the target
+    creep_test = 7,       // servo off, no local damping
+    correct_creep = 8,    // servo after a creep test that left σ off the target
+  };
+  Stage stage = Stage::start;
+  bool from_gas = false;
+  double mean_diameter_m = 0;    // d̄ of the inertial number, as summed at the start
+  int attempt = 1;   // creep test number (at most 3)
+  int round = 0;     // hold number within the attempt (at most 20)
+  double hold_z0 = 0;            // Z_mech at the start of the hold
+  long hold_steps = 0;           // steps held (damped part)
+  long tail_steps = 0;           // steps of the undamped tail done
+  double creep_p0_Pa = 0;        // p′ at the start of the creep test
+  long creep_steps = 0;          // steps of the creep test done
+  double avg_sigma_Pa[9] = {};   // servo input: σ averaged over the last window (row-major)
+  // The last step's stress at the stop. A restored System recomputes measures() by a side
+  // evaluation; the servo steers by the stress the running System had.
+  double stress_Pa[9] = {};
+  double mean_stress_Pa = 0;
+  // the report so far
+  long steps = 0, neighbour_rebuilds = 0;
+  double seconds_wall = 0;
+  double max_inertial_number = 0, bulk_modulus_Pa = 0, Z_mechanical_change = 0;
+  int creep_tests = 0;
+  double creep_interval_s = 0, creep_relative_change = 0, creep_rate_Pa_per_ms = 0;
+  bool creep_ok = false;
+};
+const char* to_string(CompressionProgress::Stage stage);
+// As named numbers (doubles hold the counters exactly), for a checkpoint's resume record.
+std::map<std::string, double> progress_values(const CompressionProgress& progress);
+// Throws std::invalid_argument naming the key that is missing or out of range.
+CompressionProgress progress_from_values(const std::map<std::string, double>& values);
 
 struct CompressionReport {
   bool converged = false, stopped = false;
@@ -83,10 +133,14 @@ struct CompressionReport {
   bool creep_ok = false;
   long neighbour_rebuilds = 0;        // of this run (each one a serial re-sort and list build)
   int creep_tests = 0;                // held and tested again (at most 3) when σ left the band
+  CompressionProgress progress;       // where it stopped (stopped: hand to a restart)
 };
 
-// Runs on `system` (which keeps the compressed state, servo off, local damping off).
-CompressionReport compress_isotropic(System& system, const CompressionSettings& settings);
+// Runs on `system` (which keeps the compressed state, servo off, local damping off), from
+// `from` (default: the beginning). When stopped, the System is left as it was at the stop
+// (servo rate and damping of that moment) and the report's `progress` says where.
+CompressionReport compress_isotropic(System& system, const CompressionSettings& settings,
+                                     const CompressionProgress& from = {});
 
 // Affine bulk modulus of the contact network, K = Σ_c k_n l_c² / (9V), k_n the normal law's (Hertz: 2E*a)
 // tangent stiffness, l_c the branch length (isotropic strain moves contacts only normally,

@@ -83,12 +83,7 @@ formats::DemState to_state(const System& sys, std::uint64_t base_step, double ba
   s.run["local_damping"] = e.local_damping;
   s.run["density_scale"] = e.density_scale;
   s.run["threads"] = e.threads;
-  // the normal law (absent in older states: smooth Hertz)
-  s.text["normal_law"] = to_string(e.normal_law.kind);
-  if (e.normal_law.kind == NormalLawSettings::Kind::rough_hertz) {
-    s.run["roughness_m"] = e.normal_law.roughness_m;
-    s.run["roughness_force_N"] = e.normal_law.roughness_force_N;
-  }
+  write_normal_law(s, e.normal_law);
   if (!several) {
     s.run["E_Pa"] = mats.at(0).E_Pa;
     s.run["poisson"] = mats.at(0).poisson;
@@ -110,6 +105,33 @@ double need(const formats::DemState& s, const char* key) {
   return it->second;
 }
 }  // namespace
+
+// The law by its registry name (text "normal_law"), its parameters as run scalars under
+// their spec names: roughness_m, roughness_force_N, linear_limit_force_N, ...
+void write_normal_law(formats::DemState& s, const NormalLawSettings& law) {
+  validate(law);
+  for (const auto& row : laws::normal_law_rows())
+    for (const auto& spec : row.parameters) s.run.erase(std::string(spec.name));
+  s.text["normal_law"] = to_string(law.kind);
+  for (const auto& [name, value] : normal_law_values(law)) s.run[name] = value;
+}
+
+NormalLawSettings read_normal_law(const formats::DemState& s) {
+  const auto it = s.text.find("normal_law");
+  if (it == s.text.end()) return {};  // older states: smooth Hertz
+  NormalLawSettings law;
+  try {
+    law.kind = normal_law_kind(it->second);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("DEM state: ") + e.what());
+  }
+  laws::ParameterValues values;
+  for (const auto& spec : laws::normal_law_row(law.kind.index).parameters) {
+    const std::string key(spec.name);
+    values[key] = need(s, key.c_str());
+  }
+  return normal_law_settings(it->second, values);
+}
 
 System system_from_state(const formats::DemState& s, int threads) {
   s.check_shapes();
@@ -160,13 +182,7 @@ System system_from_state(const formats::DemState& s, int threads) {
   e.local_damping = need(s, "local_damping");
   e.density_scale = need(s, "density_scale");
   e.threads = threads > 0 ? threads : static_cast<int>(need(s, "threads"));
-  if (auto it = s.text.find("normal_law"); it != s.text.end()) {
-    e.normal_law.kind = normal_law_kind(it->second);
-    if (e.normal_law.kind == NormalLawSettings::Kind::rough_hertz) {
-      e.normal_law.roughness_m = need(s, "roughness_m");
-      e.normal_law.roughness_force_N = need(s, "roughness_force_N");
-    }
-  }
+  e.normal_law = read_normal_law(s);
   std::vector<ContactRecord> records(s.contacts());
   for (std::size_t c = 0; c < records.size(); ++c)
     records[c] = ContactRecord{static_cast<std::uint32_t>(s.contact_i[c]),

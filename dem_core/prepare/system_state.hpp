@@ -28,4 +28,10 @@ formats::DemState checkpoint_state(System& system, std::uint64_t base_step = 0,
 // its positions (continues to round-off, not bit for bit).
 System system_from_state(const formats::DemState& state, int threads = 0);
 
+// The normal law in a state file: text "normal_law" = its registry name, its parameters as
+// run scalars under their spec names (the keys of the other laws removed). A state without
+// "normal_law" is smooth Hertz (older files). Read errors name the missing key.
+void write_normal_law(formats::DemState& state, const NormalLawSettings& law);
+NormalLawSettings read_normal_law(const formats::DemState& state);
+
 }  // namespace graincal::dem

@@ -58,6 +58,8 @@ nlohmann::json make_truth(const Config& c, const TruthExtras& x, const std::vect
   t["slip_accumulated_m"] = x.slip_accumulated_m;
   t["final_mu"] = x.final_mu;
   t["step_row"] = x.step_row >= 0 ? json(x.step_row) : json();
+  t["popin_rows"] = x.popin_rows;
+  t["rows_not_recorded"] = x.rows_not_recorded;
 
   const NormalProtocol& n = c.normal;
   t["protocol"]["normal"] = {{"approach_m", n.approach_m},
@@ -68,7 +70,9 @@ nlohmann::json make_truth(const Config& c, const TruthExtras& x, const std::vect
                              {"cycles", n.cycles},
                              {"cycle_unload_force_N", n.cycle_unload_force_N},
                              {"hold_bottom_s", n.hold_bottom_s},
-                             {"retract_past_separation_m", n.retract_past_separation_m}};
+                             {"retract_past_separation_m", n.retract_past_separation_m},
+                             {"step_forces_N", n.step_forces_N},
+                             {"step_hold_s", n.step_hold_s}};
   const TangentialProtocol& tp = c.tangential;
   t["protocol"]["tangential"] = {{"normal_force_N", tp.normal_force_N},
                                  {"shear_rate_m_per_s", tp.shear_rate_m_per_s},
@@ -93,7 +97,14 @@ nlohmann::json make_truth(const Config& c, const TruthExtras& x, const std::vect
                        {"ripple_period_s", d.ripple_period_s},
                        {"step_m", d.step_m},
                        {"step_at_force_N", optional_json(d.step_at_force_N)},
-                       {"step_at_time_s", optional_json(d.step_at_time_s)}};
+                       {"step_at_time_s", optional_json(d.step_at_time_s)},
+                       {"popin_m", d.popin_m},
+                       {"popin_at_force_N", d.popin_at_force_N}};
+  const Recording& rec = c.recording;
+  t["recording"] = {{"start_at_force_N", optional_json(rec.start_at_force_N)},
+                    {"normal_disp_sign", rec.normal_disp_sign},
+                    {"time_restarts_each_phase", rec.time_restarts_each_phase},
+                    {"disp_zero_before_contact", rec.disp_zero_before_contact}};
   t["noise"] = {{"force_sigma_N", c.noise.force_sigma_N},
                 {"disp_sigma_m", c.noise.disp_sigma_m},
                 {"held_force_sigma_N", c.noise.held_force_sigma_N},

@@ -22,6 +22,8 @@ struct TruthExtras {
   double slip_accumulated_m = 0.0;
   double final_mu = 0.0;
   double largest_normal_force_N = 0.0;
+  std::vector<long> popin_rows;         // rows where a pop-in happened
+  std::size_t rows_not_recorded = 0;    // rows before recording.start_at_force_N, not in the log
 };
 
 nlohmann::json make_truth(const Config& config, const TruthExtras& extras, const std::vector<Phase>& phases);

@@ -11,25 +11,31 @@
 // stiffness starts at F_c/δ0 (soft) and the layer is 95 % crushed at 3F_c. Crushing is
 // permanent, so unloading (and reloading below the largest force) follows Hertz from
 // the offset contact: at high force F ≈ Hertz(x − x0 − δ0).
-// x_c is strictly increasing in F, so "arm position → force" inverts by bisection.
+// The layer's curve is lib/laws/asperity_layer.hpp (δ0 = δ_r = roughness_m, F_c = F_r =
+// roughness_force_N). x_c plus the frame's C·F is
+// strictly increasing in F, so "arm position → force" inverts by bisection (the laws'
+// inversion solves the contact alone; here the frame and the carried force enter too).
 #include <cmath>
 
+#include "lib/laws/asperity_layer.hpp"
 #include "lib/laws/hertz.hpp"
 
 namespace graincal::apparatus {
 
 class AsperityLayerContact {
  public:
-  AsperityLayerContact(double E_star_Pa, double R_star_m, double contact_point_m,
-                       double plastic_offset_m, double crush_force_N)
-      : E_star_(E_star_Pa), R_star_(R_star_m), x0_(contact_point_m), delta0_(plastic_offset_m),
-        crush_force_(crush_force_N) {}
+  // roughness_m, roughness_force_N: the layer's δ_r and F_r (the config's grain
+  // plastic_offset_m and asperity_crush_force_N)
+  AsperityLayerContact(double E_star_Pa, double R_star_m, double contact_point_m, double roughness_m,
+                       double roughness_force_N)
+      : E_star_(E_star_Pa), R_star_(R_star_m), x0_(contact_point_m), roughness_(roughness_m),
+        roughness_force_(roughness_force_N) {}
 
   // Layer compression if the contact now carries F (and has carried largest_force_ before).
   double layer_compression_m(double force_N) const {
     const double carried = std::max(force_N, largest_force_);
-    if (delta0_ <= 0.0 || carried <= 0.0) return 0.0;
-    return delta0_ * -std::expm1(-carried / crush_force_);
+    if (roughness_ <= 0.0) return 0.0;
+    return laws::asperity_layer_compression(carried, roughness_, roughness_force_);
   }
 
   // Contact displacement (from the arm's start) at which the contact carries F ≥ 0.
@@ -67,7 +73,7 @@ class AsperityLayerContact {
   double R_star() const { return R_star_; }
 
  private:
-  double E_star_, R_star_, x0_, delta0_, crush_force_;
+  double E_star_, R_star_, x0_, roughness_, roughness_force_;
   double largest_force_ = 0.0;
   double extra_offset_m_ = 0.0;
 };

@@ -66,6 +66,7 @@ class Simulator {
       case TestKind::tangential: run_tangential(); break;
       case TestKind::combined: run_combined(); break;
     }
+    apply_recording();
     finish();
     return std::move(out_);
   }
@@ -223,11 +224,25 @@ class Simulator {
     }
   }
 
+  // A pop-in: the contact gives way by popin_m at the load it carries; the arm follows
+  // (a load-controlled indenter's does), so the displacement steps and the force stays.
+  void pop_in_if_due(double& arm) {
+    const auto& d = c_.disturbances;
+    if (!(d.popin_m > 0) || next_popin_ >= d.popin_at_force_N.size() || F_ < d.popin_at_force_N[next_popin_]) return;
+    ++next_popin_;
+    normal_.add_permanent_offset(d.popin_m);
+    arm += d.popin_m;
+    arm_n_ = arm;
+    x_c_ = arm - c_.effects.normal_compliance_m_per_N * F_;
+    popin_rows_.push_back(static_cast<long>(k_));
+  }
+
   // Loads until the force reaches target_N; returns with the arm where it stopped.
   void load(double& arm, double target_N) {
     for (;;) {
       begin_sample();
       normal_at_arm(arm);
+      pop_in_if_due(arm);
       tangential_at_arm(u_t_);
       record(PhaseKind::load, 0, ActiveArm::normal, false);
       if (F_ >= target_N) return;
@@ -293,6 +308,12 @@ class Simulator {
     double arm = 0.0;
     approach(arm);
     for (int cycle = 1; cycle <= np.cycles; ++cycle) {
+      if (cycle == 1)
+        for (const double step : np.step_forces_N) {  // stepped loading: short holds on the way up
+          load(arm, step);
+          hold(arm, step, np.step_hold_s);
+          arm += np.rate_m_per_s * dt_;
+        }
       load(arm, np.max_force_N);
       if (np.hold_top_s > 0) hold(arm, np.max_force_N, np.hold_top_s);
       const bool last = cycle == np.cycles;
@@ -322,6 +343,61 @@ class Simulator {
     unload(arm, 0.0);
   }
 
+  // How the record is written (Config::recording), on the finished rows.
+  void apply_recording() {
+    const Recording& rec = c_.recording;
+    ApparatusLog& log = out_.log;
+    if (rec.start_at_force_N) {  // the record starts in contact: the rows before are not written
+      std::size_t first = 0;
+      while (first < log.rows() && out_.signals.normal_force_N[first] < *rec.start_at_force_N) ++first;
+      drop_first_rows(first);
+    }
+    if (rec.disp_zero_before_contact) {  // an indentation column: measured from the contact point
+      std::size_t touch = 0;
+      while (touch < log.rows() && !(out_.signals.normal_force_N[touch] > 0.0)) ++touch;
+      for (std::size_t i = 0; i < log.rows(); ++i)
+        log.normal_disp_m[i] =
+            i < touch ? 0.0 : quantise(log.normal_disp_m[i] - c_.normal.approach_m, c_.noise.disp_resolution_m);
+    }
+    if (rec.normal_disp_sign < 0)
+      for (double& x : log.normal_disp_m) x = x == 0.0 ? 0.0 : -x;
+    if (rec.time_restarts_each_phase) {
+      double start = 0.0;
+      const std::vector<double> t = log.time_s;
+      for (std::size_t i = 0; i < t.size(); ++i) {
+        if (i == 0 || out_.true_phase[i] != out_.true_phase[i - 1] || out_.true_direction[i] != out_.true_direction[i - 1])
+          start = t[i];
+        log.time_s[i] = t[i] - start;
+      }
+    }
+  }
+
+  void drop_first_rows(std::size_t first) {
+    auto drop = [first](auto& v) { v.erase(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(std::min(first, v.size()))); };
+    ApparatusLog& log = out_.log;
+    drop(log.time_s);
+    drop(log.normal_disp_m);
+    drop(log.normal_force_N);
+    drop(log.tangential_disp_m);
+    drop(log.tangential_force_N);
+    drop(out_.true_phase);
+    drop(out_.true_direction);
+    TrueSignals& sig = out_.signals;
+    drop(sig.normal_contact_disp_m);
+    drop(sig.normal_force_N);
+    drop(sig.tangential_contact_disp_m);
+    drop(sig.tangential_force_N);
+    drop(sig.normal_arm_m);
+    drop(sig.tangential_arm_m);
+    const long shift = static_cast<long>(first);
+    if (step_row_ >= 0) step_row_ = step_row_ >= shift ? step_row_ - shift : -1;
+    std::vector<long> kept;
+    for (const long r : popin_rows_)
+      if (r >= shift) kept.push_back(r - shift);
+    popin_rows_ = kept;
+    first_row_dropped_ = first;
+  }
+
   void finish() {
     ApparatusLog& log = out_.log;
     log.test = c_.test;
@@ -341,6 +417,8 @@ class Simulator {
     extras.slip_accumulated_m = slip_accumulated_m_;
     extras.final_mu = mu_now();
     extras.largest_normal_force_N = normal_.largest_force_N();
+    extras.popin_rows = popin_rows_;
+    extras.rows_not_recorded = first_row_dropped_;
     out_.truth = make_truth(c_, extras, phase_ranges(out_.true_phase, out_.true_direction));
   }
 
@@ -360,6 +438,9 @@ class Simulator {
   double slip_accumulated_m_ = 0.0, creep_total_m_ = 0.0;
   bool step_done_ = false;
   long step_row_ = -1;
+  std::size_t next_popin_ = 0;
+  std::vector<long> popin_rows_;  // rows where a pop-in happened
+  std::size_t first_row_dropped_ = 0;
 };
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "lib/laws/contact_geometry.hpp"
+#include "lib/laws/normal_law_registry.hpp"
 
 namespace graincal::calibration {
 namespace {
@@ -99,9 +100,20 @@ EngineMapping map_to_engine(const formats::DemParams& p, Engine engine, const st
                     " has no k_t scale, and no Poisson's ratio in (-1, 0.5) reaches this ratio with E* kept");
     }
   }
+  // --- normal law: what the engine can write of the file's row ----------------------------
+  const laws::NormalLawRow& row = laws::normal_law_row(laws::normal_law_index(p.normal.law));
+  if (const laws::EngineExpression* how = row.engine(to_string(engine)); how && !how->expressible) {
+    std::string values;
+    const auto v = formats::normal_law_values(p.normal);
+    for (const auto& spec : row.parameters)  // in the row's order
+      values += (values.empty() ? "" : ", ") + std::string(spec.name) + " = " + num(v.at(std::string(spec.name)));
+    dev.push_back("normal law " + std::string(row.name) + (values.empty() ? "" : " (" + values + ")") + ": " +
+                  std::string(how->how));
+  }
   // --- roughness -----------------------------------------------------------------------
   if (p.roughness)
-    dev.push_back("roughness " + p.roughness->model + " (plastic_offset_m = " + num(p.roughness->plastic_offset_m) +
+    dev.push_back("roughness " + p.roughness->model + " (" + std::string(laws::kRoughness.name) + " = " +
+                  num(p.roughness->plastic_offset_m) +
                   ") -> nearest written: smooth Hertz with the same E (no asperity layer in series)");
   // --- damping -------------------------------------------------------------------------
   if (engine == Engine::liggghts) {

@@ -14,6 +14,9 @@
 //   YADE    Ip2_FrictMat_FrictMat_MindlinPhys + Law2_ScGeom_MindlinPhys_Mindlin: E* as
 //           ours, k_s = 4 a G/(2−ν) = 8 G* a for one material; no k_t ratio; viscous
 //           contact damping not written (local damping in NewtonIntegrator is).
+// The normal law: each row of lib/laws/normal_law_registry.hpp says per engine whether the
+// deck can write it (hertz: all three) and, when not, why and what is written instead (smooth
+// Hertz with the same E); that line goes into `deviations`.
 // A pair of types i, j of one ν is written as ONE equivalent modulus E_ij = 2/(1/E_i + 1/E_j)
 // (harmonic mean): E_ij/(2(1−ν²)) is the pair's E* and E_ij/(4(1+ν)(2−ν)) its G*, both exact.
 // A per-particle E becomes K types (quantile bins of the particles' E; each type gets its

@@ -5,13 +5,13 @@
 #include <optional>
 #include <sstream>
 #include <stdexcept>
-#include <cstdint>
-
-#include <gsl/gsl_cdf.h>
 
 #include "lib/diagnosis/log_rows.hpp"
+#include "lib/diagnosis/residual_points.hpp"
 #include "lib/diagnosis/stack_fit.hpp"
+#include "lib/effects/effect_scales.hpp"
 #include "lib/effects/registry.hpp"
+#include "lib/laws/mindlin.hpp"
 
 namespace graincal::diagnosis {
 
@@ -41,6 +41,15 @@ struct Evaluated {
   std::vector<double> values;  // used parameters, physical
 };
 
+// A candidate that failed only for its size, as it was fitted on the stack of a step.
+struct ImplausibleTrial {
+  std::size_t step = 0, candidate = 0;
+  std::string effect;
+  Stack stack;
+  Evaluated eval;
+  std::vector<effects::EffectParameter> parameters;
+};
+
 Evaluated solve(const Stack& stack, const PreparedLog& prep, const StackFitOptions& options,
                const std::vector<fit::Sample>* samples = nullptr) {
   StackFit f = fit_stack(*stack.layer, stack.specs, *prep.data, samples ? *samples : prep.samples, options);
@@ -57,9 +66,18 @@ double predict(const Stack& stack, const PreparedLog& prep, const std::vector<do
   return stack.layer->eval(p, q);
 }
 
+// The central-difference step for a row's slope: a part in 1e3 of its reading, at least
+// 1/200 of a load-cell step (1e-4 N on the bench) or a tenth of a displacement step on a
+// shear row (1 nm), in the log's own units (lib/effects/effect_scales.hpp).
+double slope_step(const Row& r, const effects::EffectScales& s) {
+  if (r.kind == RowKind::shear) return 0.1 * s.disp_step_m;
+  return std::max(5e-3 * s.force_step_N, 1e-3 * std::abs(r.x));
+}
+
 // Residuals in force units: displacement residuals × the model's tangent stiffness.
 std::vector<double> force_residuals(const Stack& stack, const PreparedLog& prep, const Evaluated& e) {
   std::vector<double> out(prep.samples.size());
+  const effects::EffectScales scales = effects::effect_scales(*prep.data);
   for (std::size_t k = 0; k < out.size(); ++k) {
     const double r = e.summary.residuals[k];
     const Row& row = prep.data->rows[k];
@@ -67,7 +85,7 @@ std::vector<double> force_residuals(const Stack& stack, const PreparedLog& prep,
       out[k] = r;
       continue;
     }
-    const double h = std::max(1e-4, 1e-3 * std::abs(row.x));
+    const double h = slope_step(row, scales);
     const double slope = (predict(stack, prep, e.values, k, h) - predict(stack, prep, e.values, k, -h)) / (2 * h);
     out[k] = slope > 0 ? r / slope : 0.0;
   }
@@ -80,82 +98,13 @@ double rms(const std::vector<double>& v) {
   return v.empty() ? 0 : std::sqrt(s / double(v.size()));
 }
 
-// Randomised quantile residual of a reading y quantised to steps of `res` whose model is
-// m with noise e ~ N(0, sd²) before quantisation (Dunn & Smyth 1996, J. Comput. Graph.
-// Stat. 5, 236): u uniform on [P(Q < y), P(Q <= y)], z = Phi^-1(u). Under a right model
-// z is exactly iid N(0,1) however coarse the steps; `v` in (0,1) is the uniform draw
-// (a fixed hash of the row: reproducible).
-double quantile_residual(double y, double m, double sd, double res, double v) {
-  const double lo = (y - 0.5 * res - m) / sd, hi = (y + 0.5 * res - m) / sd;
-  if (lo + hi > 0) {  // upper tail: work with Q for accuracy
-    const double qa = gsl_cdf_ugaussian_Q(lo), qb = gsl_cdf_ugaussian_Q(hi);
-    const double q = std::max(qb + (qa - qb) * (1 - v), 1e-300);
-    return gsl_cdf_ugaussian_Qinv(q);
-  }
-  const double pa = gsl_cdf_ugaussian_P(lo), pb = gsl_cdf_ugaussian_P(hi);
-  const double p = std::max(pa + (pb - pa) * v, 1e-300);
-  return gsl_cdf_ugaussian_Pinv(p);
-}
-
-double uniform_of(std::uint64_t key) {  // splitmix64 -> (0, 1)
-  std::uint64_t x = key + 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  x ^= x >> 31;
-  return (double(x >> 11) + 0.5) / 9007199254740992.0;
-}
-
-// The points the residual tests see.
-//   normal: consecutive rows of one kind that read the same quantised force are collapsed
-//     (the reading is the independent variable: its quantisation error is a sawtooth in
-//     force, not noise; the run mean scaled by sqrt(n) is).
-//   tangential: the force is the observable and is itself quantised. Where the model is
-//     flat (the plateau at mu N) the reading sits on one or two levels and y - model has a
-//     sign fixed by where mu N falls between levels: not noise (runs test p ~ 1e-6 on
-//     clean logs). Each row is tested by its randomised quantile residual under the
-//     pre-quantisation noise: sigma_i with the load cell's share un-Sheppard-corrected,
-//     sigma_T^2 - res^2/12, floored at (res/4)^2.
+// The residual tests on the points of lib/diagnosis/residual_points.hpp: quantised
+// readings and errors in the regressor handled there, so that a hold or a tare is no
+// structure.
 ResidualVerdict verdict_of(const PreparedLog& prep, const Evaluated& e, const std::vector<double>& rF,
                            const ResidualTestSettings& settings) {
-  std::vector<double> z, r, force, time;
-  const auto& rows = prep.data->rows;
-  if (prep.tangential) {
-    const double res = prep.data->force_resolution_N, sT = prep.data->force_sigma_N;
-    const double sF2 = std::max(sT * sT - res * res / 12.0, 0.0625 * res * res);
-    for (std::size_t i = 0; i < rows.size(); ++i) {
-      const double m = rows[i].y - e.summary.residuals[i];
-      const double si = prep.samples[i].sigma;
-      const double sd = std::sqrt(std::max(si * si - sT * sT, 0.0) + sF2);
-      z.push_back(res > 0 ? quantile_residual(rows[i].y, m, sd, res, uniform_of(rows[i].log_row))
-                          : (rows[i].y - m) / sd);
-      r.push_back(rF[i]);
-      force.push_back(rows[i].x);
-      time.push_back(rows[i].t);
-    }
-    return test_residuals(z, r, force, time, settings);
-  }
-  std::size_t k = 0;
-  while (k < rows.size()) {
-    std::size_t j = k + 1;
-    const double key = rows[k].x;
-    while (j < rows.size() && rows[j].kind == rows[k].kind && rows[j].x == key && rows[j].leg == rows[k].leg &&
-           rows[j].log_row == rows[j - 1].log_row + 1)
-      ++j;
-    double sz = 0, sr = 0, sf = 0, st = 0;
-    for (std::size_t i = k; i < j; ++i) {
-      sz += e.summary.residuals[i] / prep.samples[i].sigma;
-      sr += rF[i];
-      sf += rows[i].x;
-      st += rows[i].t;
-    }
-    const double n = double(j - k);
-    z.push_back(sz / std::sqrt(n));
-    r.push_back(sr / n);
-    force.push_back(sf / n);
-    time.push_back(st / n);
-    k = j;
-  }
-  return test_residuals(z, r, force, time, settings);
+  const ResidualPoints pts = residual_points(prep, e.summary.residuals, rF);
+  return test_residuals(pts.z, pts.r, pts.level, pts.time, settings);
 }
 
 std::string where_of(const ResidualVerdict& v, bool tangential) {
@@ -189,6 +138,111 @@ std::string where_of(const ResidualVerdict& v, bool tangential) {
     s << " [p = " << fmt(t.p_value, 3) << "]";
   }
   return s.str();
+}
+
+// The message of an implausible explanation: the first own parameter outside its range.
+std::string implausible_message(const std::string& effect, const std::vector<fit::FittedParameter>& own,
+                                const std::vector<effects::EffectParameter>& plausible) {
+  for (std::size_t i = 0; i < own.size() && i < plausible.size(); ++i) {
+    const auto& p = own[i];
+    const auto& r = plausible[i];
+    const double a = std::abs(p.value);
+    if (a >= r.plausible_low && a <= r.plausible_high) continue;
+    return effect + " of " + fmt(p.value) + " " + p.unit + " explains it - " +
+           (a > r.plausible_high ? "larger than a real bench should have" : "smaller than a bench can resolve") +
+           " (|" + p.name + "| " + fmt(r.plausible_low) + ".." + fmt(r.plausible_high) + " " + p.unit + ": " + r.why +
+           "): check the apparatus";
+  }
+  return effect + " explains it at an implausible size: check the apparatus";
+}
+
+// With structure left at the end: the candidates tried on the final stack that failed only
+// for their size, largest delta BIC first; the first whose residual is white.
+template <class VerdictOf>
+std::optional<ImplausibleExplanation> implausible_explanation(const DiagnosisResult& result,
+                                                              const std::vector<ImplausibleTrial>& trials,
+                                                              const VerdictOf& verdict_of_trial) {
+  const std::size_t final_step = result.effects_found.size();
+  std::vector<const ImplausibleTrial*> on_final;
+  for (const auto& t : trials)
+    if (t.step == final_step) on_final.push_back(&t);
+  const auto delta_bic = [&](const ImplausibleTrial* t) { return result.steps[t->step].trials[t->candidate].delta_bic; };
+  std::stable_sort(on_final.begin(), on_final.end(),
+                   [&](const ImplausibleTrial* a, const ImplausibleTrial* b) { return delta_bic(a) > delta_bic(b); });
+  for (const ImplausibleTrial* t : on_final) {
+    ResidualVerdict v = verdict_of_trial(*t);
+    if (!v.white) continue;
+    ImplausibleExplanation x;
+    x.effect = t->effect;
+    x.own_parameters = result.steps[t->step].trials[t->candidate].own_parameters;
+    x.plausible = t->parameters;
+    x.with_effect = t->eval.summary;
+    x.delta_bic = delta_bic(t);
+    x.verdict = std::move(v);
+    x.message = implausible_message(x.effect, x.own_parameters, x.plausible);
+    return x;
+  }
+  return std::nullopt;
+}
+
+void set_verdict(DiagnosisResult& r) {
+  std::string found;
+  for (const auto& e : r.effects_found) found += (found.empty() ? "" : " + ") + e;
+  if (r.implausible_explanation) {
+    r.verdict = "implausible_explanation";
+    r.verdict_text = "explained only by an implausible " + r.implausible_explanation->effect +
+                     (found.empty() ? "" : " (after " + found + ")") + ": check the apparatus";
+  } else if (r.unexplained_structure) {
+    r.verdict = "unexplained";
+    r.verdict_text = "unexplained structure" + (found.empty() ? "" : " (after " + found + ")");
+  } else if (!found.empty()) {
+    r.verdict = "explained";
+    r.verdict_text = "explained by " + found;
+  } else {
+    r.verdict = "white";
+    r.verdict_text = "white";
+  }
+}
+
+// The grain's initial tangential stiffness k_t0 = 3 mu N / (2 delta_slip) at the log's mean
+// normal force (laws::mindlin_initial_stiffness, the definition lib/fit/tangential_fit.cpp
+// derives), with its delta-method interval (fit::add_derived_parameter) from the stack's
+// covariance and the normal force's standard error folded in, as the fit does. mu and
+// delta_slip are the base law's p[0], p[1]: the contact's own (a series compliance or sled
+// friction above them is the apparatus'), at the first leg's start under slip hardening.
+void add_initial_tangential_stiffness(fit::FitSummary& s, const effects::Data& data) {
+  const auto* mu = s.find("mu");
+  const auto* ds = s.find("delta_slip_m");
+  if (!mu || !ds || data.legs.empty() || s.find("kt0_N_per_m")) return;
+  double N = 0, N_var = 0;
+  for (const auto& leg : data.legs) N += leg.normal_force_N, N_var += leg.normal_force_stderr_N * leg.normal_force_stderr_N;
+  N /= double(data.legs.size());
+  const double N_stderr = std::sqrt(N_var) / double(data.legs.size());
+  const double kt0 = laws::mindlin_initial_stiffness(mu->value, N, ds->value);
+  // covariance of the free parameters (correlation_names order) from correlation and errors
+  const auto& names = s.correlation_names;
+  const Eigen::Index p = Eigen::Index(names.size());
+  Eigen::MatrixXd cov = Eigen::MatrixXd::Constant(p, p, std::nan(""));
+  Eigen::VectorXd grad = Eigen::VectorXd::Zero(p);
+  if (s.correlation.rows() == p) {
+    for (Eigen::Index a = 0; a < p; ++a) {
+      const auto* pa = s.find(names[std::size_t(a)]);
+      for (Eigen::Index b = 0; b < p; ++b) {
+        const auto* pb = s.find(names[std::size_t(b)]);
+        cov(a, b) = s.correlation(a, b) * pa->std_error * pb->std_error;
+      }
+      if (names[std::size_t(a)] == "mu") grad(a) = kt0 / mu->value;
+      if (names[std::size_t(a)] == "delta_slip_m") grad(a) = -kt0 / ds->value;
+    }
+  }
+  const double dof = double(s.goodness.n_points) - double(s.goodness.n_parameters);
+  fit::add_derived_parameter(s, "kt0_N_per_m", "N/m", kt0, grad, cov, dof);
+  auto& k = s.parameters.back();
+  const double rel_N = N > 0 ? N_stderr / N : 0.0;
+  k.std_error = std::sqrt(k.std_error * k.std_error + kt0 * kt0 * rel_N * rel_N);
+  const double t = fit::t_quantile_975(dof);
+  k.ci95_low = kt0 - t * k.std_error;
+  k.ci95_high = kt0 + t * k.std_error;
 }
 
 }  // namespace
@@ -230,9 +284,10 @@ DiagnosisResult diagnose(const ApparatusLog& log, const DiagnosisSettings& setti
   const std::vector<fit::Sample> first_weights = subset(prep.samples);
   Evaluated current = solve(stack, prep, provisional, &first_weights);
   for (std::size_t i = 0; i < stack.specs.size(); ++i) stack.specs[i].initial = current.values[i];
+  const effects::EffectScales scales = effects::effect_scales(*prep.data);
   for (std::size_t j = 0; j < prep.samples.size(); ++j) {
     const Row& r = prep.data->rows[j];
-    const double h = r.kind == RowKind::shear ? 1e-9 : std::max(1e-4, 1e-3 * std::abs(r.x));
+    const double h = slope_step(r, scales);
     if (r.kind == RowKind::free) continue;
     const double slope = (predict(stack, prep, current.values, j, h) - predict(stack, prep, current.values, j, -h)) / (2 * h);
     const double sx = r.kind == RowKind::shear ? prep.data->disp_sigma_m : prep.data->force_sigma_N;
@@ -272,6 +327,7 @@ DiagnosisResult diagnose(const ApparatusLog& log, const DiagnosisSettings& setti
                             }),
              pool.end());
 
+  std::vector<ImplausibleTrial> implausible_trials;
   while (int(stack.effects.size()) < settings.max_effects && !pool.empty()) {
     struct Best {
       std::size_t index = 0;
@@ -362,16 +418,16 @@ DiagnosisResult diagnose(const ApparatusLog& log, const DiagnosisSettings& setti
       trial.bic = e.summary.goodness.bic;
       trial.delta_bic = current.summary.goodness.bic - e.summary.goodness.bic;
       const std::size_t own0 = stack.specs.size();
-      std::string why;
+      std::string why, implausible;
       for (std::size_t i = own0; i < cand.specs.size(); ++i) {
         const auto& fp = e.summary.parameters[i];
         trial.own_parameters.push_back(fp);
         const auto& ep = inst.parameters[i - own0];
         if (fp.at_bound && why.empty()) why = fp.name + " on its fit bound (not a finding)";
         const double a = std::abs(fp.value);
-        if (why.empty() && (a < ep.plausible_low || a > ep.plausible_high))
-          why = fp.name + " = " + fmt(fp.value) + " " + fp.unit + " outside the plausible " + fmt(ep.plausible_low) +
-                ".." + fmt(ep.plausible_high) + " (" + ep.why + ")";
+        if (implausible.empty() && (a < ep.plausible_low || a > ep.plausible_high))
+          implausible = fp.name + " = " + fmt(fp.value) + " " + fp.unit + " outside the plausible " +
+                        fmt(ep.plausible_low) + ".." + fmt(ep.plausible_high) + " (" + ep.why + ")";
       }
       // Correlation of the new parameters with every other free one.
       const auto& names = e.summary.correlation_names;
@@ -394,8 +450,13 @@ DiagnosisResult diagnose(const ApparatusLog& log, const DiagnosisSettings& setti
         why = "not identifiable: |correlation| " + fmt(rho) + " >= " + fmt(settings.max_correlation);
       if (why.empty() && !(trial.delta_bic > settings.delta_bic_threshold))
         why = "delta BIC " + fmt(trial.delta_bic) + " <= " + fmt(settings.delta_bic_threshold);
-      trial.rejected_because = why;
-      trial.admissible = why.empty();
+      // An effect that pays for itself at a size no bench could have is not a finding, but
+      // is kept aside: it may be the only thing that explains the residual (see the end).
+      trial.implausible_only = why.empty() && !implausible.empty();
+      if (trial.implausible_only)
+        implausible_trials.push_back({result.steps.size() - 1, c, pool[c]->name, cand, e, inst.parameters});
+      trial.rejected_because = why.empty() ? implausible : why;
+      trial.admissible = trial.rejected_because.empty();
       if (trial.admissible && trial.delta_bic > best.delta_bic) {
         best.found = true;
         best.index = c;
@@ -465,8 +526,18 @@ DiagnosisResult diagnose(const ApparatusLog& log, const DiagnosisSettings& setti
   result.error_after = {last.rmse_N, 100.0 * last.rmse_N / Fmax};
   const ResidualVerdict& final_v = last.verdict;
   result.unexplained_structure = !final_v.white;
-  if (result.unexplained_structure)
+  if (result.unexplained_structure) {
     result.unexplained_where = "no registered effect explains it: " + where_of(final_v, prep.tangential);
+    result.implausible_explanation = implausible_explanation(result, implausible_trials, [&](const ImplausibleTrial& t) {
+      return verdict_of(prep, t.eval, residual_N(t.stack, t.eval), settings.tests);
+    });
+  }
+  set_verdict(result);
+  if (prep.tangential) {
+    add_initial_tangential_stiffness(result.before, *prep.data);
+    add_initial_tangential_stiffness(result.after, *prep.data);
+    if (result.implausible_explanation) add_initial_tangential_stiffness(result.implausible_explanation->with_effect, *prep.data);
+  }
   result.usable = true;
   return result;
 }

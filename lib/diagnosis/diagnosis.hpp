@@ -22,20 +22,27 @@
 //      parameters can leave the residual white and the parameters biased; ΔBIC > 10
 //      still asks for the effect to pay for itself.
 //   4. verdict on the final residual: white, or "unexplained structure", located in force
-//      and time (the bin with the largest mean residual) and sized, plus a spectral peak.
+//      level and time (the bin with the largest mean residual) and sized, plus a spectral
+//      peak. With structure left, the candidates tried on the final stack that failed only
+//      for an implausible size are tested, largest delta BIC first: the first whose
+//      residual is white is reported as an implausible explanation (its size, the
+//      plausible range and its source, both parameter sets), not as a finding.
+//   5. tangential logs: the grain's initial tangential stiffness kt0_N_per_m =
+//      3 mu N/(2 delta_slip) at the log's mean normal force, derived in parameters_before
+//      and parameters_after as lib/fit/tangential_fit.cpp derives it.
 //      When structure remains, effects whose step removed less than 50 % of the excess χ²
 //      (χ² − dof) left before it, and less than 50 % of −log p of the verdict before it, are rolled back, with every later one (kept = false): an effect bending itself round
 //      a disturbance no effect models is not a finding.
-// Residuals are tested after collapsing runs of consecutive rows that read the same
-// quantised force (0.02 N steps): their quantisation error is a sawtooth in force, not
-// noise; the run mean (scaled by √n) is. For tangential tests the force is the reading
-// itself: a run of ≥ 3 identical readings within half a step of the model counts as 0.
+// The points the residual tests see (quantised readings, holds and tares, the force
+// level a trend is binned on): lib/diagnosis/residual_points.hpp.
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "data_formats/log/apparatus_log.hpp"
 #include "lib/diagnosis/residual_tests.hpp"
 #include "lib/diagnosis/stack_fit.hpp"
+#include "lib/effects/effect_parameter.hpp"
 #include "lib/fit/fit_problem.hpp"
 #include "lib/fit/fit_summary.hpp"
 
@@ -60,6 +67,7 @@ struct DiagnosisSettings {
 struct CandidateTrial {
   std::string effect;
   bool admissible = false;
+  bool implausible_only = false;  // admissible but for a size outside the plausible range
   std::string rejected_because;  // empty when admissible
   double bic = 0, delta_bic = 0;
   double max_correlation = 0;
@@ -82,6 +90,19 @@ struct ErrorMeasure {
   double rmse_pct_of_max = 0;  // of the largest force of the log
 };
 
+// The best effect that removes the structure left at the end although its size is outside
+// what a real bench could have (not a finding: it stays out of effects_found and
+// parameters_after), with both parameter sets, so that the user can check the apparatus.
+struct ImplausibleExplanation {
+  std::string effect;
+  std::vector<fit::FittedParameter> own_parameters;
+  std::vector<effects::EffectParameter> plausible;  // the effect's ranges and where they come from
+  fit::FitSummary with_effect;  // the whole stack with it; DiagnosisResult::after is without
+  double delta_bic = 0;
+  ResidualVerdict verdict;      // white
+  std::string message;          // "tangential_compliance of 1.4e-06 m/N explains it - larger than ..."
+};
+
 struct DiagnosisResult {
   std::string test;  // normal | tangential
   std::string base_law;
@@ -90,8 +111,13 @@ struct DiagnosisResult {
   std::string message;
   std::vector<DiagnosisStep> steps;
   std::vector<std::string> effects_found;
-  bool unexplained_structure = false;
+  bool unexplained_structure = false;  // no plausible registered effect leaves a white residual
   std::string unexplained_where;
+  std::optional<ImplausibleExplanation> implausible_explanation;  // only with unexplained_structure
+  // One word for the log: "white" (nothing found, white), "explained" (effects found,
+  // white), "implausible_explanation" (white only with an implausible effect), "unexplained".
+  std::string verdict;
+  std::string verdict_text;  // "explained by force_offset", "unexplained structure", ...
   ErrorMeasure error_before, error_after;
   fit::FitSummary before, after;
   std::string white_rule;

@@ -58,6 +58,28 @@ nlohmann::json to_json(const DiagnosisResult& r) {
   j["effects_found"] = r.effects_found;
   j["unexplained_structure"] = r.unexplained_structure;
   if (r.unexplained_structure) j["unexplained_where"] = r.unexplained_where;
+  j["verdict"] = r.verdict;
+  j["verdict_text"] = r.verdict_text;
+  if (r.implausible_explanation) {
+    const auto& x = *r.implausible_explanation;
+    nlohmann::json own = nlohmann::json::object();
+    for (std::size_t i = 0; i < x.own_parameters.size(); ++i) {
+      const auto& p = x.own_parameters[i];
+      nlohmann::json pj{{"value", number(p.value)}, {"stderr", number(p.std_error)}, {"unit", p.unit}};
+      if (i < x.plausible.size())
+        pj["plausible"] = {{"abs_low", number(x.plausible[i].plausible_low)},
+                           {"abs_high", number(x.plausible[i].plausible_high)},
+                           {"source", x.plausible[i].why}};
+      own[p.name] = pj;
+    }
+    j["implausible_explanation"] = {{"effect", x.effect},
+                                    {"message", x.message},
+                                    {"delta_bic", number(x.delta_bic)},
+                                    {"p_value", number(x.verdict.p_value)},
+                                    {"own_parameters", own},
+                                    {"parameters_with_effect", parameters(x.with_effect)},
+                                    {"parameters_without", parameters(r.after)}};
+  }
   j["error_before"] = {{"rmse_N", number(r.error_before.rmse_N)}, {"rmse_pct_of_max", number(r.error_before.rmse_pct_of_max)}};
   j["error_after"] = {{"rmse_N", number(r.error_after.rmse_N)}, {"rmse_pct_of_max", number(r.error_after.rmse_pct_of_max)}};
   j["parameters_before"] = parameters(r.before);

@@ -11,6 +11,7 @@
 #include "lib/effects/normal_base.hpp"
 #include "lib/effects/tangential_base.hpp"
 #include "lib/fit/log_access.hpp"
+#include "lib/fit/log_scales.hpp"
 #include "lib/fit/noise_floor.hpp"
 #include "lib/fit/tangential_fit.hpp"
 #include "lib/laws/hertz_plastic_offset.hpp"
@@ -27,39 +28,45 @@ PreparedLog prepare_normal(const ApparatusLog& log, const std::string& base_law)
   PreparedLog out;
   out.base_law = base_law;
   auto data = std::make_shared<effects::Data>();
-  const double res_F = fit::metadata_number(log, "force_resolution_N").value_or(0.02);
-  const double res_d = fit::metadata_number(log, "disp_resolution_um").value_or(0.01) * 1e-6;
+  // Resolutions, starts and bounds from the log's own scales (lib/fit/log_scales.hpp), as
+  // the fits take them: the same log in other units gives the same diagnosis.
+  const fit::LogScales scales = fit::log_scales(log);
+  const double res_F = scales.force_resolution.step, res_d = scales.disp_resolution.step;
   const ContactGeometry geometry = fit::geometry_of(log);
   const auto phases = fit::phases_of(log, res_F, res_d);
   const auto& F = log.normal_force_N;
   const auto& D = log.normal_disp_m;
   const auto& t = log.time_s;
-  const auto load = std::find_if(phases.begin(), phases.end(), [](const Phase& p) { return p.kind == PhaseKind::load; });
-  if (load == phases.end()) {
-    out.message = "no loading branch in this log: nothing to diagnose";
+  const fit::LoadingBranch branch = fit::first_loading_branch(phases, F);
+  if (!branch.found) {
+    out.message = "no loading branch in this log (no 'load' phase that carries the force to half its peak): nothing "
+                  "to diagnose; a log with a phase column names it 'load'";
     return out;
   }
-  std::size_t ab = load->begin, ae = load->begin;
-  for (auto it = phases.begin(); it != load; ++it)
-    if (it->kind == PhaseKind::approach) ab = std::min(ab, it->begin), ae = std::max(ae, it->end);
-  const fit::NoiseFloor noise = fit::estimate_noise_floor(t, D, F, ab, ae, res_F, res_d);
-  if (noise.rows < 10) {
-    out.message = "only " + std::to_string(noise.rows) + " approach rows: noise floor and load-cell zero not seen";
-    return out;
-  }
+  std::size_t ab = branch.begin, ae = branch.begin;
+  const fit::NoiseFloor noise = fit::branch_noise_floor(log, phases, branch, scales, &ab, &ae);
   const double Fb = noise.baseline_force_N;
   const double threshold = 3.0 * noise.force_sigma_N;
   const double F_lo = std::max(2.0 * res_F, threshold);
   std::size_t contact = log.rows();
-  for (std::size_t i = ab; i + 5 <= log.rows(); ++i) {
+  for (std::size_t i = std::min(ab, branch.begin); i + 5 <= log.rows(); ++i) {
     bool above = true;
     for (std::size_t j = i; j < i + 5 && above; ++j) above = F[j] - Fb > threshold;
     if (above) { contact = i; break; }
   }
   if (contact >= log.rows()) {
-    out.message = "force never leaves the noise floor: no contact";
+    out.message = "force never stays above the noise floor (3 sigma_F = " + std::to_string(threshold) +
+                  " N above the baseline) for 5 rows: no contact to diagnose; if the load cell is finer than " +
+                  fit::describe(scales.force_resolution, "N") + ", declare force_resolution_N";
     return out;
   }
+  // Free rows end well before the force leaves the floor: the contact starts before its
+  // force clears 3 sigma_F, as long before as the force then takes to climb that far again
+  // (a tare between two load-cell steps reads +-res/2 and inflates sigma_F 2x: a fixed
+  // 10-row margin left rows in contact among the free ones, a false trend at 0.04 N).
+  std::size_t rise = 0;
+  while (contact + rise < log.rows() && F[contact + rise] - Fb <= 2.0 * threshold) ++rise;
+  const std::size_t free_margin = 10 + 2 * rise;
   const auto kinds = phase_kind_per_row(phases, log.rows());
   double carried = -1e300;
   for (std::size_t i = ab; i < log.rows(); ++i) {
@@ -67,7 +74,7 @@ PreparedLog prepare_normal(const ApparatusLog& log, const std::string& base_law)
     Row r;
     r.t = t[i];
     r.log_row = i;
-    if (i < contact && kinds[i] == PhaseKind::approach && i + 10 < contact) {
+    if (i < contact && kinds[i] == PhaseKind::approach && i + free_margin < contact) {
       r.kind = RowKind::free;
       r.x = F[i];
       r.y = F[i];
@@ -93,9 +100,18 @@ PreparedLog prepare_normal(const ApparatusLog& log, const std::string& base_law)
 
   // Starting values: F^{2/3} linear in δ on the upper half of the first loading branch.
   std::vector<double> xs, ys;
-  for (std::size_t i = load->begin; i < load->end; ++i)
+  for (std::size_t i = branch.begin; i < branch.end; ++i)
     if (F[i] - Fb >= 0.5 * data->max_force_N) xs.push_back(D[i]), ys.push_back(std::cbrt((F[i] - Fb) * (F[i] - Fb)));
-  double E0 = 5e10, origin = D[contact];
+  // The log's scales for the parameters: the travel from the contact to the peak of the
+  // branch, its force, and the modulus a Hertz contact needs to carry one over the other.
+  std::size_t peak = branch.begin;
+  for (std::size_t i = branch.begin; i < branch.end; ++i)
+    if (F[i] > F[peak]) peak = i;
+  const double travel = D[peak] - D[contact] > 0 ? D[peak] - D[contact] : scales.disp_span_m;
+  const double force_scale = std::max(data->max_force_N, F_lo);
+  const double E_scale = 2.0 * (1.0 - geometry.nu * geometry.nu) * 3.0 / (4.0 * std::sqrt(geometry.R_star())) *
+                         force_scale / std::pow(travel, 1.5);
+  double E0 = E_scale, origin = D[contact];
   if (xs.size() >= 3) {
     double c0, c1, c00, c01, c11, ss;
     gsl_fit_linear(xs.data(), 1, ys.data(), 1, xs.size(), &c0, &c1, &c00, &c01, &c11, &ss);
@@ -107,19 +123,25 @@ PreparedLog prepare_normal(const ApparatusLog& log, const std::string& base_law)
   }
   effects::HertzBase hertz{geometry.nu, geometry.R_star()};
   const auto& desc = laws::hertz_plastic_offset_parameters();
-  out.base_specs = {{"E_Pa", "Pa", std::clamp(E0, 2e8, 1e12), desc[0].lower, desc[0].upper, 1e9, false}};
+  // Six decades of modulus about the log's scale either way; the contact point within the
+  // log's displacement span (three spans either side of its readings); the offset within
+  // ten travels.
+  const double d_lo = *std::min_element(D.begin(), D.end()), span = scales.disp_span_m;
+  const double contact_lo = d_lo - 3.0 * span, contact_hi = d_lo + 4.0 * span;
+  out.base_specs = {{"E_Pa", "Pa", std::clamp(E0, 1e-3 * E_scale, 1e3 * E_scale), 1e-6 * E_scale, 1e6 * E_scale,
+                     E_scale, false}};
   if (base_law == "hertz") {
     out.base_layer = effects::erase(hertz);
-    out.base_specs.push_back({"contact_disp_m", "m", origin, -3e-3, 3e-3, 1e-6, false});
+    out.base_specs.push_back({"contact_disp_m", "m", origin, contact_lo, contact_hi, travel, false});
   } else {
     out.base_layer = effects::erase(effects::AsperityLayer<effects::HertzBase>{hertz});
-    const double d0 = std::clamp(origin - D[contact], 1e-8, 5e-6);
-    out.base_specs.push_back({"contact_disp_m", "m", D[contact], -3e-3, 3e-3, 1e-6, false});
-    out.base_specs.push_back({"plastic_offset_m", "m", d0, desc[1].lower, desc[1].upper, 1e-6, false});
+    const double d0 = std::clamp(origin - D[contact], 2e-3 * travel, travel);
+    out.base_specs.push_back({"contact_disp_m", "m", D[contact], contact_lo, contact_hi, travel, false});
+    out.base_specs.push_back({"plastic_offset_m", "m", d0, 0.0, 10.0 * travel, travel, false});
     // F_y well below the window's lowest force makes the layer a sharp offset, collinear
     // with contact_disp_m: bound it at a third of that force.
-    out.base_specs.push_back({"soft_start_force_N", "N", 0.05 * data->max_force_N, F_lo / 3.0,
-                              std::max(data->max_force_N, 1e-3), 1.0, false});
+    out.base_specs.push_back({"soft_start_force_N", "N", 0.05 * force_scale, F_lo / 3.0, force_scale, force_scale,
+                              false});
     out.base_includes = {"asperity_layer"};
   }
   // First weights: Hertz slope at E0.
@@ -149,8 +171,8 @@ PreparedLog prepare_tangential(const ApparatusLog& log, const std::string& base_
   out.base_law = base_law;
   out.tangential = true;
   fit::TangentialFitSettings settings;
-  if (auto v = fit::metadata_number(log, "force_resolution_N")) settings.force_resolution_N = *v;
-  if (auto v = fit::metadata_number(log, "disp_resolution_um")) settings.disp_resolution_m = *v * 1e-6;
+  const fit::LogScales scales = fit::log_scales(log);
+  const double res_T = scales.tangential_force_resolution.step;
   double sT = 0, sd = 0;
   const auto legs = fit::extract_shear_legs(log, settings, &sT, &sd);
   if (legs.empty()) {
@@ -160,8 +182,8 @@ PreparedLog prepare_tangential(const ApparatusLog& log, const std::string& base_
   auto data = std::make_shared<effects::Data>();
   data->force_sigma_N = sT;
   data->disp_sigma_m = sd;
-  data->force_resolution_N = settings.force_resolution_N;
-  data->disp_resolution_m = settings.disp_resolution_m;
+  data->force_resolution_N = res_T;
+  data->disp_resolution_m = scales.tangential_disp_resolution.step;
   double mu0 = 0, N0 = 0;
   for (const auto& leg : legs) {
     effects::LegInfo info;
@@ -226,7 +248,7 @@ PreparedLog prepare_tangential(const ApparatusLog& log, const std::string& base_
       const auto& T = log.tangential_force_N;
       double lo = 1e300, hi = -1e300, sum = 0;
       for (std::size_t i = leg.begin - 10; i < leg.begin; ++i) lo = std::min(lo, T[i]), hi = std::max(hi, T[i]), sum += T[i];
-      if (hi - lo <= 4 * settings.force_resolution_N + 6 * sT) info.origin_force_N = sum / 10.0;
+      if (hi - lo <= 4 * res_T + 6 * sT) info.origin_force_N = sum / 10.0;
     }
     if (!leg.virgin && !data->legs.empty()) {
       // A reversal from full sliding: the force there is the previous leg's plateau, flat
@@ -239,10 +261,11 @@ PreparedLog prepare_tangential(const ApparatusLog& log, const std::string& base_
         for (std::size_t i = prev.size() - 10; i < prev.size(); ++i)
           lo = std::min(lo, prev[i].y), hi = std::max(hi, prev[i].y), sum += prev[i].y;
         const double mean = sum / 10.0;
-        if (hi - lo <= 0.05 * std::abs(mean) + 4 * settings.force_resolution_N) info.origin_force_N = mean;
+        if (hi - lo <= 0.05 * std::abs(mean) + 4 * res_T) info.origin_force_N = mean;
       }
     }
     info.normal_force_N = leg.normal_force_N;
+    info.normal_force_stderr_N = leg.normal_force_stderr_N;
     info.direction = leg.direction;
     info.virgin = leg.virgin;
     info.origin_moving = !leg.virgin || leg.begin < 10;  // rest rows before the first leg: sled idle
@@ -276,7 +299,15 @@ PreparedLog prepare_tangential(const ApparatusLog& log, const std::string& base_
   data->duration_s = log.time_s.back() - log.time_s.front();
   // δ_slip start: force reaching 60 % of μN on the first leg ≈ 0.45 δ_slip... use the
   // initial slope over the first rows instead: k_t0 = 3μN/(2δ_slip).
-  double ds0 = 2e-6;
+  // The first leg's travel: the scale of δ_slip and of where the contact left rest.
+  double travel = 0;
+  {
+    const auto& s = legs.front().samples;
+    double lo = s.empty() ? 0 : s.front().x, hi = lo;
+    for (const auto& p : s) lo = std::min(lo, p.x), hi = std::max(hi, p.x);
+    travel = hi - lo > 0 ? hi - lo : scales.tangential_disp_span_m;
+  }
+  double ds0 = 0.1 * travel;
   {
     const auto& s = legs.front().samples;
     std::vector<double> x, y;
@@ -285,18 +316,19 @@ PreparedLog prepare_tangential(const ApparatusLog& log, const std::string& base_
     if (x.size() >= 3) {
       double c0, c1, c00, c01, c11, ss;
       gsl_fit_linear(x.data(), 1, y.data(), 1, x.size(), &c0, &c1, &c00, &c01, &c11, &ss);
-      if (std::abs(c1) > 0) ds0 = std::clamp(3 * mu0 * N0 / (2 * std::abs(c1)), 2e-9, 5e-4);
+      if (std::abs(c1) > 0) ds0 = std::clamp(3 * mu0 * N0 / (2 * std::abs(c1)), 1e-4 * travel, 10.0 * travel);
     }
   }
   const auto& desc = laws::mindlin_deresiewicz_parameters();
   out.base_specs = {{"mu", "1", std::clamp(mu0, 2e-3, 2.9), desc[0].lower, desc[0].upper, 0.1, false},
-                    {"delta_slip_m", "m", ds0, desc[1].lower, desc[1].upper, 1e-6, false}};
+                    {"delta_slip_m", "m", ds0, 1e-5 * travel, 100.0 * travel, 0.05 * travel, false}};
   const bool fitted_origin = !data->legs.empty() && data->legs.front().origin_fitted;
   if (fitted_origin) {
-    // Where the contact left rest: within a micrometre of the extrapolated ramp (tens of
-    // rows at 0.1 um/s); the scale of a few nanometres is the size of the question.
+    // Where the contact left rest: within 5 % of the leg's travel of the extrapolated ramp
+    // (a micrometre on the bench, tens of rows); the scale, 5e-4 of the travel (nanometres
+    // there), is the size of the question.
     const double o = data->legs.front().origin_disp_m;
-    out.base_specs.push_back({"first_leg_origin_m", "m", o, o - 1e-6, o + 1e-6, 1e-8, false});
+    out.base_specs.push_back({"first_leg_origin_m", "m", o, o - 0.05 * travel, o + 0.05 * travel, 5e-4 * travel, false});
   }
   out.base_layer = effects::erase(effects::MindlinBase{fitted_origin});
   for (std::size_t k = 0; k < data->rows.size(); ++k) {

@@ -76,7 +76,7 @@ StackFit fit_n(const effects::Layer& layer, const std::vector<fit::FitParameterS
   out.jacobian_evaluations = ss.num_jacobian_evaluations;
   summary.iterations = static_cast<int>(ss.iterations.size());
   summary.converged = ss.termination_type == ceres::CONVERGENCE;
-  if (!summary.converged) summary.message = "solver did not converge: " + ss.message;
+  if (!summary.converged) summary.message = fit::termination_text(ss.termination_type, summary.iterations);
 
   const std::size_t p = free_index.size();
   std::array<double, N> phys{};

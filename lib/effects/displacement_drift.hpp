@@ -6,10 +6,12 @@
 // identifiable where they part: holds, unloading, the approach (the diagnosis fits the
 // whole log). Not applicable to a log with a loading branch only.
 // Plausible: 1 pm/s ≤ |v| ≤ 2 nm/s (a 0.1 K/h drift of a 10 cm steel frame is ~0.3 nm/s;
-// 2 nm/s would be 7 µm an hour, which a bench operator notices).
+// 2 nm/s would be 7 µm an hour, which a bench operator notices); on other instruments
+// 1e-4..0.2 displacement steps per second (effect_scales.hpp).
 #include <cmath>
 
 #include "lib/effects/effect_model.hpp"
+#include "lib/effects/effect_scales.hpp"
 #include "lib/effects/registry.hpp"
 
 namespace graincal::effects {
@@ -27,9 +29,12 @@ struct DisplacementDrift {
   }
 };
 
-inline std::vector<EffectParameter> displacement_drift_parameters(const Data&) {
-  return {{"disp_drift_m_per_s", "m/s", 0.0, -2e-8, 2e-8, 1e-10, 1e-12, 2e-9,
-           "thermal drift of a bench frame, 0.001..2 nm/s"}};
+inline std::vector<EffectParameter> displacement_drift_parameters(const Data& data) {
+  // The bench's numbers (m/s) in the log's displacement steps per second
+  // (lib/effects/effect_scales.hpp; seconds are seconds on every instrument).
+  const double d = effect_scales(data).disp();
+  return {{"disp_drift_m_per_s", "m/s", 0.0, -2e-8 * d, 2e-8 * d, 1e-10 * d, 1e-12 * d, 2e-9 * d,
+           "thermal drift of a bench frame, 0.001..2 nm/s at a 0.01 um sensor step: 1e-4..0.2 steps/s"}};
 }
 
 inline EffectInstance make_displacement_drift(std::shared_ptr<const Layer> inner, const Data& data) {
@@ -41,7 +46,7 @@ inline EffectInstance make_displacement_drift(std::shared_ptr<const Layer> inner
   double peak = -1e300;
   for (const Row& r : data.rows) {
     if (r.kind != RowKind::contact) continue;
-    if (r.x < peak - 0.2 * data.max_force_N) falls = true;
+    if (r.x < peak - 0.2 * data.max_force_N) falls = true;  // a share of the log's own peak
     peak = std::max(peak, r.x);
   }
   if (!falls) e.not_applicable = "no hold or unloading in the log: drift and displacement are proportional";

@@ -49,6 +49,7 @@ struct LegInfo {
   double origin_disp_m = 0;   // measured tangential displacement at the leg's start / reversal
   double origin_force_N = 0;  // measured tangential force there
   double normal_force_N = 0;  // mean normal force held over the leg
+  double normal_force_stderr_N = 0;  // its standard error (k_t0's interval carries it)
   int direction = 1;          // +1 the first leg's sense, −1 reversed
   bool virgin = true;         // first leg from rest; later legs follow Masing's rule
   double travel_m = 0;        // |end − origin| of the leg (slip-distance bookkeeping)
@@ -81,7 +82,8 @@ struct Data {
   double max_force_N = 0;       // largest |force| of the log (for plausibility, %-errors)
   double duration_s = 0;
   double force_sigma_N = 0, disp_sigma_m = 0;
-  double force_resolution_N = 0.02, disp_resolution_m = 0.01e-6;
+  // Sensor steps (0: continuous readings); the effects' units (lib/effects/effect_scales.hpp).
+  double force_resolution_N = 0, disp_resolution_m = 0;
 };
 
 // The point a layer evaluates at.

@@ -3,8 +3,10 @@
 //   every reading F_measured = F_contact + F_b, so the contact sees F − F_b and, while the
 //   grains do not touch (approach rows), the cell reads F_b instead of 0.
 // The approach phase shows it; the carried force shifts with it.
-// Plausible: 2 mN ≤ |F_b| ≤ 0.5 N (a few per cent of a 10–50 N cell's full scale).
+// Plausible: 2 mN ≤ |F_b| ≤ 0.5 N (a few per cent of a 10–50 N cell's full scale) on the
+// bench's 0.02 N cell, i.e. 0.1..25 load-cell steps on any instrument (effect_scales.hpp).
 #include "lib/effects/effect_model.hpp"
+#include "lib/effects/effect_scales.hpp"
 #include "lib/effects/registry.hpp"
 
 namespace graincal::effects {
@@ -26,8 +28,12 @@ struct ForceOffset {
   }
 };
 
-inline std::vector<EffectParameter> force_offset_parameters(const Data&) {
-  return {{"force_offset_N", "N", 0.0, -2.0, 2.0, 0.01, 2e-3, 0.5, "zero error of a 10-50 N load cell, a few % FS"}};
+inline std::vector<EffectParameter> force_offset_parameters(const Data& data) {
+  // The bench's numbers (N) in the log's load-cell steps (lib/effects/effect_scales.hpp):
+  // 0.1..25 steps plausible, fit within ±100.
+  const double f = effect_scales(data).force();
+  return {{"force_offset_N", "N", 0.0, -2.0 * f, 2.0 * f, 0.01 * f, 2e-3 * f, 0.5 * f,
+           "zero error of a load cell, a few % of its full scale: 0.1..25 load-cell steps (2 mN..0.5 N at 0.02 N)"}};
 }
 
 inline EffectInstance make_force_offset(std::shared_ptr<const Layer> inner, const Data& data) {

@@ -4,8 +4,10 @@
 //   contact rows:  δ_measured = δ_contact + C_n·F
 // Plausible: 0.1 nm/N ≤ C_n ≤ 0.2 µm/N (stiff inter-particle frames are 1e7–1e9 N/m,
 // Senetakis et al. 2013 Soils Found. 53, 746; a frame softer than 5e6 N/m would be
-// as soft as the grain contact itself).
+// as soft as the grain contact itself). Carried to other instruments in their sensor
+// steps: 2e-4..0.4 displacement steps per load-cell step (effect_scales.hpp).
 #include "lib/effects/effect_model.hpp"
+#include "lib/effects/effect_scales.hpp"
 #include "lib/effects/registry.hpp"
 
 namespace graincal::effects {
@@ -23,9 +25,12 @@ struct NormalCompliance {
   }
 };
 
-inline std::vector<EffectParameter> normal_compliance_parameters(const Data&) {
-  return {{"normal_compliance_m_per_N", "m/N", 1e-9, 0.0, 1e-6, 1e-8, 1e-10, 2e-7,
-           "frame stiffness 5e6..1e10 N/m"}};
+inline std::vector<EffectParameter> normal_compliance_parameters(const Data& data) {
+  // The bench's numbers (m/N) in the log's displacement step per load-cell step
+  // (lib/effects/effect_scales.hpp; 0.5 µm/N on the bench).
+  const double c = effect_scales(data).compliance();
+  return {{"normal_compliance_m_per_N", "m/N", 1e-9 * c, 0.0, 1e-6 * c, 1e-8 * c, 1e-10 * c, 2e-7 * c,
+           "frame stiffness 5e6..1e10 N/m on a 0.02 N / 0.01 um bench: 2e-4..0.4 displacement steps per load-cell step"}};
 }
 
 inline EffectInstance make_normal_compliance(std::shared_ptr<const Layer> inner, const Data& data) {

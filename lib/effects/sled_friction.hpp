@@ -9,10 +9,12 @@
 // it, and s is only added to the readings.
 // Plausible: max(2 mN, res_F/4) ≤ |s| ≤ 0.5 N (linear bearings of a micro-mechanical
 // bench: friction coefficients 1e-3..1e-2 under the arm's weight, tens of mN; below a
-// quarter of the load-cell step it is not separable from the first leg's origin).
+// quarter of the load-cell step it is not separable from the first leg's origin). The
+// 0.5 N is the bench's (0.02 N cell): 25 load-cell steps on any instrument (effect_scales.hpp).
 #include <algorithm>
 
 #include "lib/effects/effect_model.hpp"
+#include "lib/effects/effect_scales.hpp"
 #include "lib/effects/registry.hpp"
 
 namespace graincal::effects {
@@ -45,9 +47,14 @@ inline std::vector<EffectParameter> sled_friction_parameters(const Data& data) {
   // record starting in motion extrapolates to (uncertain by ~10 nm, i.e. k_t0 x 10 nm
   // ~ 5 mN): clean virtual logs gave "sled friction" of 2-3 mN at dBIC 35-85. With that
   // origin fitted (first_leg_origin_m) a clean log still gives -1.7 mN at dBIC 20 (seed 301).
-  const double floor = std::max(2e-3, 0.25 * data.force_resolution_N);
-  return {{"sled_friction_N", "N", 0.0, -2.0, 2.0, 0.01, floor, 0.5,
-           "bearing friction of the tangential sled, above a quarter of the load-cell step"}};
+  // The bench's numbers (N) in the log's load-cell steps (lib/effects/effect_scales.hpp):
+  // the bench's 2 mN is a tenth of its step, below the quarter step, so the floor is that.
+  const EffectScales s = effect_scales(data);
+  const double f = s.force();
+  const double floor = std::max(2e-3 * f, 0.25 * s.force_step_N);
+  return {{"sled_friction_N", "N", 0.0, -2.0 * f, 2.0 * f, 0.01 * f, floor, 0.5 * f,
+           "bearing friction of the tangential sled, above a quarter of the load-cell step and below 25 steps "
+           "(0.5 N at 0.02 N)"}};
 }
 
 inline EffectInstance make_sled_friction(std::shared_ptr<const Layer> inner, const Data& data) {

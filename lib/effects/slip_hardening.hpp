@@ -18,10 +18,12 @@
 // the μ0 and δ_slip0 of the first leg's start; leg origins and travels are the base's
 // (MindlinBase::leg_origin_disp / leg_travel: a fitted first-leg origin included).
 // Plausible: 10 /m ≤ |h| ≤ 5000 /m (μ changing by 4e-4..0.2 over a 40 µm leg; Senetakis &
-// Coop 2014 saw μ of quartz change by a few hundredths over hundreds of µm).
+// Coop 2014 saw μ of quartz change by a few hundredths over hundreds of µm), at the bench's
+// 0.01 µm sensor step; per displacement step on other instruments (effect_scales.hpp).
 #include <cmath>
 
 #include "lib/effects/effect_model.hpp"
+#include "lib/effects/effect_scales.hpp"
 #include "lib/effects/registry.hpp"
 #include "lib/effects/tangential_base.hpp"
 
@@ -63,8 +65,12 @@ struct SlipHardening {
   }
 };
 
-inline std::vector<EffectParameter> slip_hardening_parameters(const Data&) {
-  return {{"slip_hardening_per_m", "1/m", 0.0, -2e4, 2e4, 100.0, 10.0, 5000.0, "mu change over tens of um of sliding"}};
+inline std::vector<EffectParameter> slip_hardening_parameters(const Data& data) {
+  // Per metre slid: the bench's numbers over the log's displacement steps
+  // (lib/effects/effect_scales.hpp; 0.01 um on the bench).
+  const double per_d = 1.0 / effect_scales(data).disp();
+  return {{"slip_hardening_per_m", "1/m", 0.0, -2e4 * per_d, 2e4 * per_d, 100.0 * per_d, 10.0 * per_d, 5000.0 * per_d,
+           "mu change over tens of um of sliding: 1e-7..5e-5 per displacement step (10..5000 /m at 0.01 um)"}};
 }
 
 inline EffectInstance make_slip_hardening(std::shared_ptr<const Layer> inner, const Data& data) {

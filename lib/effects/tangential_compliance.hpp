@@ -5,8 +5,10 @@
 // leg origin moves to δo − C_t·To); solved by fixed-point iteration, which contracts
 // while C_t·k_t < 1 (k_t ≤ k_t0 = 3μN/(2δ_slip)); 12 iterations, Jets flow through.
 // Plausible: 0.1 nm/N ≤ C_t ≤ 1 µm/N (tangential frames of inter-particle benches:
-// 1e6–1e10 N/m, Senetakis et al. 2013).
+// 1e6–1e10 N/m, Senetakis et al. 2013) on the bench's 0.02 N / 0.01 µm sensors; on other
+// instruments 2e-4..2 displacement steps per load-cell step (effect_scales.hpp).
 #include "lib/effects/effect_model.hpp"
+#include "lib/effects/effect_scales.hpp"
 #include "lib/effects/registry.hpp"
 
 namespace graincal::effects {
@@ -34,9 +36,13 @@ struct TangentialCompliance {
   }
 };
 
-inline std::vector<EffectParameter> tangential_compliance_parameters(const Data&) {
-  return {{"tangential_compliance_m_per_N", "m/N", 1e-8, 0.0, 1.5e-6, 1e-7, 1e-10, 1e-6,
-           "tangential frame stiffness 1e6..1e10 N/m"}};
+inline std::vector<EffectParameter> tangential_compliance_parameters(const Data& data) {
+  // The bench's numbers (m/N) in the log's displacement step per load-cell step
+  // (lib/effects/effect_scales.hpp; 0.5 µm/N on the bench).
+  const double c = effect_scales(data).compliance();
+  return {{"tangential_compliance_m_per_N", "m/N", 1e-8 * c, 0.0, 1.5e-6 * c, 1e-7 * c, 1e-10 * c, 1e-6 * c,
+           "tangential frame stiffness 1e6..1e10 N/m on a 0.02 N / 0.01 um bench: 2e-4..2 displacement steps per "
+           "load-cell step"}};
 }
 
 inline EffectInstance make_tangential_compliance(std::shared_ptr<const Layer> inner, const Data& data) {

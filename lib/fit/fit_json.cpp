@@ -37,12 +37,16 @@ nlohmann::json to_json(const FitSummary& s) {
   j["converged"] = s.converged;
   j["usable"] = s.usable;
   j["message"] = s.message;
+  j["point_estimate"] = s.point_estimate;
+  j["notes"] = s.notes;
   j["iterations"] = s.iterations;
   nlohmann::json params = nlohmann::json::object();
-  // An unusable fit (too few points, no plateau, not converged, covariance missing, a
-  // parameter on its bound) gives its message and no numbers that look real.
+  // An unusable fit (too few points, no plateau, not converged, a parameter on its bound)
+  // gives its message and no numbers that look real. A point estimate (converged, no
+  // covariance) gives its values with null errors and intervals.
+  const bool values = s.usable || s.point_estimate;
   for (const auto& p : s.parameters)
-    if (s.usable) params[p.name] = {{"value", number(p.value)},
+    if (values) params[p.name] = {{"value", number(p.value)},
                       {"stderr", number(p.std_error)},
                       {"ci95", {number(p.ci95_low), number(p.ci95_high)}},
                       {"unit", p.unit},
@@ -57,8 +61,28 @@ nlohmann::json to_json(const FitSummary& s) {
     matrix.push_back(row);
   }
   j["correlation"] = {{"names", s.usable ? s.correlation_names : std::vector<std::string>{}}, {"matrix", matrix}};
-  j["goodness"] = !s.usable ? nlohmann::json::object() : to_json(s.goodness);
+  j["goodness"] = !values ? nlohmann::json::object() : to_json(s.goodness);
   j["fit_window"] = to_json(s.window);
+  return j;
+}
+
+nlohmann::json to_json(const SensorResolution& r) {
+  return {{"step", r.source == SensorResolution::Source::continuous ? nlohmann::json() : nlohmann::json(r.step)},
+          {"source", r.source_name()},
+          {"metadata_key", r.metadata_key}};
+}
+
+nlohmann::json to_json(const LogScales& s, bool tangential) {
+  nlohmann::json j = {{"force_span_N", number(s.force_span_N)}, {"disp_span_m", number(s.disp_span_m)},
+                      {"duration_s", number(s.duration_s)},
+                      {"force_resolution_N", to_json(s.force_resolution)},
+                      {"disp_resolution_m", to_json(s.disp_resolution)}};
+  if (tangential) {
+    j["tangential_force_span_N"] = number(s.tangential_force_span_N);
+    j["tangential_disp_span_m"] = number(s.tangential_disp_span_m);
+    j["tangential_force_resolution_N"] = to_json(s.tangential_force_resolution);
+    j["tangential_disp_resolution_m"] = to_json(s.tangential_disp_resolution);
+  }
   return j;
 }
 

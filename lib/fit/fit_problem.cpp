@@ -2,6 +2,8 @@
 
 #include <Eigen/SVD>
 
+#include <charconv>
+
 namespace graincal::fit {
 
 void mark_bounds(FitSummary& summary, const std::vector<int>& free_index, const std::vector<FitParameterSpec>& specs) {
@@ -79,6 +81,34 @@ bool covariance_from_jacobian(const Eigen::MatrixXd& jacobian, double min_recipr
   }
   *covariance = svd.matrixV() * inverse_squared.asDiagonal() * svd.matrixV().transpose();
   return true;
+}
+
+}  // namespace graincal::fit
+
+namespace graincal::fit {
+
+std::string number_text(double v) {
+  char text[32];
+  const auto written = std::to_chars(text, text + sizeof text, v, std::chars_format::general, 4);
+  return std::string(text, written.ptr);
+}
+
+std::string termination_text(ceres::TerminationType type, int iterations) {
+  const std::string after = " after " + std::to_string(iterations) + " iterations";
+  switch (type) {
+    case ceres::NO_CONVERGENCE:
+      return "the fit did not settle" + after +
+             ": the window's data may not follow the law (run graincal diagnose), or outliers pull it (try --robust huber)";
+    case ceres::USER_FAILURE:
+      return "the law could not be evaluated on this window" + after +
+             " (a value left the range where it is defined): the window's forces or displacements are not what the "
+             "law expects (check the column units, --column NAME:UNIT)";
+    case ceres::FAILURE:
+    default:
+      return "the fit failed numerically" + after +
+             ": the window's data give the law no well-defined slope (too few distinct readings, or a unit off by "
+             "orders of magnitude; check --column NAME:UNIT and the resolutions force_resolution_N, disp_resolution_um)";
+  }
 }
 
 }  // namespace graincal::fit

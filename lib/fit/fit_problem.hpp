@@ -119,6 +119,13 @@ inline FitOptions lean_pass_options(FitOptions options, bool final_pass) {
   return options;
 }
 
+// Why the solver stopped without converging, in one sentence with what to try (the text
+// of Ceres' own summary is not shown to users). Defined in fit_problem.cpp.
+std::string termination_text(ceres::TerminationType type, int iterations);
+
+// v as printf "%.4g" writes it.
+std::string number_text(double v);
+
 // A model with an analytic batch evaluator (see the header comment).
 template <class Model>
 concept HasAnalyticBatch = requires { typename Model::AnalyticBatch; };
@@ -222,6 +229,26 @@ class FitProblem {
       problem.SetParameterUpperBound(z.data(), i, specs_[i].upper / specs_[i].scale);
     }
 
+    // A parameter with no room (its lower bound above its upper, or a bound that is not a
+    // number) comes from data outside what its caller derived the bounds for: said here,
+    // without handing Ceres a problem it would reject in its own words.
+    for (int i = 0; i < kP; ++i) {
+      if (specs_[i].fixed) continue;
+      const double lo = specs_[i].lower, hi = specs_[i].upper, sc = specs_[i].scale;
+      if (!(lo <= hi) || !std::isfinite(lo) || !std::isfinite(hi) || !(sc > 0) || !std::isfinite(sc)) {
+        summary.message = "this window leaves " + specs_[i].name + " no range to search (from " + number_text(lo) +
+                          " to " + number_text(hi) + " " + specs_[i].unit +
+                          "): the log's scales are degenerate (check the column units, --column NAME:UNIT)";
+        for (int j = 0; j < kP; ++j) {
+          FittedParameter fp;
+          fp.name = specs_[j].name, fp.unit = specs_[j].unit, fp.value = specs_[j].initial, fp.fixed = specs_[j].fixed;
+          fp.std_error = fp.ci95_low = fp.ci95_high = std::nan("");
+          summary.parameters.push_back(fp);
+        }
+        return summary;
+      }
+    }
+
     ceres::Solver::Options solver_options;
     solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;  // p is tiny, N ~ 10³
     solver_options.max_num_iterations = options.max_iterations;
@@ -239,7 +266,7 @@ class FitProblem {
 
     summary.iterations = static_cast<int>(solver_summary.iterations.size());
     summary.converged = solver_summary.termination_type == ceres::CONVERGENCE;
-    if (!summary.converged) summary.message = "solver did not converge: " + solver_summary.message;
+    if (!summary.converged) summary.message = termination_text(solver_summary.termination_type, summary.iterations);
 
     const std::size_t n = samples_.size();
     const std::size_t p = free_index.size();
@@ -341,7 +368,8 @@ class FitProblem {
     } else {
       mark_bounds(summary, free_index, specs_);
       summary.message += std::string(summary.message.empty() ? "" : "; ") +
-                         "covariance could not be computed (parameters not identifiable from this window)";
+                         "no intervals: the covariance could not be computed (parameters not identifiable from this "
+                         "window), so the values are a point estimate";
     }
     bool any_at_bound = false;
     for (const auto& fp : summary.parameters) any_at_bound = any_at_bound || fp.at_bound;
@@ -352,6 +380,9 @@ class FitProblem {
       summary.message += std::string(summary.message.empty() ? "" : "; ") + "parameter(s) at a bound: " + names;
     }
     summary.usable = summary.converged && have_cov && !any_at_bound;
+    // Converged but without intervals (no covariance, or a parameter held by its bound):
+    // the values are still the law's best account of this window, reported as such.
+    summary.point_estimate = summary.converged && !summary.usable;
     if (covariance_out) *covariance_out = cov;
     if (free_index_out) *free_index_out = free_index;
     return summary;

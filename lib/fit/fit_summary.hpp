@@ -55,7 +55,12 @@ struct FitSummary {
   FitWindow window;
   bool converged = false;
   bool usable = false;  // converged, enough data, covariance available, nothing at a bound
+  // Converged, but no covariance or a parameter on its bound: the values are reported as a
+  // point estimate without intervals (usable stays false, so nothing downstream takes them
+  // as calibrated), with the message saying why and the notes what to run.
+  bool point_estimate = false;
   std::string message;  // empty when all is well; otherwise what is wrong
+  std::vector<std::string> notes;  // what the user should know about a fit that stands
   int iterations = 0;
   std::vector<double> residuals;  // y − ŷ per window point, residual_unit
 

@@ -9,6 +9,8 @@
 // (two_cost given), χ²/(N − p) otherwise.
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
 #include <optional>
 #include <vector>
 
@@ -40,6 +42,24 @@ void fill_goodness(Goodness& g, const std::vector<double>& residuals, const Samp
   g.variance_inflation = autocorrelation_correction ? (1 + rho) / (1 - rho) : 1.0;
   g.aic = double(n) * std::log(chi2 / double(n)) + 2.0 * p;
   g.bic = double(n) * std::log(chi2 / double(n)) + p * std::log(double(n));
+}
+
+// A residual with structure the noise does not explain: lag-1 autocorrelation of the
+// weighted residuals ρ ≥ 0.5, or reduced χ² ≥ 4 (the noise floor predicts 1). The values are
+// then the law's best account of data it does not fully describe: biased. Noted, so the
+// user runs the diagnosis, which names the effect (frame compliance, drift, creep...).
+inline bool residual_is_structured(const Goodness& g) {
+  return g.residual_lag1_autocorrelation >= 0.5 || g.reduced_chi2 >= 4.0;
+}
+
+inline void note_structured_residual(FitSummary& s) {
+  if (!(s.usable || s.point_estimate) || !residual_is_structured(s.goodness)) return;
+  char text[160];
+  std::snprintf(text, sizeof text, "reduced chi2 %.3g, lag-1 autocorrelation %.2f", s.goodness.reduced_chi2,
+                s.goodness.residual_lag1_autocorrelation);
+  s.notes.push_back(std::string("the residual is structured (") + text +
+                    "): the law does not describe everything in this log and the values are biased; run "
+                    "graincal diagnose on it to name the effect");
 }
 
 }  // namespace graincal::fit

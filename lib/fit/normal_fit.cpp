@@ -6,6 +6,7 @@
 #include <charconv>
 #include <cmath>
 
+#include "lib/fit/loading_verdict.hpp"
 #include "lib/fit/log_access.hpp"
 
 namespace graincal::fit {
@@ -32,9 +33,36 @@ void set_weights(std::vector<Sample>& samples, const HertzPlasticOffsetModel& mo
                  const NoiseFloor& noise) {
   const double E_star = effective_modulus(p[0], model.poisson);
   for (Sample& s : samples) {
-    const double c = laws::hertz_plastic_offset_compliance(s.x, E_star, model.R_star_m, p[1], p[3]);
+    // dδ/dF (hertz_plastic_offset_compliance's expression; every window force is > 0, so
+    // its absolute floor at 1e-12 N, which a log in µN would reach, is not needed).
+    const double h = laws::hertz_overlap_at_force(s.x, E_star, model.R_star_m);
+    const double c = s.x > 0 ? p[1] / p[3] * std::exp(-s.x / p[3]) + 2.0 / 3.0 * h / s.x
+                             : laws::hertz_plastic_offset_compliance(s.x, E_star, model.R_star_m, p[1], p[3]);
     s.sigma = std::sqrt(noise.disp_sigma_m * noise.disp_sigma_m + c * c * noise.force_sigma_N * noise.force_sigma_N);
   }
+}
+
+// What the log's shape says of Hertz (lib/fit/loading_verdict.hpp): a loading that is
+// mostly plastic gets a verdict instead of numbers; pop-ins on an elastic one a note.
+void judge_loading(NormalFitResult& result, const ApparatusLog& log, const std::vector<Phase>& phases,
+                   std::size_t window_begin, std::size_t peak) {
+  result.pop_ins = find_pop_ins(log.normal_disp_m, log.normal_force_N, window_begin, peak + 1);
+  result.unloading_recovery =
+      unloading_recovery(log, phases, peak, result.contact_disp_initial_m, result.noise.baseline_force_N);
+  FitSummary& s = result.summary;
+  if (result.unloading_recovery && *result.unloading_recovery < kMostlyPlasticRecovery) {
+    std::string verdict = "loading is mostly plastic: only " + fmt(100.0 * *result.unloading_recovery) +
+                          " % of the travel from the contact to the peak that an elastic contact gives back comes back "
+                          "on unloading (Hertz returns all but its plastic offset), so Hertz does not describe it";
+    if (!result.pop_ins.empty()) verdict += "; " + describe_pop_ins(result.pop_ins);
+    s.message = verdict;  // the fit's own trouble (a bound, no covariance) follows from it
+    s.usable = false;
+    s.point_estimate = false;
+    return;
+  }
+  if (!result.pop_ins.empty())
+    s.notes.push_back(describe_pop_ins(result.pop_ins) +
+                      ": steps the law does not have; run graincal diagnose to see what they do to the fit");
 }
 
 }  // namespace
@@ -77,49 +105,45 @@ void HertzPlasticOffsetBatch::evaluate(const double* p, double* value, double* d
   }
 }
 
-NormalFitResult fit_normal_test(const ApparatusLog& log, const NormalFitSettings& settings_in) {
+NormalFitResult fit_normal_test(const ApparatusLog& log, const NormalFitSettings& settings) {
   NormalFitResult result;
-  NormalFitSettings settings = settings_in;
-  if (auto v = metadata_number(log, "force_resolution_N")) settings.force_resolution_N = *v;
-  if (auto v = metadata_number(log, "disp_resolution_um")) settings.disp_resolution_m = *v * 1e-6;
   const ContactGeometry geometry = geometry_of(log);
   result.R_star_m = geometry.R_star();
   result.poisson = geometry.nu;
   result.summary.law = "hertz_plastic_offset";
+  result.scales = log_scales(log, settings.force_resolution_N, settings.disp_resolution_m);
+  const LogScales& scales = result.scales;
+  const double res_F = scales.force_resolution.step, res_d = scales.disp_resolution.step;
 
-  const auto phases = phases_of(log, settings.force_resolution_N, settings.disp_resolution_m);
-  const auto load = std::find_if(phases.begin(), phases.end(), [](const Phase& p) { return p.kind == PhaseKind::load; });
-  if (load == phases.end() || load->end <= load->begin)
-    return failed(result, "no loading branch (no 'load' phase) in this log: nothing to fit");
-
-  // Noise floor and baseline from the approach rows before the loading branch.
-  std::size_t approach_begin = load->begin, approach_end = load->begin;
-  for (auto it = phases.begin(); it != load; ++it)
-    if (it->kind == PhaseKind::approach) {
-      approach_begin = std::min(approach_begin, it->begin);
-      approach_end = std::max(approach_end, it->end);
-    }
-  approach_end = std::min(approach_end, load->begin);
   const std::vector<double>& F = log.normal_force_N;
   const std::vector<double>& D = log.normal_disp_m;
-  result.noise = estimate_noise_floor(log.time_s, D, F, approach_begin, approach_end, settings.force_resolution_N,
-                                      settings.disp_resolution_m);
+  if (!(scales.force_span_N > 0) || !(scales.disp_span_m > 0))
+    return failed(result, std::string("the normal ") + (scales.force_span_N > 0 ? "displacement" : "force") +
+                              " never changes in this log: no loading to fit (check the column mapping, --column)");
+  const auto phases = phases_of(log, res_F, res_d);
+  const LoadingBranch branch = first_loading_branch(phases, F);
+  if (!branch.found)
+    return failed(result, "no loading branch in this log (no 'load' phase that carries the force to half its peak): "
+                          "nothing to fit; a log with a phase column names it 'load'");
+
+  // Noise floor and baseline from the rows out of contact before the loading branch
+  // (lib/fit/log_access.hpp: branch_noise_floor).
+  std::size_t approach_begin = branch.begin, approach_end = branch.begin;
+  result.noise = branch_noise_floor(log, phases, branch, scales, &approach_begin, &approach_end);
   const NoiseFloor& noise = result.noise;
-  if (noise.rows < 10)
-    return failed(result, "only " + std::to_string(noise.rows) +
-                              " approach rows before contact: the force baseline and noise cannot be estimated");
 
   // Loading branch up to its peak force.
-  std::size_t peak = load->begin;
-  for (std::size_t i = load->begin; i < load->end; ++i)
+  std::size_t peak = branch.begin;
+  for (std::size_t i = branch.begin; i < branch.end; ++i)
     if (F[i] > F[peak]) peak = i;
   const double Fmax = F[peak] - noise.baseline_force_N;
   const double contact_threshold = 3.0 * noise.force_sigma_N;
-  const double F_lo = settings.force_lower_N >= 0 ? settings.force_lower_N
-                                                  : std::max(2.0 * settings.force_resolution_N, contact_threshold);
+  const double F_lo = settings.force_lower_N >= 0 ? settings.force_lower_N : std::max(2.0 * res_F, contact_threshold);
   if (!(Fmax > F_lo))
-    return failed(result, "force never rises above the noise floor: peak " + fmt(Fmax) + " N above baseline, window needs > " +
-                              fmt(F_lo) + " N (no contact)");
+    return failed(result, "force never rises above the noise floor: peak " + fmt(Fmax) + " N above the baseline " +
+                              fmt(noise.baseline_force_N) + " N, the window needs more than " + fmt(F_lo) +
+                              " N (2 x resolution or 3 sigma_F); if the load cell is finer than " +
+                              describe(scales.force_resolution, "N") + ", declare force_resolution_N");
 
   // Contact point: first row from which force stays above 3σ_F for 5 rows.
   const std::size_t persist = 5;
@@ -133,7 +157,7 @@ NormalFitResult fit_normal_test(const ApparatusLog& log, const NormalFitSettings
   result.contact_disp_initial_m = D[contact];
 
   // Window: loading rows from the contact on, force above F_lo, up to the peak.
-  std::size_t wbegin = std::max(contact, load->begin);
+  std::size_t wbegin = std::max(contact, branch.begin);
   while (wbegin < peak && F[wbegin] - noise.baseline_force_N < F_lo) ++wbegin;
   std::vector<Sample> samples;
   for (std::size_t i = wbegin; i <= peak; ++i) {
@@ -153,16 +177,25 @@ NormalFitResult fit_normal_test(const ApparatusLog& log, const NormalFitSettings
   window.rule = "first loading branch, rows " + std::to_string(wbegin) + ".." + std::to_string(peak) +
                 " (from where force leaves the noise floor up to the peak force), force above baseline >= " + fmt(F_lo) +
                 " N = max(2 x resolution, 3 sigma_F); approach, holds, unloading and later cycles excluded; baseline " +
-                fmt(noise.baseline_force_N) + " N from " + std::to_string(noise.rows) + " approach rows";
+                fmt(noise.baseline_force_N) + " N (" + noise.source + "); force resolution " +
+                describe(scales.force_resolution, "N") + ", displacement resolution " + describe(scales.disp_resolution, "m");
   if (samples.size() < settings.min_points)
     return failed(result, "too few points in contact: " + std::to_string(samples.size()) + " rows above " + fmt(F_lo) +
-                              " N on the loading branch, need at least " + std::to_string(settings.min_points));
+                              " N on the loading branch, need at least " + std::to_string(settings.min_points) +
+                              "; a log sampled faster, or a finer declared force_resolution_N, gives more");
+
+  // The log's scales for the parameters: the travel from the contact to the peak, the peak
+  // force, and the modulus a Hertz contact needs to carry that force over that travel.
+  const double dc0 = result.contact_disp_initial_m;
+  const double travel = D[peak] - dc0 > 0 ? D[peak] - dc0 : scales.disp_span_m;
+  const double hertz_factor = 2.0 * (1.0 - geometry.nu * geometry.nu) * 3.0 / (4.0 * std::sqrt(result.R_star_m));
+  const double E_scale = hertz_factor * Fmax / std::pow(travel, 1.5);
 
   // Initial values: F'^{2/3} is linear in δ on the Hertzian part (upper half of the window).
   std::vector<double> xs, ys;
   for (const Sample& s : samples)
     if (s.x >= 0.5 * Fmax) xs.push_back(s.y), ys.push_back(std::cbrt(s.x * s.x));
-  double E0 = 5e10, origin = result.contact_disp_initial_m;
+  double E0 = E_scale, origin = result.contact_disp_initial_m;
   if (xs.size() >= 3) {
     double c0, c1, cov00, cov01, cov11, sumsq;
     gsl_fit_linear(xs.data(), 1, ys.data(), 1, xs.size(), &c0, &c1, &cov00, &cov01, &cov11, &sumsq);
@@ -173,25 +206,26 @@ NormalFitResult fit_normal_test(const ApparatusLog& log, const NormalFitSettings
       origin = -c0 / c1;
     }
   }
-  const double dc0 = result.contact_disp_initial_m;
-  const double travel = D[peak] - dc0;
-  double delta0 = std::clamp(origin - dc0, 1e-9, 0.9 * std::max(travel, 1e-9));
+  double delta0 = std::clamp(origin - dc0, 1e-3 * travel, 0.9 * travel);
   // F_y: the force at which the offset reaches 63 % of δ0.
   double Fy0 = 0.05 * Fmax;
   {
     const double E_star = effective_modulus(E0, geometry.nu);
     for (const Sample& s : samples) {
       const double offset = s.y - dc0 - laws::hertz_overlap_at_force(s.x, E_star, result.R_star_m);
-      if (offset >= 0.63 * delta0) { Fy0 = std::max(s.x, 1e-3); break; }
+      if (offset >= 0.63 * delta0) { Fy0 = std::max(s.x, 1e-4 * Fmax); break; }
     }
   }
-  const auto& desc = laws::hertz_plastic_offset_parameters();
+  // Bounds: six decades of modulus about the log's scale either way; the offset within the
+  // travel; the contact point within half the travel before the reading and a few σ after
+  // the first window row; F_y from 1e-5 of the peak force (a sharp step) to the peak.
+  const double Fy_lower = 1e-5 * Fmax;
   std::vector<FitParameterSpec> specs = {
-      {"E_Pa", "Pa", std::clamp(E0, 2e8, 1e12), desc[0].lower, desc[0].upper, 1e9, false},
-      {"plastic_offset_m", "m", delta0, 0.0, std::max(travel, 1e-9), 1e-6, false},
-      {"contact_disp_m", "m", dc0, dc0 - std::max(2e-6, 0.5 * travel), samples.front().y + 5 * noise.disp_sigma_m, 1e-6,
-       false},
-      {"soft_start_force_N", "N", std::clamp(Fy0, 1e-3, Fmax), 1e-4, Fmax, 1.0, false},
+      {"E_Pa", "Pa", std::clamp(E0, 1e-3 * E_scale, 1e3 * E_scale), 1e-6 * E_scale, 1e6 * E_scale, E_scale, false},
+      {"plastic_offset_m", "m", delta0, 0.0, travel, travel, false},
+      {"contact_disp_m", "m", dc0, dc0 - std::max(0.5 * travel, 200.0 * noise.disp_sigma_m),
+       samples.front().y + 5 * noise.disp_sigma_m, travel, false},
+      {"soft_start_force_N", "N", std::clamp(Fy0, 1e-4 * Fmax, Fmax), Fy_lower, Fmax, Fmax, false},
   };
   HertzPlasticOffsetModel model;
   model.poisson = geometry.nu;
@@ -212,24 +246,24 @@ NormalFitResult fit_normal_test(const ApparatusLog& log, const NormalFitSettings
   }
   // No plastic offset in these data: δ0 sits at 0 and F_y means nothing; or the layer gives
   // way at the smallest force allowed, so δ0 only moves the contact point. Hold both.
-  const bool no_offset = summary.parameters[1].at_bound && summary.parameters[1].value <= 1e-12;
+  const bool no_offset = summary.parameters[1].at_bound && summary.parameters[1].value <= 1e-6 * travel;
   const bool no_soft_start = summary.parameters[3].at_bound && summary.parameters[3].value <= specs[3].lower * (1 + 1e-6);
   if (no_offset || no_soft_start) {
     specs[1].initial = 0, specs[1].fixed = true;
     specs[3].fixed = true;
     problem.set_specs(specs);
     summary = problem.solve(lean_pass_options(settings.options, true));
-    summary.message += std::string(summary.message.empty() ? "" : "; ") +
-                       "no plastic offset detected: plastic_offset_m held at 0, pure Hertz from the contact point";
+    summary.notes.push_back("no plastic offset detected: plastic_offset_m held at 0, pure Hertz from the contact point");
   }
   summary.law = "hertz_plastic_offset";
   summary.window = window;
   summary.goodness.residual_unit = "m";
   summary.goodness.noise_sigma = noise.disp_sigma_m;
   summary.goodness.noise_source =
-      "approach phase: sigma_disp = " + fmt(noise.disp_sigma_m) + " m (scatter about a line in time), sigma_F = " +
-      fmt(noise.force_sigma_N) + " N (both floored at resolution/sqrt(12)); residuals in displacement weighted by "
+      noise.source + ": sigma_disp = " + fmt(noise.disp_sigma_m) + " m, sigma_F = " + fmt(noise.force_sigma_N) +
+      " N (both floored at resolution/sqrt(12)); residuals in displacement weighted by "
       "sigma_i^2 = sigma_disp^2 + (d delta/dF)^2 sigma_F^2; reduced chi2 = sum(r_i/sigma_i)^2/(N-p)";
+  note_structured_residual(summary);
   result.summary = summary;
   result.samples = samples;
   result.E_star_Pa = effective_modulus(summary.parameters[0].value, geometry.nu);
@@ -247,16 +281,16 @@ NormalFitResult fit_normal_test(const ApparatusLog& log, const NormalFitSettings
     k.hertz_2Ea_N_per_m.reserve(samples.size());
     for (const Sample& s : samples) {
       // The Hertz overlap once per sample for both curves. Every window force is above
-      // F_lo > 1e-12 N, where hertz_plastic_offset_compliance(F) is this same expression
-      // (δ0/F_y e^{−F/F_y} + (2/3) h(F)/F) on this same h(F), so the numbers are unchanged.
+      // F_lo > 0, where the compliance is δ0/F_y e^{−F/F_y} + (2/3) h(F)/F on this same h(F)
+      // (hertz_plastic_offset_compliance's expression, without its absolute floor at 1e-12 N,
+      // which a log in µN would reach).
       const double dh = laws::hertz_overlap_at_force(s.x, result.E_star_Pa, result.R_star_m);
-      const double compliance = s.x > 1e-12
-                                    ? d0 / Fy * std::exp(-s.x / Fy) + 2.0 / 3.0 * dh / s.x
-                                    : laws::hertz_plastic_offset_compliance(s.x, result.E_star_Pa, result.R_star_m, d0, Fy);
+      const double compliance = d0 / Fy * std::exp(-s.x / Fy) + 2.0 / 3.0 * dh / s.x;
       k.law_N_per_m.push_back(1.0 / compliance);
       k.hertz_2Ea_N_per_m.push_back(laws::hertz_tangent_stiffness(dh, result.E_star_Pa, result.R_star_m));
     }
   }
+  judge_loading(result, log, phases, wbegin, peak);
   return result;
 }
 

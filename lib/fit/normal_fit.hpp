@@ -5,17 +5,26 @@
 // Free, bounded parameters: E_Pa, plastic_offset_m (δ0), contact_disp_m (δc, started
 // where force leaves the noise floor, bounded around it), soft_start_force_N (F_y).
 // The force baseline F_b comes from the approach phase and is held.
-// Window: rows of the first loading phase from where F' first exceeds the lower bound
-// (force_lower_N = max(2·resolution, 3σ_F) above baseline, to get past the resolution)
-// up to the peak force; approach, holds, unloading and later cycles excluded.
+// Window: rows of the first loading branch (the first load phase that carries the force
+// to half the log's peak, with the load and hold phases just before it: an instrument that
+// slows its loading shows as holds inside one branch; lib/fit/log_access.hpp) from where F' first exceeds the lower bound (force_lower_N =
+// max(2·resolution, 3σ_F) above baseline, to get past the resolution) up to the peak
+// force; approach, the hold at the top, unloading and later cycles excluded.
+// Every start, bound and threshold comes from the log's own scales (lib/fit/log_scales.hpp):
+// the same log in other units gives the same fit in those units.
 // Residual weights: σ_i² = σ_δ² + (dδ/dF)² σ_F² (effective variance: both sensors are noisy),
-// σ's from the approach phase (lib/fit/noise_floor.hpp).
+// σ's from the rows out of contact before the branch (approach phases, else every row before
+// the branch), or for a log that starts in contact from the scatter along the branch
+// (lib/fit/noise_floor.hpp).
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "data_formats/log/apparatus_log.hpp"
 #include "lib/fit/fit_problem.hpp"
 #include "lib/fit/fit_summary.hpp"
+#include "lib/fit/loading_verdict.hpp"
+#include "lib/fit/log_scales.hpp"
 #include "lib/fit/noise_floor.hpp"
 #include "lib/fit/tangent_stiffness.hpp"
 #include "lib/laws/contact_geometry.hpp"
@@ -24,8 +33,10 @@
 namespace graincal::fit {
 
 struct NormalFitSettings {
-  double force_resolution_N = 0.02;   // metadata force_resolution_N wins
-  double disp_resolution_m = 0.01e-6;  // metadata disp_resolution_um wins
+  // Sensor resolutions: nullopt = the log's (metadata force_resolution_N / disp_resolution_um,
+  // else inferred from the readings' lattice, lib/fit/log_scales.hpp); a value here wins.
+  std::optional<double> force_resolution_N;
+  std::optional<double> disp_resolution_m;
   double force_lower_N = -1;          // < 0: automatic, max(2·resolution, 3σ_F)
   std::size_t min_points = 20;        // fewer points in the window: no fit
   FitOptions options;
@@ -34,11 +45,16 @@ struct NormalFitSettings {
 struct NormalFitResult {
   FitSummary summary;  // parameters E_Pa, plastic_offset_m, contact_disp_m, soft_start_force_N
   NoiseFloor noise;
+  LogScales scales;  // the log's own scales and the resolutions the fit used
   double contact_disp_initial_m = 0;  // where force left the noise floor
   std::size_t contact_row = 0;
   double E_star_Pa = 0, R_star_m = 0, poisson = 0;
   std::vector<Sample> samples;  // the window: x = F − F_b (N), y = δ (m)
   TangentStiffnessCurve stiffness;  // data dF/dδ vs law 2E*a
+  // The loading's shape (lib/fit/loading_verdict.hpp): pop-ins on the window; the share of
+  // the travel recovered on unloading (below one half: a verdict, no numbers).
+  std::vector<PopIn> pop_ins;
+  std::optional<double> unloading_recovery;
 };
 
 // Never throws for bad data: a log that cannot be fitted gives summary.usable = false and

@@ -59,11 +59,24 @@ SlipScalingResult fit_slip_scaling(const std::vector<ShearLeg>& legs_in, double 
       acc += 1.0;
     }
     mu0 = accmu / acc * (legs.front().virgin ? 1.0 : 1.0);
-    ref0 = 3 * mu0 * reference_force_N / (2 * 3e5);
   }
+  // The legs' own scales (not a bench's stiffness): their longest travel and mean normal
+  // force. δ_slip starts at a tenth of the travel at the mean force, carried to the
+  // reference force by Mindlin's N^{2/3}; its bounds allow any exponent in [0, 2].
+  double travel = 0, N_mean = 0;
+  for (const auto& l : legs) {
+    double d_lo = 1e300, d_hi = -1e300;
+    for (const Sample& s : l.samples) d_lo = std::min(d_lo, s.x), d_hi = std::max(d_hi, s.x);
+    if (d_hi > d_lo) travel = std::max(travel, d_hi - d_lo);
+    N_mean += l.normal_force_N / double(legs.size());
+  }
+  const double ratio = reference_force_N / N_mean;
+  ref0 = 0.1 * travel * std::cbrt(ratio * ratio);
+  const double ref_lo = 1e-6 * travel * std::min(1.0, ratio * ratio), ref_hi = 1e3 * travel * std::max(1.0, ratio * ratio);
+  const double shift_room = 0.015 * travel, shift_scale = 5e-4 * travel;
   std::vector<FitParameterSpec> specs = {
       {"mu", "1", mu0, 1e-3, 3.0, 0.1, false},
-      {"delta_slip_ref_m", "m", ref0, 1e-9, 1e-3, 1e-6, false},
+      {"delta_slip_ref_m", "m", ref0, ref_lo, ref_hi, ref0, false},
       {"slip_exponent", "1", 2.0 / 3.0, 0.0, 2.0, 1.0, true},
   };
   int virgin = 0;
@@ -76,7 +89,7 @@ SlipScalingResult fit_slip_scaling(const std::vector<ShearLeg>& legs_in, double 
     }
   }
   for (int k = 0; k < kMaxVirginLegs; ++k)
-    specs.push_back({"origin_shift_" + std::to_string(k) + "_m", "m", 0.0, -0.3e-6, 0.3e-6, 1e-8, k >= virgin});
+    specs.push_back({"origin_shift_" + std::to_string(k) + "_m", "m", 0.0, -shift_room, shift_room, shift_scale, k >= virgin});
   FitProblem<SlipScalingModel> fixed_problem(model, specs, samples);
   result.mindlin = fixed_problem.solve(options);
   specs[0].initial = result.mindlin.parameters[0].value;

@@ -26,9 +26,20 @@ void append(std::string& message, const std::string& more) {
   message += (message.empty() ? "" : "; ") + more;
 }
 
+// The displacement span of a leg's rows: the scale of its δ_slip and origin shifts.
+double leg_travel(const ShearLeg& leg) {
+  double lo = 0, hi = 0;
+  for (std::size_t i = 0; i < leg.samples.size(); ++i) {
+    const double x = leg.samples[i].x;
+    lo = i ? std::min(lo, x) : x, hi = i ? std::max(hi, x) : x;
+  }
+  return hi - lo;
+}
+
 // μ from the force over the last fifth of the leg, δ_slip from the initial slope.
 std::pair<double, double> initial_guess(const ShearLeg& leg) {
   const auto& s = leg.samples;
+  const double travel = leg_travel(leg);
   const std::size_t n = s.size();
   double plateau = 0;
   std::size_t m = 0;
@@ -43,14 +54,14 @@ std::pair<double, double> initial_guess(const ShearLeg& leg) {
   const double swing = leg.virgin ? mu * leg.normal_force_N : 2 * mu * leg.normal_force_N;
   for (const Sample& p : s)
     if (std::abs(p.y - leg.origin_force_N) < 0.4 * swing) x.push_back(p.x), y.push_back(p.y);
-  double delta_slip = 1e-6;
+  double delta_slip = 0.1 * travel;
   if (x.size() >= 3) {
     double c0, c1, cov00, cov01, cov11, sumsq;
     gsl_fit_linear(x.data(), 1, y.data(), 1, x.size(), &c0, &c1, &cov00, &cov01, &cov11, &sumsq);
     const double k = std::abs(c1) * (leg.virgin ? 1.0 : 0.5);  // Masing branch is twice as long
     if (k > 0) delta_slip = 3 * mu * leg.normal_force_N / (2 * k);
   }
-  return {mu, std::clamp(delta_slip, 2e-9, 5e-4)};
+  return {mu, std::clamp(delta_slip, 1e-4 * travel, 10.0 * travel)};
 }
 
 void set_weights(std::vector<Sample>& samples, const MindlinOriginsModel& model, const double* p,
@@ -61,7 +72,7 @@ void set_weights(std::vector<Sample>& samples, const MindlinOriginsModel& model,
       continue;
     }
     Sample a = s, b = s;
-    const double h = std::max(1e-3 * p[1], 1e-12);
+    const double h = 1e-3 * p[1];  // δ_slip > 0 (bounded by the fit)
     a.x -= h, b.x += h;
     const double slope = (model(p, b) - model(p, a)) / (2 * h);
     s.sigma = std::sqrt(force_sigma * force_sigma + slope * slope * disp_sigma * disp_sigma);
@@ -71,7 +82,8 @@ void set_weights(std::vector<Sample>& samples, const MindlinOriginsModel& model,
 // Fits μ, δ_slip over the given legs (shared), adds kt0 at normal force N.
 // `fitted_legs` (if given) receives the legs with their fitted origins.
 FitSummary fit_legs(const std::vector<ShearLeg>& legs, double N, double N_stderr, const TangentialFitSettings& settings,
-                    double force_sigma, double disp_sigma, std::vector<ShearLeg>* fitted_legs = nullptr) {
+                    double force_resolution, double force_sigma, double disp_sigma,
+                    std::vector<ShearLeg>* fitted_legs = nullptr) {
   constexpr int kP = MindlinOriginsModel::kParameters;
   MindlinOriginsModel model;
   model.legs = legs;
@@ -95,11 +107,21 @@ FitSummary fit_legs(const std::vector<ShearLeg>& legs, double N, double N_stderr
     if (!legs[k].virgin && previous_in_fit) continue;
     for (Sample s : legs[k].rest_samples) s.group = MindlinOriginsModel::kRestGroup + int(k), samples.push_back(s);
   }
+  // The legs' scales: their longest travel (δ_slip and the origin shifts are read against
+  // it) and their force span (a floor for σ where the readings are exact).
+  double travel = 0, force_span = 0;
+  for (const ShearLeg& leg : legs) {
+    travel = std::max(travel, leg_travel(leg));
+    for (const Sample& s : leg.samples) force_span = std::max(force_span, std::abs(s.y - leg.origin_force_N));
+  }
+  const double shift_room = std::max(0.015 * travel, 30.0 * disp_sigma);
+  const double shift_scale = 5e-4 * travel;
   const auto& desc = laws::mindlin_deresiewicz_parameters();
+  // μ is dimensionless: its range is the law's; δ_slip from 1e-5 to 100 times the travel.
   std::vector<FitParameterSpec> specs = {
       {"mu", "1", mu0, desc[0].lower, desc[0].upper, 0.1, false},
-      {"delta_slip_m", "m", ds0, desc[1].lower, desc[1].upper, 1e-6, false},
-      {"origin_shift_m", "m", 0.0, -0.3e-6, 0.3e-6, 1e-8, false},
+      {"delta_slip_m", "m", ds0, 1e-5 * travel, 100.0 * travel, 0.05 * travel, false},
+      {"origin_shift_m", "m", 0.0, -shift_room, shift_room, shift_scale, false},
   };
   bool any_virgin = false;
   for (const auto& leg : legs) any_virgin = any_virgin || leg.virgin;
@@ -111,7 +133,7 @@ FitSummary fit_legs(const std::vector<ShearLeg>& legs, double N, double N_stderr
   for (int k = 0; k < kMaxOriginLegs; ++k) {
     const std::string tag = "leg" + std::to_string(k);
     specs.push_back({tag + "_origin_force_N", "N", 0.0, -1.0, 1.0, 1.0, true});
-    specs.push_back({tag + "_reversal_shift_m", "m", 0.0, -1e-6, 1e-6, 1e-8, true});
+    specs.push_back({tag + "_reversal_shift_m", "m", 0.0, -travel, travel, shift_scale, true});
     if (std::size_t(k) >= legs.size()) continue;
     const ShearLeg& leg = legs[std::size_t(k)];
     model.slot[std::size_t(k)] = k;
@@ -129,11 +151,11 @@ FitSummary fit_legs(const std::vector<ShearLeg>& legs, double N, double N_stderr
     const double d_room = std::max(20.0 * disp_sigma, 0.02 * (d_hi - d_lo));
     f.fixed = false;
     f.lower = f.initial - f_room, f.upper = f.initial + f_room;
-    f.scale = std::max(force_sigma, 1e-6);
+    f.scale = std::max(force_sigma, 1e-9 * force_span);
     if (!leg.virgin) {
       d.fixed = false;
       d.lower = -d_room, d.upper = d_room;
-      d.scale = std::max(disp_sigma, 1e-12);
+      d.scale = std::max(disp_sigma, 1e-9 * travel);
     }
   }
   FitSummary summary;
@@ -170,7 +192,7 @@ FitSummary fit_legs(const std::vector<ShearLeg>& legs, double N, double N_stderr
         ss[region[i]] += summary.residuals[i] * summary.residuals[i];
         ++n[region[i]];
       }
-      const double floor = 0.1 * settings.force_resolution_N / std::sqrt(12.0);
+      const double floor = std::max(0.1 * force_resolution / std::sqrt(12.0), 1e-9 * force_span);
       double sigma[3];
       for (int r = 0; r < 3; ++r) sigma[r] = n[r] > 5 ? std::max(std::sqrt(ss[r] / double(n[r])), floor) : force_sigma;
       for (std::size_t i = 0; i < samples.size(); ++i) samples[i].sigma = sigma[region[i]];
@@ -230,6 +252,7 @@ FitSummary fit_legs(const std::vector<ShearLeg>& legs, double N, double N_stderr
       "cell type), sigma_disp = " + fmt(disp_sigma) + " m, scatter of tangential displacement about a line in time; "
       "both floored at resolution/sqrt(12); reduced chi2 = sum(r_i/sigma_i)^2/(N-p) with sigma_i^2 = sigma_T^2 + "
       "(dT/d delta)^2 sigma_disp^2; the fit itself (and s^2) weights the rise and the plateau by their own residual RMS";
+  note_structured_residual(summary);
   return summary;
 }
 
@@ -362,7 +385,9 @@ void MindlinOriginsBatch::evaluate(const double* p, double* value, double* dvalu
 
 std::vector<ShearLeg> extract_shear_legs(const ApparatusLog& log, const TangentialFitSettings& settings,
                                          double* force_sigma_N, double* disp_sigma_m) {
-  const auto phases = phases_of(log, settings.force_resolution_N, settings.disp_resolution_m);
+  const LogScales scales = log_scales(log, settings.force_resolution_N, settings.disp_resolution_m);
+  const double res_T = scales.tangential_force_resolution.step, res_d = scales.tangential_disp_resolution.step;
+  const auto phases = phases_of(log, scales.force_resolution.step, scales.disp_resolution.step);
   const auto& D = log.tangential_disp_m;
   const auto& F = log.tangential_force_N;
   const auto& N = log.normal_force_N;
@@ -431,9 +456,8 @@ std::vector<ShearLeg> extract_shear_legs(const ApparatusLog& log, const Tangenti
     const double sdN = gsl_stats_sd_m(N.data() + ph.begin, 1, n, leg.normal_force_N);
     pooled += sdN * sdN * double(n - 1);
     pooled_n += n - 1;
-    leg.normal_force_stderr_N = std::max(sdN, settings.force_resolution_N / std::sqrt(12.0)) / std::sqrt(double(n));
-    const NoiseFloor nf = estimate_noise_floor(log.time_s, D, F, ph.begin, ph.end, settings.force_resolution_N,
-                                               settings.disp_resolution_m);
+    leg.normal_force_stderr_N = std::max(sdN, res_T / std::sqrt(12.0)) / std::sqrt(double(n));
+    const NoiseFloor nf = estimate_noise_floor(log.time_s, D, F, ph.begin, ph.end, res_T, res_d);
     disp_var += nf.disp_sigma_m * nf.disp_sigma_m, ++disp_legs;
     for (std::size_t i = ph.begin; i < ph.end; ++i) {
       Sample s;
@@ -446,22 +470,27 @@ std::vector<ShearLeg> extract_shear_legs(const ApparatusLog& log, const Tangenti
     legs.push_back(std::move(leg));
   }
   const double q = 1.0 / std::sqrt(12.0);
+  // Floors far below anything the log resolves for channels with neither lattice nor
+  // scatter, so the weights stay finite.
   if (force_sigma_N)
-    *force_sigma_N = std::max(pooled_n ? std::sqrt(pooled / double(pooled_n)) : 0.0, settings.force_resolution_N * q);
+    *force_sigma_N = std::max({pooled_n ? std::sqrt(pooled / double(pooled_n)) : 0.0, res_T * q,
+                               1e-9 * scales.tangential_force_span_N});
   if (disp_sigma_m)
-    *disp_sigma_m = std::max(disp_legs ? std::sqrt(disp_var / double(disp_legs)) : 0.0, settings.disp_resolution_m * q);
+    *disp_sigma_m = std::max({disp_legs ? std::sqrt(disp_var / double(disp_legs)) : 0.0, res_d * q,
+                              1e-9 * scales.tangential_disp_span_m});
   return legs;
 }
 
 TangentialFitResult fit_tangential_test(const ApparatusLog& log, const TangentialFitSettings& settings_in) {
-  TangentialFitSettings settings = settings_in;
-  if (auto v = metadata_number(log, "force_resolution_N")) settings.force_resolution_N = *v;
-  if (auto v = metadata_number(log, "disp_resolution_um")) settings.disp_resolution_m = *v * 1e-6;
+  const TangentialFitSettings& settings = settings_in;
   TangentialFitResult result;
   result.combined.law = "mindlin_deresiewicz";
+  result.scales = log_scales(log, settings.force_resolution_N, settings.disp_resolution_m);
+  const double res_T = result.scales.tangential_force_resolution.step;
   std::vector<ShearLeg> legs = extract_shear_legs(log, settings, &result.force_sigma_N, &result.disp_sigma_m);
   if (legs.empty()) {
-    result.message = "no shear legs in this log: nothing to fit";
+    result.message = "no shear legs in this log (the tangential arm never moves at a held normal force): nothing to "
+                     "fit; check the tangential columns (--column tangential_disp=NAME:UNIT) or the test kind (--test)";
     result.combined.message = result.message;
     return result;
   }
@@ -486,8 +515,8 @@ TangentialFitResult fit_tangential_test(const ApparatusLog& log, const Tangentia
     } else {
       const auto window = lf.summary.window;
       std::vector<ShearLeg> with_origin;
-      lf.summary = fit_legs({leg}, leg.normal_force_N, leg.normal_force_stderr_N, settings, result.force_sigma_N,
-                            result.disp_sigma_m, &with_origin);
+      lf.summary = fit_legs({leg}, leg.normal_force_N, leg.normal_force_stderr_N, settings, res_T,
+                            result.force_sigma_N, result.disp_sigma_m, &with_origin);
       // The leg as fitted: its origin the fitted one (samples and the rest rows unchanged).
       lf.leg.origin_force_N = with_origin[0].origin_force_N;
       lf.leg.origin_disp_m = with_origin[0].origin_disp_m;
@@ -496,6 +525,7 @@ TangentialFitResult fit_tangential_test(const ApparatusLog& log, const Tangentia
       lf.reached_plateau = plateau >= settings.min_plateau_points;
       if (!lf.reached_plateau) {
         lf.summary.usable = false;
+        lf.summary.point_estimate = false;  // μ and δ_slip mean nothing without a plateau
         append(lf.summary.message, "shear leg " + std::to_string(leg.index) +
                                        " never reached a plateau (" + std::to_string(plateau) +
                                        " rows beyond the slip displacement, need " +
@@ -525,7 +555,7 @@ TangentialFitResult fit_tangential_test(const ApparatusLog& log, const Tangentia
   // so it is reused rather than solved again.
   result.combined = fitted.size() == 1 ? result.legs[last_fitted].summary
                                        : fit_legs(fitted, N, std::sqrt(N_var) / double(fitted.size()), settings,
-                                                  result.force_sigma_N, result.disp_sigma_m);
+                                                  res_T, result.force_sigma_N, result.disp_sigma_m);
   auto& w = result.combined.window;
   w.rule = "every row of the " + std::to_string(fitted.size()) +
            " shear leg(s) that reached a plateau, one mu and delta_slip shared; legs start at rest (first) or at the "

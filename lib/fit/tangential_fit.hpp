@@ -9,19 +9,25 @@
 // σ_T: tangential-force noise = scatter of the (servo-held) normal force over the legs,
 // floored at resolution/√12; weights σ_i² = σ_T² + (dT/dδ)² σ_δ².
 // Also a whole-log fit with one μ and one δ_slip shared by every leg (the log's result).
+// Starts, bounds and steps come from the log's own scales (the legs' travel, σ_T, σ_δ and the
+// resolutions of lib/fit/log_scales.hpp): the same log in other units gives the same fit.
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "data_formats/log/apparatus_log.hpp"
 #include "lib/fit/fit_problem.hpp"
 #include "lib/fit/fit_summary.hpp"
+#include "lib/fit/log_scales.hpp"
 #include "lib/laws/mindlin_deresiewicz.hpp"
 
 namespace graincal::fit {
 
 struct TangentialFitSettings {
-  double force_resolution_N = 0.02;
-  double disp_resolution_m = 0.01e-6;
+  // Sensor resolutions: nullopt = the log's (metadata force_resolution_N / disp_resolution_um,
+  // else inferred from the readings' lattice, lib/fit/log_scales.hpp); a value here wins.
+  std::optional<double> force_resolution_N;
+  std::optional<double> disp_resolution_m;
   std::size_t min_points = 20;
   // A leg must travel past δ_slip: at least this many window rows beyond the fitted δ_slip,
   // else "never reached a plateau" and μ is not reported as usable.
@@ -60,6 +66,7 @@ struct TangentialFitResult {
   FitSummary combined;  // one μ, δ_slip for all legs of the log (+ kt0 at the mean N)
   double normal_force_N = 0;
   double force_sigma_N = 0, disp_sigma_m = 0;
+  LogScales scales;     // the log's own scales and the resolutions the fit used
   std::string message;  // log-level problem (no shear legs, ...)
 };
 

@@ -1,7 +1,8 @@
 #pragma once
 // The checked-in table of contact laws, LAMMPS-GRANULAR style: {name, factory, kind}.
-// Adding a law is one header (formula, reference, descriptors, class) and one row in
-// registry.cpp.
+// The normal laws come from their rows (lib/laws/normal_law_registry.hpp: adding a normal law
+// is its header and one entry there); the fit's plastic-offset law and the tangential law are
+// added in registry.cpp.
 #include <memory>
 #include <string_view>
 #include <vector>

@@ -85,6 +85,6 @@ TEST(ContactChange, OutOfRangeSettingsAreRefusedByName) {
   EXPECT_NE(message({std::nullopt, -1.0, std::nullopt}).find("E_Pa must be > 0"), std::string::npos);
   EXPECT_NE(message({std::nullopt, std::nullopt, NAN}).find("mu must be >= 0"), std::string::npos);
   EXPECT_NE(message({law(NormalLawSettings::Kind::rough_hertz, 1e-7, 0.0), std::nullopt, std::nullopt})
-                .find("roughness_force_N must be > 0"),
+                .find("roughness_force_N = 0 N is outside"),
             std::string::npos);
 }

@@ -15,6 +15,7 @@
 
 #include "data_formats/state/dem_state.hpp"
 #include "dem_core/contact/normal_law_policy.hpp"
+#include "dem_core/gmax/contact_network.hpp"
 #include "dem_core/gmax/linear_response.hpp"
 #include "dem_core/prepare/grading.hpp"
 #include "dem_core/prepare/isotropic_compression.hpp"
@@ -268,4 +269,89 @@ TEST(DemNormalLaw, RoughPackingIsSofterAtLowPressureAndItsExponentRises) {
   EXPECT_LT(r.G1, 0.85 * s.G1);              // softer at low p′
   EXPECT_GT(r.G2 / s.G2, r.G1 / s.G1);       // and less so at higher p′
   EXPECT_GT(n_rough, n_smooth + 0.05);       // the packing's exponent rises, as the law's
+}
+
+// ---- linear_hertz (lib/laws/linear_hertz.hpp): chosen by name only, no code of its own here --
+
+namespace {
+
+constexpr double kLinearLimit = 0.15;  // F_c, N
+
+NormalLawSettings linear_law(double Fc = kLinearLimit) {
+  return normal_law_settings("linear_hertz", {{"linear_limit_force_N", Fc}});
+}
+
+// The analytic curve, written out here from its definition (linear with Hertz's tangent at
+// F_c, Hertz above, C¹ at F_c): δ_c = (3F_c/(4E*√R*))^{2/3}, k_c = 2E*√(R*δ_c),
+// F = k_c δ for δ ≤ F_c/k_c, else (4/3)E*√R*(δ − δ_s)^{3/2} with δ_s = F_c/k_c − δ_c.
+struct LinearHertzCurve {
+  double dc, kc, dL, shift;
+  explicit LinearHertzCurve(double Fc) {
+    dc = std::pow(3.0 * Fc / (4.0 * kEs * std::sqrt(kRs)), 2.0 / 3.0);
+    kc = 2.0 * kEs * std::sqrt(kRs * dc);
+    dL = Fc / kc;
+    shift = dL - dc;
+  }
+  double force(double d) const {
+    return d <= dL ? kc * d : 4.0 / 3.0 * kEs * std::sqrt(kRs) * std::pow(d - shift, 1.5);
+  }
+  double stiffness(double d) const { return d <= dL ? kc : 2.0 * kEs * std::sqrt(kRs * (d - shift)); }
+};
+
+}  // namespace
+
+TEST(DemNormalLaw, TwoSphereLinearHertzFollowsItsAnalyticCurve) {
+  const LinearHertzCurve curve(kLinearLimit);
+  EXPECT_NEAR(curve.dL, 2.0 / 3.0 * curve.dc, 1e-15);  // the join of a C¹ curve
+  for (double f : {0.02, 0.3, 0.9, 0.999, 1.0, 1.001, 1.5, 4.0, 30.0}) {  // δ / δ_L
+    const double delta = f * curve.dL;
+    const System sys = pair_at_overlap(delta, linear_law());
+    const double F = engine_force(sys);
+    // the engine's overlap R1 + R2 − |x_j − x_i| carries the rounding of mm positions (~1e-19 m)
+    const double tol = 1e-12 + 1e-18 / delta;
+    EXPECT_NEAR(F, curve.force(delta), tol * curve.force(delta)) << f;
+    // the linear response's contact: k_n from the law, k_t = 8 G* a with a = k_n / (2E*)
+    const ContactNetwork net = contact_network(sys);
+    ASSERT_EQ(net.contacts.size(), 1u);
+    EXPECT_NEAR(net.contacts[0].kn, curve.stiffness(delta), tol * curve.stiffness(delta)) << f;
+    const double G_star = effective_shear_modulus(kE, kNu);
+    EXPECT_NEAR(net.contacts[0].kt, 8.0 * G_star * curve.stiffness(delta) / (2.0 * kEs),
+                1e-12 * net.contacts[0].kt);
+  }
+  // force and slope continuous at the threshold: one-sided values 1e-9 δ_L apart agree
+  const double h = 1e-9 * curve.dL;
+  const LinearHertzCurve& c = curve;
+  const auto law = laws::LinearHertzLaw{kLinearLimit};
+  EXPECT_NEAR(law(c.dL + h, kEs, kRs).force_N, law(c.dL - h, kEs, kRs).force_N, 3e-9 * kLinearLimit);
+  EXPECT_NEAR(law(c.dL + h, kEs, kRs).stiffness_N_per_m / law(c.dL - h, kEs, kRs).stiffness_N_per_m, 1.0, 1e-8);
+}
+
+TEST(DemNormalLaw, UndampedLinearHertzImpactConservesEnergyAcrossTheThreshold) {
+  // the impact's peak force (~0.8 N) is well above F_c: the contact passes the join twice
+  System sys = pair_at_overlap(-1e-7, linear_law(), 0.5);
+  const double e0 = sys.measures().kinetic_energy_J;
+  double worst = 0, peak_force = 0;
+  for (int k = 0; k < 40000; ++k) {
+    sys.run(1);
+    const PackingMeasures m = sys.packing_measures();
+    worst = std::max(worst, std::abs(m.step.kinetic_energy_J + m.elastic_energy_J - e0) / e0);
+    peak_force = std::max(peak_force, engine_force(sys));
+    if (m.step.contacts == 0 && peak_force > 0) break;
+  }
+  EXPECT_GT(peak_force, 3 * kLinearLimit);
+  EXPECT_LT(worst, 2e-3);  // velocity Verlet: O(dt²), as the rough and smooth laws
+}
+
+TEST(DemNormalLaw, LinearHertzIsKeptInTheStateFile) {
+  const System sys = pair_at_overlap(0.5 * LinearHertzCurve(kLinearLimit).dL, linear_law());
+  const formats::DemState st = to_state(sys);
+  EXPECT_EQ(st.text.at("normal_law"), "linear_hertz");
+  EXPECT_EQ(st.run.at("linear_limit_force_N"), kLinearLimit);
+  EXPECT_EQ(st.run.count("roughness_m"), 0u);
+  const System back = system_from_state(st);
+  EXPECT_EQ(std::string(to_string(back.settings().normal_law.kind)), "linear_hertz");
+  EXPECT_EQ(normal_law_values(back.settings().normal_law).at("linear_limit_force_N"), kLinearLimit);
+  EXPECT_DOUBLE_EQ(engine_force(back), engine_force(sys));
+  EXPECT_THROW(linear_law(0.0), std::invalid_argument);  // F_c outside its spec
+  EXPECT_THROW(normal_law_settings("linear_hertz", {{"roughness_m", 1e-7}}), std::invalid_argument);
 }

@@ -293,3 +293,76 @@ TEST(ParamsFile, MissingFileIsAnError) {
 
 }  // namespace
 }  // namespace graincal::formats
+
+namespace graincal::formats {
+namespace {
+
+// linear_hertz (lib/laws/linear_hertz.hpp) is read and written through its registry row:
+// nothing in the reader names it.
+TEST(ParamsFile, LinearHertzNormalLawRoundTrips) {
+  const std::string text = join(kBase) + "[normal]\nlaw = \"linear_hertz\"\nlinear_limit_force_N = 0.15\n";
+  const DemParams p = parse_dem_params(text, "linear.toml");
+  EXPECT_EQ(p.normal.law, "linear_hertz");
+  EXPECT_EQ(p.normal.parameters.at("linear_limit_force_N"), 0.15);
+  EXPECT_TRUE(p.warnings.empty());
+  const std::string written = format_dem_params(p);
+  EXPECT_NE(written.find("linear_limit_force_N = 0.14999999999999999"), std::string::npos) << written;
+  const DemParams q = parse_dem_params(written, "again.toml");
+  EXPECT_EQ(q.normal.law, "linear_hertz");
+  EXPECT_EQ(q.normal.parameters, p.normal.parameters);
+  // one built in code: an awkward double survives the round trip bit for bit
+  DemParams c = p;
+  c.normal.parameters["linear_limit_force_N"] = 0.1 + 0.2;
+  EXPECT_EQ(parse_dem_params(format_dem_params(c), "c.toml").normal.parameters.at("linear_limit_force_N"), 0.1 + 0.2);
+  // required, inside its spec, and not a parameter of another law
+  const std::string base = join(kBase) + "[normal]\n";  // [normal] on line 14
+  Rejection r = reject(base + "law = \"linear_hertz\"\n");
+  EXPECT_EQ(r.key, "normal.linear_limit_force_N");
+  EXPECT_NE(r.message.find("missing"), std::string::npos) << r.message;
+  r = reject(base + "law = \"linear_hertz\"\nlinear_limit_force_N = 0.0\n");
+  EXPECT_EQ(r.line, 16);
+  EXPECT_NE(r.message.find("outside its physical range"), std::string::npos) << r.message;
+  r = reject(base + "law = \"rough_hertz\"\nroughness_m = 4e-7\nroughness_force_N = 0.2\nlinear_limit_force_N = 0.1\n");
+  EXPECT_EQ(r.line, 18);
+  EXPECT_NE(r.message.find("linear_hertz parameter"), std::string::npos) << r.message;
+}
+
+// Files written before the asperity layer had one name pair: [roughness] plastic_offset_m and
+// soft_start_force_N are read as roughness_m and roughness_force_N, each with a warning that
+// names the file, the line and the new key; what is written uses the new keys.
+TEST(ParamsFile, FormerRoughnessKeysAreReadWithAWarningNamingTheNewKey) {
+  const std::string text =
+      join(kBase) + "[roughness]\nmodel = \"asperity_layer\"\nplastic_offset_m = 4e-7\nsoft_start_force_N = 0.1\n";
+  const DemParams p = parse_dem_params(text, "old.toml");
+  ASSERT_TRUE(p.roughness.has_value());
+  EXPECT_EQ(p.roughness->plastic_offset_m, 4e-7);
+  EXPECT_EQ(*p.roughness->soft_start_force_N, 0.1);
+  ASSERT_EQ(p.warnings.size(), 2u);
+  EXPECT_NE(p.warnings[0].find("old.toml:16:"), std::string::npos) << p.warnings[0];
+  EXPECT_NE(p.warnings[0].find("write 'roughness_m'"), std::string::npos) << p.warnings[0];
+  EXPECT_NE(p.warnings[1].find("old.toml:17:"), std::string::npos) << p.warnings[1];
+  EXPECT_NE(p.warnings[1].find("write 'roughness_force_N'"), std::string::npos) << p.warnings[1];
+  const std::string written = format_dem_params(p);
+  EXPECT_EQ(written.find("plastic_offset_m"), std::string::npos) << written;
+  EXPECT_EQ(written.find("soft_start_force_N"), std::string::npos) << written;
+  const DemParams q = parse_dem_params(written, "new.toml");
+  EXPECT_TRUE(q.warnings.empty());
+  EXPECT_EQ(q.roughness->plastic_offset_m, 4e-7);
+  EXPECT_EQ(*q.roughness->soft_start_force_N, 0.1);
+  // both spellings at once: refused (which one is meant?)
+  const Rejection r =
+      reject(join(kBase) + "[roughness]\nmodel = \"asperity_layer\"\nplastic_offset_m = 4e-7\nroughness_m = 5e-7\n");
+  EXPECT_NE(r.message.find("former name of 'roughness_m'"), std::string::npos) << r.message;
+}
+
+// E is checked against the law's spec (lib/laws/material_parameters.hpp), the same bounds
+// the fits and the laws use.
+TEST(ParamsFile, YoungsModulusUsesTheLawsSpec) {
+  const Rejection r = reject(with_line(4, "E_Pa = 5e7"));
+  EXPECT_EQ(r.line, 4);
+  EXPECT_NE(r.message.find("[1e+08, 2e+12] Pa"), std::string::npos) << r.message;
+  EXPECT_NO_THROW(parse_dem_params(with_line(4, "E_Pa = 1.5e12"), "ok.toml"));
+}
+
+}  // namespace
+}  // namespace graincal::formats

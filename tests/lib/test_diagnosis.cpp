@@ -185,10 +185,9 @@ void check_effect_cases(bool creep_sizes_must_hold) {
       << outside;
   // creep is timed from the hold's start, which the diagnosis takes from the log's phases
   // (inferred here: the virtual log has no phase column); see CreepSizeIsRecoveredWhenTheHoldIsKnown.
-  // Known defect, kept visible: the phase segmentation puts a hold's start 3-8 rows late and
-  // its end ~5 rows early (data_formats/log/phase_segmentation.cpp), so creep time comes out
-  // 6.4-8.1 s against 10 s and the amplitude up to 12 % low: 6 of 20 inside. Asserted in
-  // DISABLED_CreepSizesAreInsideTheirIntervalsWithInferredPhases (segmentation: issue 16).
+  // The segmentation once put a hold's start 3-8 rows late (6 of 20 creep sizes inside); it
+  // now places a hold's ends at the force's and the arm's corner (issue 16). Asserted in
+  // CreepSizesAreInsideTheirIntervalsWithInferredPhases.
   if (creep_sizes_must_hold)
     EXPECT_GE(sizes_inside[1], min_hits(sizes[1]))
       << "creep: hidden sizes (amplitude, time) inside the 95 % interval in " << sizes_inside[1] << " of " << sizes[1]
@@ -204,9 +203,8 @@ void check_effect_cases(bool creep_sizes_must_hold) {
 
 TEST_F(Diagnosis, NamesTheUndeclaredEffectAndUnbiasesE) { check_effect_cases(false); }
 
-// The same cases with the creep sizes checked: disabled ("Not Run (Disabled)" in ctest) until
-// the segmentation finds a hold's ends.
-TEST_F(Diagnosis, DISABLED_CreepSizesAreInsideTheirIntervalsWithInferredPhases) { check_effect_cases(true); }
+// The same cases with the creep sizes checked: the hold's start comes from the inferred phases.
+TEST_F(Diagnosis, CreepSizesAreInsideTheirIntervalsWithInferredPhases) { check_effect_cases(true); }
 
 // The same creep logs with the true phases written into the log (as a bench that logs its
 // phase column does): the hold starts where the simulator's creep starts, and amplitude and

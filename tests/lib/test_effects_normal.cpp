@@ -6,6 +6,8 @@
 #include <cmath>
 #include <set>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "lib/apparatus/virtual_apparatus.hpp"
 #include "lib/effects/asperity_layer.hpp"
@@ -165,4 +167,85 @@ TEST(EffectsRegistry, FactoriesAddTheirParametersWithSaneRanges) {
   // creep needs holds, drift a branch where force falls: both say why not here
   EXPECT_FALSE(find_effect("creep").factory(base, d).not_applicable.empty());
   EXPECT_FALSE(find_effect("displacement_drift").factory(base, d).not_applicable.empty());
+}
+
+// On the bench's sensors (0.02 N, 0.01 µm steps) every effect's plausible range is the
+// number docs/methods.md gives with its source; the same Data in other units (force ×
+// 10^k, displacement × 10^m, steps with them) gives every start, bound, scale and range
+// multiplied by the power its unit implies (dimensional analysis), so the same fitted
+// value in the new units gets the same verdict.
+namespace {
+Data bench_like(double f, double d) {
+  Data data;
+  data.max_force_N = 10 * f;
+  data.force_resolution_N = 0.02 * f;
+  data.disp_resolution_m = 0.01e-6 * d;
+  data.force_sigma_N = 0.006 * f;
+  data.disp_sigma_m = 0.003e-6 * d;
+  data.rows.push_back(contact_row(0.1 * f, 0.1 * f, 0));
+  data.rows.back().y = 2e-6 * d;
+  data.rows.push_back(contact_row(10 * f, 10 * f, 1));
+  data.rows.back().y = 7.8e-6 * d;
+  return data;
+}
+// The power of 10^k (force) and 10^m (displacement) a unit carries.
+std::pair<double, double> powers_of(const std::string& unit) {
+  if (unit == "N") return {1, 0};
+  if (unit == "m" || unit == "m/s") return {0, 1};
+  if (unit == "m/N") return {-1, 1};
+  if (unit == "1/m") return {0, -1};
+  if (unit == "s") return {0, 0};
+  ADD_FAILURE() << "no powers known for unit " << unit;
+  return {0, 0};
+}
+}  // namespace
+
+TEST(EffectsRegistry, OnTheBenchThePlausibleRangesAreTheDocumentedOnes) {
+  const Data data = bench_like(1, 1);
+  const auto base = erase(HertzBase{kNu, kR});
+  struct Documented {
+    const char* effect;
+    std::size_t parameter;
+    double low, high;
+  };
+  for (const Documented& doc : std::vector<Documented>{{"normal_compliance", 0, 1e-10, 2e-7},
+                                                       {"displacement_drift", 0, 1e-12, 2e-9},
+                                                       {"force_offset", 0, 2e-3, 0.5},
+                                                       {"asperity_layer", 0, 5e-9, 5e-6},
+                                                       {"asperity_layer", 1, 0.011, 3.0},
+                                                       {"creep", 0, 5e-10, 1e-6},
+                                                       {"creep", 1, 0.05, 1e4},
+                                                       {"tangential_compliance", 0, 1e-10, 1e-6},
+                                                       {"sled_friction", 0, 5e-3, 0.5},
+                                                       {"slip_hardening", 0, 10, 5000}}) {
+    const auto p = find_effect(doc.effect).factory(base, data).parameters.at(doc.parameter);
+    EXPECT_NEAR(p.plausible_low / doc.low, 1.0, 1e-12) << doc.effect << " " << p.name;
+    EXPECT_NEAR(p.plausible_high / doc.high, 1.0, 1e-12) << doc.effect << " " << p.name;
+  }
+}
+
+TEST(EffectsRegistry, EveryParameterScalesWithTheLogsUnits) {
+  const auto base = erase(HertzBase{kNu, kR});
+  const Data reference = bench_like(1, 1);
+  for (const auto& [k, m] : std::vector<std::pair<int, int>>{{-6, 0}, {0, -3}, {-9, -3}, {3, 3}}) {
+    const Data scaled = bench_like(std::pow(10.0, k), std::pow(10.0, m));
+    for (const auto& e : effect_registry()) {
+      const auto a = e.factory(base, reference).parameters;
+      const auto b = e.factory(base, scaled).parameters;
+      ASSERT_EQ(a.size(), b.size()) << e.name;
+      for (std::size_t i = 0; i < a.size(); ++i) {
+        const auto [pk, pm] = powers_of(a[i].unit);
+        const double factor = std::pow(10.0, pk * k + pm * m);
+        const std::string what = std::string(e.name) + " " + a[i].name + " at 1e" + std::to_string(k) + " N, 1e" +
+                                 std::to_string(m) + " m";
+        for (const auto& [x, y] : std::vector<std::pair<double, double>>{{a[i].initial, b[i].initial},
+                                                                          {a[i].lower, b[i].lower},
+                                                                          {a[i].upper, b[i].upper},
+                                                                          {a[i].scale, b[i].scale},
+                                                                          {a[i].plausible_low, b[i].plausible_low},
+                                                                          {a[i].plausible_high, b[i].plausible_high}})
+          EXPECT_NEAR(y / factor, x, 1e-12 * std::abs(x)) << what;
+      }
+    }
+  }
 }

@@ -55,9 +55,9 @@ TEST(LawsHertzPlasticOffset, ComplianceMatchesFiniteDifference) {
 
 TEST(LawsHertzPlasticOffset, ObjectValidatesParameters) {
   LawContext ctx{ContactGeometry(0.72e-3, 0.81e-3, 0.12), 0.0};
-  EXPECT_NO_THROW(HertzPlasticOffsetLaw({{"E_Pa", 62e9}, {"plastic_offset_m", 0.45e-6}}, ctx));
+  EXPECT_NO_THROW(HertzPlasticOffsetLaw({{"E_Pa", 62e9}, {"roughness_m", 0.45e-6}}, ctx));
   try {
-    HertzPlasticOffsetLaw({{"E_Pa", -5.0}, {"plastic_offset_m", 0.45e-6}}, ctx);
+    HertzPlasticOffsetLaw({{"E_Pa", -5.0}, {"roughness_m", 0.45e-6}}, ctx);
     FAIL();
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("E_Pa = -5"), std::string::npos) << e.what();
@@ -67,7 +67,7 @@ TEST(LawsHertzPlasticOffset, ObjectValidatesParameters) {
     HertzPlasticOffsetLaw({{"E_Pa", 62e9}}, ctx);
     FAIL();
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("plastic_offset_m"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("roughness_m"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("missing"), std::string::npos) << e.what();
   }
 }

@@ -23,7 +23,7 @@ TEST(LawsRegistry, EveryRowBuildsAValidatedLawOfItsKind) {
   // unit) must at least reject an empty parameter set with a message naming its law.
   const std::map<std::string, ParameterValues> known = {
       {"hertz", {{"E_Pa", 62e9}}},
-      {"hertz_plastic_offset", {{"E_Pa", 62e9}, {"plastic_offset_m", 0.0}}},
+      {"hertz_plastic_offset", {{"E_Pa", 62e9}, {"roughness_m", 0.0}}},
       {"mindlin_deresiewicz", {{"mu", 0.21}, {"delta_slip_m", 3.7e-6}}},
   };
   for (const auto& entry : law_registry()) {
@@ -56,7 +56,7 @@ TEST(LawsRegistry, LawsEvaluateTheirKernels) {
   EXPECT_NEAR(hertz->force(3e-6), hertz_force(3e-6, E_star, R_star), 1e-12);
   EXPECT_NEAR(hertz->tangent_stiffness(3e-6), 2 * E_star * std::sqrt(R_star * 3e-6), 1e-6);
   // with no offset, the plastic-offset law is Hertz
-  const auto hpo = make_law("hertz_plastic_offset", {{"E_Pa", 62e9}, {"plastic_offset_m", 0.0}}, ctx);
+  const auto hpo = make_law("hertz_plastic_offset", {{"E_Pa", 62e9}, {"roughness_m", 0.0}}, ctx);
   EXPECT_NEAR(hpo->force(3e-6) / hertz->force(3e-6), 1.0, 1e-9);
   const auto md = make_law("mindlin_deresiewicz", {{"mu", 0.21}, {"delta_slip_m", 3.7e-6}}, ctx);
   EXPECT_NEAR(md->tangent_stiffness(0.0), 3 * 0.21 * 5.0 / (2 * 3.7e-6), 1e-6);

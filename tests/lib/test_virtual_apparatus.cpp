@@ -10,6 +10,7 @@
 #include <sstream>
 #include <string>
 
+#include "data_formats/apparatus_config/apparatus_config_toml.hpp"
 #include "lib/apparatus/virtual_apparatus.hpp"
 #include "tests/test_data.hpp"
 
@@ -374,4 +375,133 @@ TEST(VirtualApparatus, ValidationNamesTheKey) {
   c = lbs_tangential_test(2.0, 1);
   c.tangential.legs_m = {-5e-6};
   EXPECT_THROW(simulate_apparatus(c), ConfigError);
+}
+
+// ---- what real logs carry (issue 16): stepped loading, pop-ins, how a record is written ----
+
+TEST(VirtualApparatusRealLogs, SteppedLoadingHoldsAtEachStepForce) {
+  Config c = lbs_normal_test(5);
+  c.normal.step_forces_N = {2.5, 5.0, 7.5};
+  c.normal.step_hold_s = 20.0;  // 40 rows at 2 Hz
+  const VirtualRun run = simulate_apparatus(c);
+  const auto phases = phase_ranges(run.true_phase, run.true_direction);
+  std::vector<PhaseKind> kinds;
+  for (const Phase& p : phases) kinds.push_back(p.kind);
+  using K = PhaseKind;
+  const std::vector<PhaseKind> expected = {K::approach, K::load, K::hold, K::load, K::hold,
+                                           K::load,     K::hold, K::load, K::unload};
+  ASSERT_EQ(kinds, expected);
+  for (int k = 0; k < 3; ++k) {
+    const Phase& hold = phases[2 + 2 * k];
+    EXPECT_EQ(hold.end - hold.begin, 40u);
+    // force control: the true force is the step's setpoint within the servo's error (5 sigma)
+    for (std::size_t i = hold.begin; i < hold.end; ++i)
+      EXPECT_NEAR(run.signals.normal_force_N[i], c.normal.step_forces_N[k], 5 * c.noise.held_force_sigma_N);
+  }
+}
+
+TEST(VirtualApparatusRealLogs, PopInIsADisplacementStepAtConstantLoad) {
+  Config c = lbs_normal_test(6);
+  c.noise = Noise{0, 0, 0, 0, 0};  // the step itself, unblurred
+  c.disturbances.popin_m = 0.1e-6;
+  c.disturbances.popin_at_force_N = {3.0, 6.0};
+  const VirtualRun run = simulate_apparatus(c);
+  const auto rows = run.truth["popin_rows"].get<std::vector<long>>();
+  ASSERT_EQ(rows.size(), 2u);
+  const double step = c.normal.rate_m_per_s / c.sample_rate_Hz;
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    const auto r = static_cast<std::size_t>(rows[k]);
+    EXPECT_EQ(run.true_phase[r], PhaseKind::load);
+    EXPECT_GE(run.signals.normal_force_N[r], c.disturbances.popin_at_force_N[k]);
+    // the arm jumps by the pop-in plus one ordinary step; the force does not follow it
+    EXPECT_NEAR(run.log.normal_disp_m[r] - run.log.normal_disp_m[r - 1], c.disturbances.popin_m + step, 1e-12);
+    const double before = run.signals.normal_force_N[r - 1] - run.signals.normal_force_N[r - 2];
+    EXPECT_LT(run.signals.normal_force_N[r] - run.signals.normal_force_N[r - 1], 1.5 * before);
+  }
+  // the contact carries the pop-ins as permanent offset: the contact point moves by 2 x 0.1 um
+  Config none = c;
+  none.disturbances.popin_m = 0;
+  none.disturbances.popin_at_force_N = {};
+  EXPECT_NEAR(run.truth["final_plastic_offset_m"].get<double>() -
+                  simulate_apparatus(none).truth["final_plastic_offset_m"].get<double>(),
+              2 * c.disturbances.popin_m, 1e-12);
+}
+
+TEST(VirtualApparatusRealLogs, RecordingOptionsRewriteTheLogNotTheContact) {
+  const Config plain = lbs_normal_test(7);
+  const VirtualRun base = simulate_apparatus(plain);
+  Config c = plain;
+  c.recording.start_at_force_N = 1.0;
+  c.recording.normal_disp_sign = -1.0;
+  c.recording.time_restarts_each_phase = true;
+  const VirtualRun run = simulate_apparatus(c);
+  // the rows before the first at 1 N are not written; the rest are the plain run's rows
+  std::size_t first = 0;
+  while (base.signals.normal_force_N[first] < 1.0) ++first;
+  ASSERT_EQ(run.log.rows(), base.log.rows() - first);
+  EXPECT_EQ(run.truth["rows_not_recorded"].get<std::size_t>(), first);
+  EXPECT_EQ(run.true_phase.front(), PhaseKind::load);
+  for (std::size_t i = 0; i < run.log.rows(); i += 97) {
+    EXPECT_EQ(run.log.normal_disp_m[i], -base.log.normal_disp_m[i + first]);
+    EXPECT_EQ(run.log.normal_force_N[i], base.log.normal_force_N[i + first]);
+    EXPECT_EQ(run.true_phase[i], base.true_phase[i + first]);
+  }
+  // time restarts at 0 on the first row of each phase and runs at the sample rate inside it
+  for (const Phase& p : phase_ranges(run.true_phase, run.true_direction)) {
+    EXPECT_EQ(run.log.time_s[p.begin], 0.0);
+    EXPECT_NEAR(run.log.time_s[p.end - 1], static_cast<double>(p.end - 1 - p.begin) / c.sample_rate_Hz, 1e-9);
+  }
+}
+
+TEST(VirtualApparatusRealLogs, IndentationColumnIsZeroBeforeContactAndFromTheContactPointAfter) {
+  Config c = lbs_normal_test(8);
+  c.recording.disp_zero_before_contact = true;
+  const VirtualRun run = simulate_apparatus(c);
+  const VirtualRun base = simulate_apparatus(lbs_normal_test(8));
+  std::size_t touch = 0;
+  while (!(run.signals.normal_force_N[touch] > 0)) ++touch;
+  for (std::size_t i = 0; i < touch; ++i) ASSERT_EQ(run.log.normal_disp_m[i], 0.0) << i;
+  for (std::size_t i = touch; i < run.log.rows(); i += 101)
+    EXPECT_NEAR(run.log.normal_disp_m[i], base.log.normal_disp_m[i] - c.normal.approach_m,
+                c.noise.disp_resolution_m * 0.51);
+}
+
+TEST(VirtualApparatusRealLogs, NewOptionsAreValidated) {
+  Config c = lbs_normal_test(1);
+  c.normal.step_forces_N = {5.0, 3.0};
+  c.normal.step_hold_s = 10;
+  EXPECT_THROW(simulate_apparatus(c), ConfigError);
+  c = lbs_normal_test(1);
+  c.normal.step_forces_N = {5.0};  // no hold time
+  EXPECT_THROW(simulate_apparatus(c), ConfigError);
+  c = lbs_normal_test(1);
+  c.disturbances.popin_m = 1e-7;  // no force
+  EXPECT_THROW(simulate_apparatus(c), ConfigError);
+  c = lbs_normal_test(1);
+  c.recording.normal_disp_sign = 0.5;
+  EXPECT_THROW(simulate_apparatus(c), ConfigError);
+  c = lbs_normal_test(1);
+  c.recording.start_at_force_N = 20.0;  // above max_force_N
+  EXPECT_THROW(simulate_apparatus(c), ConfigError);
+}
+
+TEST(VirtualApparatusRealLogs, NewOptionsReadFromToml) {
+  const auto runs = parse_apparatus_config(
+      "[normal]\nstep_forces_N = [2.0, 4.0]\nstep_hold_s = 15.0\n"
+      "[disturbances]\npopin_m = 1e-7\npopin_at_force_N = [3.0]\n"
+      "[recording]\nstart_at_force_N = 0.5\nnormal_disp_sign = -1\ntime_restarts_each_phase = true\n"
+      "disp_zero_before_contact = true\n",
+      "inline.toml");
+  ASSERT_EQ(runs.size(), 1u);
+  const Config& c = runs[0].config;
+  EXPECT_EQ(c.normal.step_forces_N, (std::vector<double>{2.0, 4.0}));
+  EXPECT_EQ(c.normal.step_hold_s, 15.0);
+  EXPECT_EQ(c.disturbances.popin_m, 1e-7);
+  EXPECT_EQ(c.disturbances.popin_at_force_N, (std::vector<double>{3.0}));
+  ASSERT_TRUE(c.recording.start_at_force_N.has_value());
+  EXPECT_EQ(*c.recording.start_at_force_N, 0.5);
+  EXPECT_EQ(c.recording.normal_disp_sign, -1.0);
+  EXPECT_TRUE(c.recording.time_restarts_each_phase);
+  EXPECT_TRUE(c.recording.disp_zero_before_contact);
+  EXPECT_THROW(parse_apparatus_config("[recording]\ntime_restarts_each_phase = 1\n", "bad.toml"), ConfigReadError);
 }

@@ -99,7 +99,8 @@ TEST(CliRejectedLogs, PipelineNamesTheLogItLeftOutAndWhyAndExitsNonZero) {
                      << "[calibration]\nmax_evaluations = 4\nrough_dem = false\n[uncertainty]\ndraws = 0\n";
   const auto r = run_graincal("pipeline " + cfg.string() + " --out " + (d / "out").string());
   EXPECT_EQ(r.exit_code, 1) << r.output;
-  EXPECT_NE(r.output.find("2 of 3 logs fitted; REJECTED: flat (no loading branch"), std::string::npos) << r.output;
+  // each stage says in its own words what in the log stopped it: no change of force, no loading
+  EXPECT_NE(r.output.find("2 of 3 logs fitted; REJECTED: flat (the normal force never changes"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("2 of 3 logs diagnosed; REJECTED: flat (no loading branch"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("LEFT OUT (no usable fit or diagnosis): flat"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("1 of 3 logs rejected (flat)"), std::string::npos) << r.output;
@@ -108,7 +109,8 @@ TEST(CliRejectedLogs, PipelineNamesTheLogItLeftOutAndWhyAndExitsNonZero) {
   for (std::size_t k = 0; k < 2; ++k) {
     EXPECT_EQ(j["rejected"][k]["log"], "flat");
     EXPECT_EQ(j["rejected"][k]["stage"], k == 0 ? "fit" : "diagnose");
-    EXPECT_NE(j["rejected"][k]["reason"].get<std::string>().find("no loading branch"), std::string::npos);
+    EXPECT_NE(j["rejected"][k]["reason"].get<std::string>().find(k == 0 ? "never changes" : "no loading branch"),
+              std::string::npos) << j["rejected"][k].dump();
   }
   EXPECT_EQ(j["params"]["left_out"], nlohmann::json::array({"flat"}));
 }

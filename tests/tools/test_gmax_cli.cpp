@@ -26,6 +26,7 @@
 //    says it used them.
 #include <gtest/gtest.h>
 
+#include "data_formats/state/dem_state.hpp"
 #include "tests/tools/run_command.hpp"
 
 #include <array>
@@ -340,4 +341,55 @@ TEST(GmaxCliOptions, BadOptionsSayWhatIsWrong) {
   const Result none = run("gmax");
   EXPECT_EQ(none.exit_code, 2);
   EXPECT_NE(none.out.find("either state files or --params"), std::string::npos) << none.out;
+}
+
+// `gmax --params` makes the sample the parameter file describes, as `dem prepare --params`
+// does (one recipe: dem_core/prepare/sample_recipe.hpp) — before, it ran smooth Hertz at the
+// mean E with the default damping whatever the file said. References: the file itself (law,
+// roughness, restitution, μ_prep then μ) and the lognormal the file declares (the drawn
+// moduli's mean and spread within their sampling error: 4 standard errors), and the other
+// command (same file, seed and pressure: the same state, so the same G_max to round-off).
+TEST(GmaxCliParams, TheSampleIsTheOneTheParameterFileDescribes) {
+  const fs::path dir = fs::temp_directory_path() / ("graincal_test_gmax_recipe_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  constexpr double mean = 5.0e9, sd = 1.0e9;
+  std::ofstream(dir / "p.toml") << "format = \"graincal-dem-params\"\nversion = 1\n[material]\npoisson = 0.12\n"
+                                   "density_kg_m3 = 2650.0\n[material.E_Pa]\ndistribution = \"lognormal\"\n"
+                                   "mean = 5.0e9\nstd = 1.0e9\nseed = 7\n[friction]\nmu = 0.2\nmu_prep = 0.4\n"
+                                   "[normal]\nlaw = \"rough_hertz\"\nroughness_m = 2.0e-7\nroughness_force_N = 0.05\n"
+                                   "[damping]\nrestitution = 0.3\n";
+  const std::string P = "'" + (dir / "p.toml").string() + "'";
+  const Result g = run("gmax --params " + P + " --pressures 50 --particles 250 --seed 5 --threads 1 --out '" +
+                       (dir / "g").string() + "'");
+  ASSERT_EQ(g.exit_code, 0) << g.out;
+  const graincal::formats::DemState st = graincal::formats::read_dem_state((dir / "g" / "state_p50kPa.h5").string());
+  EXPECT_EQ(st.text.at("normal_law"), "rough_hertz");
+  EXPECT_EQ(st.run.at("roughness_m"), 2.0e-7);
+  EXPECT_EQ(st.run.at("roughness_force_N"), 0.05);
+  EXPECT_EQ(st.run.at("restitution"), 0.3);
+  EXPECT_EQ(st.run.at("mu_prep"), 0.4);
+  ASSERT_EQ(st.E_Pa.size(), 250u) << "one modulus per sphere";
+  for (double m : st.mu) EXPECT_EQ(m, 0.2);
+  double s1 = 0, s2 = 0;
+  for (double e : st.E_Pa) s1 += e, s2 += e * e;
+  const double n = double(st.E_Pa.size()), m = s1 / n, s = std::sqrt((s2 - n * m * m) / (n - 1));
+  EXPECT_NEAR(m, mean, 4 * sd / std::sqrt(n));
+  EXPECT_NEAR(s, sd, 4 * sd / std::sqrt(2 * (n - 1)));  // the standard error of a standard deviation
+
+  const std::string s_path = (dir / "d.h5").string();
+  const Result d = run("dem prepare --params " + P + " --pressure 5e4 --particles 250 --seed 5 --threads 1 --out '" +
+                       s_path + "'");
+  ASSERT_EQ(d.exit_code, 0) << d.out;
+  const Result again = run("gmax '" + s_path + "' --method linear --threads 1 --out '" + (dir / "again").string() + "'");
+  ASSERT_EQ(again.exit_code, 0) << again.out;
+  std::ifstream a(dir / "g" / "gmax.json"), b(dir / "again" / "gmax.json");
+  const nlohmann::json ja = nlohmann::json::parse(a), jb = nlohmann::json::parse(b);
+  const double Ga = ja["points"][0]["G_max_Pa"].get<double>(), Gb = jb["points"][0]["G_max_Pa"].get<double>();
+  EXPECT_NEAR(Ga, Gb, 1e-9 * Ga) << "the same file, seed and pressure made different samples";
+  EXPECT_EQ(jb["points"][0]["readiness"], "ready");
+  // A state gmax --params wrote carries its preparation record.
+  const Result own = run("gmax '" + (dir / "g" / "state_p50kPa.h5").string() + "' --method linear --threads 1");
+  EXPECT_EQ(own.exit_code, 0) << own.out;
+  fs::remove_all(dir);
 }

@@ -194,9 +194,9 @@ TEST(ParamsCli, ADiagnosisSupersedesTheFitOfItsLogAndBringsTheAsperityLayer) {
   EXPECT_EQ(t["roughness"]["model"].value<std::string>(), "asperity_layer");
   const double offset = (diag["parameters_after"]["plastic_offset_m"]["value"].get<double>() +
                          p_value(n02, "plastic_offset_m") + p_value(n03, "plastic_offset_m")) / 3.0;
-  EXPECT_NEAR(num(t["roughness"]["plastic_offset_m"]) / offset, 1.0, 1e-12);
+  EXPECT_NEAR(num(t["roughness"]["roughness_m"]) / offset, 1.0, 1e-12);
   // the bench's layers: 0.45, 0.25, 0.55 um (truth.json)
-  EXPECT_NEAR(num(t["roughness"]["plastic_offset_m"]) / ((0.45e-6 + 0.25e-6 + 0.55e-6) / 3), 1.0, 0.1);
+  EXPECT_NEAR(num(t["roughness"]["roughness_m"]) / ((0.45e-6 + 0.25e-6 + 0.55e-6) / 3), 1.0, 0.1);
   // five results, not six: the diagnosis and the fit of N01 are one log
   const auto* ins = t["provenance"]["inputs"].as_array();
   ASSERT_NE(ins, nullptr);

@@ -197,21 +197,29 @@ TEST(PipelineCli, ClosesTheLoopDrawsTheBandAndWritesASelfContainedReport) {
   EXPECT_EQ(reading.find("E ends ON ITS UPPER BOUND") != std::string::npos, rough_E["at_upper_bound"].get<bool>()) << reading;
   EXPECT_EQ(reading.find("The roughness is ON ITS LOWER BOUND") != std::string::npos,
             rough_r["at_lower_bound"].get<bool>()) << reading;
+  // a calibration that ends on a bound is not written as calibrated
+  const bool on_bound = std::any_of(loop["calibration"]["parameters"].begin(), loop["calibration"]["parameters"].end(),
+                                    [](const nlohmann::json& p) { return p["at_lower_bound"].get<bool>() || p["at_upper_bound"].get<bool>(); });
+  const std::string cal_file = on_bound ? "params_calibrated_at_bound.toml" : "params_calibrated.toml";
+  EXPECT_FALSE(fs::exists(out / (on_bound ? "params_calibrated.toml" : "params_calibrated_at_bound.toml")));
   {
-    std::ifstream f(out / "params_calibrated.toml");
+    std::ifstream f(out / cal_file);
     std::stringstream t;
     t << f.rdbuf();
     EXPECT_EQ(t.str().find("E sits on the upper bound") != std::string::npos, rough_E["at_upper_bound"].get<bool>());
+    EXPECT_EQ(t.str().find("NOT CALIBRATED") != std::string::npos, on_bound) << t.str();
   }
   // the E-free check: E over 0.5..3 x the fitted mean, roughness as before; the smooth law
   // (roughness 0) at the closed-form optimum is one of its points, so it must do at least as well
   const auto& free_E = loop["E_free_check"]["parameters"][0];
   EXPECT_NEAR(free_E["lower"].get<double>() / (0.5 * E0), 1.0, 1e-12);
   EXPECT_NEAR(free_E["upper"].get<double>() / (3.0 * E0), 1.0, 1e-12);
+  // (the smooth law at the closed-form optimum clamped to the check's range is one of its
+  // points; with the grain tests' k_t0 carried, k_t/k_n ~ 0.2, the optimum can lie above 3 x E0)
   ASSERT_GT(E_star_opt, 0.5 * E0);
-  ASSERT_LT(E_star_opt, 3.0 * E0);
-  EXPECT_LE(loop["E_free_check"]["final_error"].get<double>(), error_at(E_star_opt) + 0.002)
-      << "the E-free check stopped above the smooth law's own optimum (" << error_at(E_star_opt) << ")";
+  const double E_check = std::min(E_star_opt, 3.0 * E0);
+  EXPECT_LE(loop["E_free_check"]["final_error"].get<double>(), error_at(E_check) + 0.002)
+      << "the E-free check stopped above the smooth law's own optimum in its range (" << error_at(E_check) << ")";
   EXPECT_EQ(reading.find("NOT reachable inside the fitted E range") != std::string::npos,
             free_E["value"].get<double>() > E_hi) << reading;
 
@@ -239,8 +247,8 @@ TEST(PipelineCli, ClosesTheLoopDrawsTheBandAndWritesASelfContainedReport) {
   EXPECT_EQ(j["stages"]["dem"], "ran");
 
   // the calibrated law as a parameter file the DEM reads back: the loop's E and δ_r
-  const auto cal = graincal::formats::read_dem_params((out / "params_calibrated.toml").string());
-  EXPECT_EQ(loop["law_after_file"], "params_calibrated.toml");
+  const auto cal = graincal::formats::read_dem_params((out / cal_file).string());
+  EXPECT_EQ(loop["law_after_file"], cal_file);
   EXPECT_EQ(cal.normal.law, "rough_hertz");
   EXPECT_DOUBLE_EQ(cal.normal.roughness_m, loop["law_after"]["roughness_m"].get<double>());
   EXPECT_NEAR(cal.E.mean_Pa / loop["law_after"]["E_Pa"].get<double>(), 1.0, 1e-12);
@@ -333,6 +341,62 @@ TEST(PipelineCli, ARerunSkipsUnchangedStagesAndANewPressureIsPreparedAlone) {
   ASSERT_EQ(rc, 0) << third;
   EXPECT_NE(third.find("1 of 3 pressures prepared"), std::string::npos) << third;
   EXPECT_EQ(read_json(out / "pipeline.json")["dem"]["samples"].size(), 3u);
+}
+
+// A fit depends on the log's metadata as well as its bytes: a corrected radius in a sidecar
+// (same CSV bytes) must never reuse the stored fit of the old radius. Reference: Hertz, F = (4/3) E*
+// √R* δ^{3/2}, so at the same data E* √R* is fixed and E* scales as √(R*_old / R*_new).
+TEST(PipelineCli, ACorrectedRadiusFitsAgainThoughTheLogBytesAreTheSame) {
+  const fs::path work = fs::temp_directory_path() / ("graincal_pipeline_cli_meta_" + std::to_string(::getpid()));
+  fs::remove_all(work);
+  fs::create_directories(work / "logs");
+  fs::copy_file(kLogs / "normal/PX-N01.csv", work / "logs/PX-N01.csv");
+  fs::copy_file(kLogs / "tangential/PX-T05.csv", work / "logs/PX-T05.csv");
+  const fs::path cfg = work / "meta.toml";
+  std::ofstream(cfg) << "[logs]\nfiles = [\"" << (work / "logs/PX-N01.csv").string() << "\", \""
+                     << (work / "logs/PX-T05.csv").string() << "\"]\n"
+                     << "[target]\nkind = \"hardin\"\nA = 6908\nB = 2.17\nn = 0.5\n"
+                     << "[dem]\npressures_kPa = [100, 200]\nparticles = 200\nseed = 5\nthreads = 1\nmax_steps = 60000\n"
+                     << "gas_strain_per_step = 6e-5\n[calibration]\nmax_evaluations = 4\nrough_dem = false\n"
+                     << "[uncertainty]\ndraws = 0\n";
+  const fs::path out = work / "out";
+  const std::string exe = GRAINCAL_EXE;
+  int rc = 0;
+  const std::string first = run(exe + " pipeline " + cfg.string() + " --out " + out.string(), &rc);
+  ASSERT_EQ(rc, 0) << first;
+  const auto E_of = [](const nlohmann::json& j) {
+    for (const auto& l : j["logs"])
+      if (l["test"] == "normal") return l["parameters"]["E_Pa"].get<double>();
+    return 0.0;
+  };
+  const auto j1 = read_json(out / "pipeline.json");
+  // One fit writer: the pipeline's fit document of a log is `graincal fit`'s, but for the tool.
+  const std::string fitted = run(exe + " fit " + (work / "logs/PX-N01.csv").string() + " --out " +
+                                 (work / "fit").string(), &rc);
+  ASSERT_EQ(rc, 0) << fitted;
+  auto mine = read_json(work / "fit" / "PX-N01.fit.json"), theirs = read_json(out / "plots" / "PX-N01.fit.json");
+  EXPECT_EQ(mine["provenance"]["tool"], "graincal fit");
+  EXPECT_EQ(theirs["provenance"]["tool"], "graincal pipeline");
+  mine["provenance"].erase("tool");
+  theirs["provenance"].erase("tool");
+  EXPECT_EQ(mine, theirs) << nlohmann::json::diff(mine, theirs).dump(1);
+  // PX-N01 says radius1_mm 0.72, radius2_mm 0.81; the sidecar corrects radius1 to 0.5 mm.
+  std::ofstream(work / "logs/PX-N01.meta.toml") << "radius1_mm = 0.5\n";
+  // The store keeps the log with the metadata it was imported with: the same output folder
+  // refuses the changed metadata and names both values; a new one fits with the correction.
+  const std::string second = run(exe + " pipeline " + cfg.string() + " --out " + out.string(), &rc);
+  EXPECT_NE(rc, 0) << second;
+  EXPECT_NE(second.find("radius1_mm"), std::string::npos) << second;
+  EXPECT_NE(second.find("0.72"), std::string::npos) << second;
+  EXPECT_NE(second.find("0.5"), std::string::npos) << second;
+  EXPECT_EQ(read_json(out / "pipeline.json")["logs"], j1["logs"]) << "the refused run changed the results";
+  const std::string third = run(exe + " pipeline " + cfg.string() + " --out " + (work / "out2").string(), &rc);
+  ASSERT_EQ(rc, 0) << third;
+  const auto j2 = read_json(work / "out2" / "pipeline.json");
+  const double R_old = 0.72 * 0.81 / (0.72 + 0.81), R_new = 0.5 * 0.81 / (0.5 + 0.81);
+  // E from E*: the grain pair's E* = E / (2(1 − ν²)) for two equal materials, so E scales as E*.
+  EXPECT_NEAR(E_of(j2) / E_of(j1), std::sqrt(R_old / R_new), 2e-3) << "E " << E_of(j1) << " -> " << E_of(j2);
+  fs::remove_all(work);
 }
 
 TEST(PipelineCli, ABadConfigSaysWhereAndWhat) {

@@ -58,7 +58,7 @@ TEST(PipelinePointsTarget, TheComparisonUsesTheMeasuredPointsAndTheReportRenders
                      << "[target]\nkind = \"points\"\nname = \"measured bender elements (test)\"\n"
                      << "p_kPa = [50, 150, 400]\nG_MPa = [40, 70, 150]\n"
                      << "[dem]\npressures_kPa = [100, 250]\nparticles = 200\nseed = 5\nthreads = 1\n"
-                     << "max_steps = 60000\nattempts = 2\ngas_strain_per_step = 6e-5\n"
+                     << "max_steps = 100000\nattempts = 2\ngas_strain_per_step = 6e-5\n"
                      << "[calibration]\nmax_evaluations = 8\nrough_dem = false\n[uncertainty]\ndraws = 0\n";
   const auto r = graincal::testing::run_graincal("pipeline " + cfg.string() + " --out " + out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;

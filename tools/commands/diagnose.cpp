@@ -75,6 +75,14 @@ nlohmann::json diagnosis_json(const diagnosis::DiagnosisResult& r, const Apparat
   return j;
 }
 
+// The verdict column: white / explained / IMPLAUSIBLE (explained only by an effect of
+// implausible size) / UNEXPLAINED.
+const char* verdict_word(const diagnosis::DiagnosisResult& r) {
+  if (r.implausible_explanation) return "IMPLAUSIBLE";
+  if (r.unexplained_structure) return "UNEXPLAINED";
+  return r.effects_found.empty() ? "white" : "explained";
+}
+
 void print_row(const diagnosis::DiagnosisResult& r, const std::string& stem) {
   std::string found;
   for (const auto& e : r.effects_found) found += (found.empty() ? "" : "+") + e;
@@ -85,8 +93,9 @@ void print_row(const diagnosis::DiagnosisResult& r, const std::string& stem) {
   const auto& last = r.steps[r.effects_found.size()].verdict;
   std::cout << std::setw(18) << stem << std::setw(22) << r.base_law << std::setw(44) << (found.empty() ? "-" : found)
             << std::setw(22) << (fmt(r.error_before.rmse_N) + " -> " + fmt(r.error_after.rmse_N))
-            << std::setw(12) << (r.unexplained_structure ? "UNEXPLAINED" : "white") << fmt(last.p_value, 3) << "\n";
+            << std::setw(12) << verdict_word(r) << fmt(last.p_value, 3) << "\n";
   if (r.unexplained_structure) std::cout << "    " << r.unexplained_where << "\n";
+  if (r.implausible_explanation) std::cout << "    " << r.implausible_explanation->message << "\n";
 }
 
 }  // namespace
@@ -142,6 +151,12 @@ Action configure_diagnose(CLI::App& sub) {
         tx.commit();
       } catch (const std::exception& e) {
         std::cerr << "diagnose: store " << o->store << ": " << e.what() << "\n";
+        return 1;
+      } catch (...) {
+        // Not a std::exception (the HDF5 library's own): its text is not shown.
+        std::cerr << "diagnose: store " << o->store
+                  << ": not written (the file is not a GrainCal store or is damaged); give a new --store path, or check "
+                     "it with graincal store verify\n";
         return 1;
       }
     }

@@ -65,11 +65,9 @@ calibration::Engine engine_of(const std::string& name) {
 int run_export(const ExportOptions& o) {
   const formats::DemParams params = formats::read_dem_params(o.params);
   const calibration::Engine engine = engine_of(o.engine);
-  if (params.normal.law != "hertz")
-    std::fprintf(stderr,
-                 "graincal export: %s: [normal] law = \"%s\" is not exported: the %s deck uses smooth Hertz (the "
-                 "engine has no such law); run that law in graincal's own DEM (graincal dem prepare --params)\n",
-                 o.params.c_str(), params.normal.law.c_str(), o.engine.c_str());
+  // What the engine cannot express of the law is said once, in the deck's deviation list
+  // (lib/calibration/engine_mapping.cpp, from the law's registry row), and printed below.
+  for (const auto& w : params.warnings) std::fprintf(stderr, "graincal export: %s\n", w.c_str());
   // Made here, the folder goes again if the export fails before writing into it; the deck
   // and data files are written atomically (open_for_writing, data_formats/text/text_output.hpp).
   const formats::OutputFolder folder(o.out);

@@ -26,6 +26,7 @@
 #include "lib/fit/tangential_fit.hpp"
 #include "lib/version.hpp"
 #include "tools/commands/command.hpp"
+#include "tools/commands/fit_document.hpp"
 #include "tools/commands/log_batch.hpp"
 #include "tools/commands/log_options.hpp"
 #include "tools/plot/fit_plots.hpp"
@@ -44,20 +45,27 @@ struct FitCommandOptions {
 
 void print_rows(const std::string& log, const std::string& what, const fit::FitSummary& s) {
   std::ostringstream line;
-  if (!s.usable) {
+  if (!s.usable && !s.point_estimate) {
     std::cout << std::left << std::setw(16) << log << std::setw(14) << what << "NOT FITTED: " << s.message << "\n";
     return;
   }
   for (const auto& p : s.parameters) {
     if (p.fixed) continue;
     std::cout << std::left << std::setw(16) << log << std::setw(14) << what << std::setw(20) << p.name << std::right
-              << std::setw(13) << std::setprecision(5) << p.value << " +- " << std::setw(10) << std::setprecision(3)
-              << p.std_error << "  [" << std::setprecision(5) << p.ci95_low << ", " << p.ci95_high << "] " << p.unit
-              << "\n";
+              << std::setw(13) << std::setprecision(5) << p.value;
+    if (s.usable)
+      std::cout << " +- " << std::setw(10) << std::setprecision(3) << p.std_error << "  [" << std::setprecision(5)
+                << p.ci95_low << ", " << p.ci95_high << "] ";
+    else
+      std::cout << "  (no interval) ";
+    std::cout << p.unit << "\n";
   }
   std::cout << std::left << std::setw(16) << log << std::setw(14) << what << "reduced_chi2 " << std::setprecision(3)
             << s.goodness.reduced_chi2 << "  rmse " << s.goodness.rmse << " " << s.goodness.residual_unit
             << "  N " << s.goodness.n_points << "  converged " << (s.converged ? "yes" : "no") << "\n";
+  if (s.point_estimate)
+    std::cout << std::left << std::setw(16) << log << std::setw(14) << what << "POINT ESTIMATE: " << s.message << "\n";
+  for (const auto& note : s.notes) std::cout << std::left << std::setw(16) << log << std::setw(14) << what << "note: " << note << "\n";
 }
 
 // Logs of one grain pair: same radii (the specimen name differs per test).
@@ -65,90 +73,6 @@ std::string pair_key(const ApparatusLog& log) {
   std::ostringstream key;
   key << std::fixed << std::setprecision(1) << "R" << *log.radius1_m * 1e6 << "-" << *log.radius2_m * 1e6 << "um";
   return key.str();
-}
-
-// One log's results: the fit.json document, the fits behind it (for the plots and the pair
-// test), and why it has no usable fit ("" when it has one).
-struct LogFit {
-  nlohmann::json doc;
-  std::optional<fit::NormalFitResult> normal;
-  std::optional<fit::TangentialFitResult> tangential;
-  std::string problems;
-};
-
-struct FitSettings {
-  fit::NormalFitSettings normal;
-  fit::TangentialFitSettings tangential;
-  std::string robust;
-};
-
-nlohmann::json header_json(const ApparatusLog& log, const std::string& robust) {
-  nlohmann::json j;
-  j["schema"] = "graincal-fit/1";
-  j["test"] = to_string(log.test);
-  j["specimen"] = log.specimen;
-  j["provenance"] = {{"source", log.source_path}, {"sha256", log.source_sha256}, {"tool", "graincal fit"},
-                     {"tool_version", version()}, {"robust_loss", robust}};
-  j["metadata"] = log.metadata;
-  return j;
-}
-
-nlohmann::json normal_json(const fit::NormalFitResult& r) {
-  nlohmann::json n = fit::to_json(r.summary);
-  n["noise"] = {{"baseline_force_N", r.noise.baseline_force_N}, {"baseline_force_stderr_N", r.noise.baseline_force_stderr_N},
-                {"force_sigma_N", r.noise.force_sigma_N}, {"disp_sigma_m", r.noise.disp_sigma_m}, {"approach_rows", r.noise.rows}};
-  n["contact_disp_initial_m"] = r.contact_disp_initial_m;
-  n["E_star_Pa"] = r.summary.usable ? nlohmann::json(r.E_star_Pa) : nlohmann::json();
-  n["R_star_m"] = r.R_star_m;
-  return n;
-}
-
-nlohmann::json tangential_json(const fit::TangentialFitResult& r) {
-  nlohmann::json t = fit::to_json(r.combined);
-  t["normal_force_N"] = r.normal_force_N;
-  nlohmann::json legs = nlohmann::json::array();
-  for (const auto& lf : r.legs) {
-    nlohmann::json l = fit::to_json(lf.summary);
-    l["index"] = lf.leg.index;
-    l["direction"] = lf.leg.direction;
-    l["virgin"] = lf.leg.virgin;
-    l["normal_force_N"] = lf.leg.normal_force_N;
-    l["normal_force_stderr_N"] = lf.leg.normal_force_stderr_N;
-    l["origin_disp_m"] = lf.leg.origin_disp_m;
-    l["origin_force_N"] = lf.leg.origin_force_N;
-    l["reached_plateau"] = lf.reached_plateau;
-    legs.push_back(l);
-  }
-  t["legs"] = legs;
-  return t;
-}
-
-// A normal or tangential test has its section's keys at the top; a combined test nests both.
-void add_section(nlohmann::json& doc, const nlohmann::json& section, const ApparatusLog& log, const char* key) {
-  if (log.test != TestKind::combined)
-    for (auto& [k, v] : section.items()) doc[k] = v;
-  else
-    doc[key] = section;
-}
-
-void add_problem(std::string& problems, const fit::FitSummary& s) {
-  if (!s.usable) problems += (problems.empty() ? "" : "; ") + s.message;
-}
-
-LogFit fit_log(const ApparatusLog& log, const FitSettings& settings) {
-  LogFit f;
-  f.doc = header_json(log, settings.robust);
-  if (log.test == TestKind::normal || log.test == TestKind::combined) {
-    f.normal = fit::fit_normal_test(log, settings.normal);
-    add_section(f.doc, normal_json(*f.normal), log, "normal");
-    add_problem(f.problems, f.normal->summary);
-  }
-  if (log.test == TestKind::tangential || log.test == TestKind::combined) {
-    f.tangential = fit::fit_tangential_test(log, settings.tangential);
-    add_section(f.doc, tangential_json(*f.tangential), log, "tangential");
-    add_problem(f.problems, f.tangential->combined);
-  }
-  return f;
 }
 
 void print_log(const std::string& stem, const LogFit& f) {
@@ -277,6 +201,12 @@ Action configure_fit(CLI::App& sub) {
         tx.commit();
       } catch (const std::exception& e) {
         std::cerr << "fit: store " << options->store << ": " << e.what() << "\n";
+        return 1;
+      } catch (...) {
+        // Not a std::exception (the HDF5 library's own): its text is not shown.
+        std::cerr << "fit: store " << options->store
+                  << ": not written (the file is not a GrainCal store or is damaged); give a new --store path, or check "
+                     "it with graincal store verify\n";
         return 1;
       }
     }

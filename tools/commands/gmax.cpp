@@ -37,6 +37,7 @@
 #include "dem_core/prepare/grading.hpp"
 #include "dem_core/prepare/isotropic_compression.hpp"
 #include "dem_core/prepare/loose_gas.hpp"
+#include "dem_core/prepare/sample_recipe.hpp"
 #include "dem_core/prepare/system_state.hpp"
 #include "lib/fit/hardin.hpp"
 #include "tools/commands/command.hpp"
@@ -297,19 +298,23 @@ int run_gmax(const GmaxOptions& o) {
     for (const auto& path : o.states)
       points.push_back(measure(formats::read_dem_state(path), o, std::filesystem::path(path).stem().string()));
   } else {
-    // One material for the sample: the mean of an E distribution (per-particle E is
-    // `graincal dem prepare --params`'s job; a gmax series here uses the mean).
-    const auto m = formats::read_dem_params(o.params);
-    const double E = m.E.mean_Pa, nu = m.poisson, rho = m.density_kg_m3, mu = m.mu,
-                 mu_prep = m.mu_prep.value_or(mu);
-    const auto d = dem::sample_diameters(dem::default_grading(), o.particles, o.seed);
-    dem::LooseGas gas = dem::make_loose_gas(d, 0.3, o.seed);
-    dem::EngineSettings es;
-    es.threads = o.threads;
-    dem::System sys(gas.cell, std::move(gas.particles), {dem::Material{E, nu, mu_prep, rho}}, es);
+    // The sample the parameter file describes (dem_core/prepare/sample_recipe.hpp: its E or
+    // E distribution, μ_prep then μ, damping and normal law), as `dem prepare --params` makes it.
+    const dem::SampleRecipe recipe =
+        dem::sample_recipe_from_params(formats::read_dem_params(o.params), o.particles, o.seed, o.threads);
+    for (const auto& note : recipe.notes) std::fprintf(stderr, "graincal gmax: %s: %s\n", o.params.c_str(), note.c_str());
+    const double mu = recipe.mu;
+    dem::System sys = dem::prepare_sample(recipe);
+    std::printf("graincal gmax: sample of %zu spheres from %s: E %.4g Pa%s, normal law %s, mu_prep %.3g, mu %.3g\n",
+                recipe.particles, o.params.c_str(), recipe.E_Pa,
+                recipe.particle_E_Pa.empty() ? "" : " (mean; drawn per particle)",
+                dem::to_string(recipe.engine.normal_law.kind), recipe.mu_prep, recipe.mu);
+    std::uint64_t base_step = 0;
+    double base_time = 0;
     std::vector<double> ps = o.pressures_kPa;
     std::sort(ps.begin(), ps.end());
-    bool switched = mu_prep == mu;
+    bool switched = recipe.mu_prep == mu;
+    nlohmann::json stages = nlohmann::json::array();
     for (double pk : ps) {
       dem::CompressionSettings cs;
       cs.target_pressure_Pa = pk * 1e3;
@@ -319,15 +324,22 @@ int run_gmax(const GmaxOptions& o) {
       cs.stop_requested = [] { return tools::StopSignal::stop_requested(); };
       dem::CompressionReport r = dem::compress_isotropic(sys, cs);
       if (!switched && !r.stopped) {  // preparation friction done: the test friction from here on
-        formats::DemState st = dem::checkpoint_state(sys);
-        st.run["mu"] = mu;
-        sys = dem::system_from_state(st, o.threads);
+        dem::switch_friction(sys, mu, o.threads, base_step, base_time);
         switched = true;
         r = dem::compress_isotropic(sys, cs);
       }
       if (r.stopped) return tools::StopSignal::exit_code();
       const std::string name = "p" + std::to_string(long(std::lround(pk))) + "kPa";
-      formats::DemState st = dem::checkpoint_state(sys);
+      formats::DemState st = dem::checkpoint_state(sys, base_step, base_time);
+      // The preparation record, as `dem prepare` keeps it: a later `gmax STATE` reads its readiness.
+      stages.push_back({{"target_pressure_Pa", cs.target_pressure_Pa}, {"converged", r.converged},
+                        {"failure", r.failure}, {"p_Pa", r.p_Pa}, {"void_ratio", r.void_ratio},
+                        {"creep_relative_change", r.creep_relative_change}, {"steps", r.steps},
+                        {"mu_prep", recipe.mu_prep}, {"mu", mu}});
+      st.seed = recipe.seed;
+      st.run["mu_prep"] = recipe.mu_prep;
+      st.run["local_damping"] = recipe.local_damping;
+      st.text["statistics_json"] = stages.dump();
       formats::write_dem_state((std::filesystem::path(o.out) / ("state_" + name + ".h5")).string(), st);
       if (!r.converged) std::printf("%s: sample NOT READY (%s) — measured anyway, see gmax.json\n", name.c_str(), r.failure.c_str());
       Point pt = measure(st, o, name);
@@ -401,7 +413,7 @@ int run_gmax(const GmaxOptions& o) {
 Action configure_gmax(CLI::App& app) {
   static GmaxOptions o;
   app.add_option("states", o.states, "prepared state files (HDF5)")->check(CLI::ExistingFile);
-  app.add_option("--params", o.params, "TOML with E_Pa, poisson, density_kg_m3, mu, mu_prep")->check(CLI::ExistingFile);
+  app.add_option("--params", o.params, "DEM parameter file (graincal-dem-params): the sample is made as dem prepare --params makes it (E or its distribution, mu_prep then mu, damping, normal law)")->check(CLI::ExistingFile);
   app.add_option("--pressures", o.pressures_kPa, "p' stages in kPa, e.g. 25,50,100,200,300")->delimiter(',');
   app.add_option("--out", o.out, "output folder (gmax.json, plots, states)");
   app.add_option("--method", o.method, "probe | linear | both")->capture_default_str();

@@ -27,6 +27,7 @@
 #include "data_formats/hash/sha256.hpp"
 #include "data_formats/log/log_reader.hpp"
 #include "data_formats/params/dem_params.hpp"
+#include "data_formats/state/grading_table.hpp"
 #include "data_formats/pipeline_config/pipeline_config.hpp"
 #include "data_formats/store/store.hpp"
 #include "dem_core/contact/normal_law_settings.hpp"
@@ -44,6 +45,7 @@
 #include "lib/pipeline/gmax_target.hpp"
 #include "lib/version.hpp"
 #include "tools/commands/command.hpp"
+#include "tools/commands/fit_document.hpp"
 #include "tools/pipeline/dem_samples.hpp"
 #include "tools/pipeline/pipeline_report.hpp"
 #include "tools/pipeline/sample_gmax.hpp"
@@ -111,50 +113,16 @@ void commit(const fs::path& store_path, const std::string& stage, const std::str
   tx.commit();
 }
 
+// The fit document of `graincal fit` (tools/commands/fit_document.hpp), the fits kept for
+// the plots.
 json fit_document(const ApparatusLog& log, std::optional<fit::NormalFitResult>* normal_out,
                   std::optional<fit::TangentialFitResult>* tangential_out) {
-  json j;
-  j["schema"] = "graincal-fit/1";
-  j["test"] = to_string(log.test);
-  j["specimen"] = log.specimen;
-  j["provenance"] = {{"source", log.source_path}, {"sha256", log.source_sha256}, {"tool", "graincal pipeline"},
-                     {"tool_version", version()}};
-  j["metadata"] = log.metadata;
-  if (log.test == TestKind::normal || log.test == TestKind::combined) {
-    auto r = fit::fit_normal_test(log);
-    json n = fit::to_json(r.summary);
-    n["E_star_Pa"] = r.summary.usable ? json(r.E_star_Pa) : json();
-    n["R_star_m"] = r.R_star_m;
-    std::vector<double> disp, data_k, law_k, hertz_k;
-    n["stiffness"] = {{"disp_m", r.stiffness.disp_m}, {"data_N_per_m", r.stiffness.data_N_per_m},
-                      {"law_N_per_m", r.stiffness.law_N_per_m}, {"hertz_2Ea_N_per_m", r.stiffness.hertz_2Ea_N_per_m}};
-    if (log.test == TestKind::normal)
-      for (auto& [k, v] : n.items()) j[k] = v;
-    else
-      j["normal"] = n;
-    if (normal_out) *normal_out = std::move(r);
-  }
-  if (log.test == TestKind::tangential || log.test == TestKind::combined) {
-    auto r = fit::fit_tangential_test(log);
-    json t = fit::to_json(r.combined);
-    t["normal_force_N"] = r.normal_force_N;
-    json legs = json::array();
-    for (const auto& lf : r.legs) {
-      json l = fit::to_json(lf.summary);
-      l["index"] = lf.leg.index;
-      l["virgin"] = lf.leg.virgin;
-      l["normal_force_N"] = lf.leg.normal_force_N;
-      l["reached_plateau"] = lf.reached_plateau;
-      legs.push_back(l);
-    }
-    t["legs"] = legs;
-    if (log.test == TestKind::tangential)
-      for (auto& [k, v] : t.items()) j[k] = v;
-    else
-      j["tangential"] = t;
-    if (tangential_out) *tangential_out = std::move(r);
-  }
-  return j;
+  FitSettings settings;
+  settings.tool = "graincal pipeline";
+  LogFit f = fit_log(log, settings);
+  if (normal_out) *normal_out = std::move(f.normal);
+  if (tangential_out) *tangential_out = std::move(f.tangential);
+  return f.doc;
 }
 
 double param_value(const json& doc, const std::string& section, const std::string& name) {
@@ -223,7 +191,7 @@ int run_pipeline(const PipelineOptions& o) {
   json import_key = json::array();
   for (const auto& f : cfg.log_files) {
     logs.push_back(read_apparatus_log(f));
-    import_key.push_back(logs.back().source_sha256);
+    import_key.push_back({logs.back().source_sha256, logs.back().metadata});  // identity: bytes + metadata
   }
   {
     const std::string h = hash_of(import_key);
@@ -250,7 +218,7 @@ int run_pipeline(const PipelineOptions& o) {
     for (const auto& log : logs) {
       const std::string stem = fs::path(log.source_path).stem().string();
       const std::string stage = pass == 0 ? "fit" : "diagnose";
-      const std::string h = hash_of({stage, log.source_sha256, version()});
+      const std::string h = hash_of({stage, log.source_sha256, log.metadata, version()});
       const std::string group = std::string(pass == 0 ? "/pipeline/fits/" : "/pipeline/diagnoses/") + log.source_sha256;
       const std::string name = pass == 0 ? "fit" : "diagnosis";
       std::optional<json> doc = o.force ? std::nullopt : cached(store_path, stage, log.source_sha256, h, group, name);
@@ -339,19 +307,22 @@ int run_pipeline(const PipelineOptions& o) {
 
   // --- DEM samples at the target pressures (one sample loaded in stages)
   pipeline_tool::SampleSettings ss;
-  ss.particles = particles;
+  ss.recipe = dem::sample_recipe_from_params(params, particles, cfg.dem.seed, threads);
+  // The engine runs at the mean E and at the test friction: the spread of E between grains
+  // enters the linear response at the engine's forces (sample_gmax, particle_E_Pa below), and
+  // the loop compares G_max of samples prepared at μ.
+  ss.recipe.particle_E_Pa.clear();
+  ss.recipe.mu_prep = ss.recipe.mu;
+  if (params.mu_prep && *params.mu_prep != params.mu)
+    ss.recipe.notes.push_back("friction.mu_prep is not used: the pipeline prepares its samples at the test friction mu");
+  for (const auto& note : ss.recipe.notes) std::printf("      params.toml: %s\n", note.c_str());
   for (double p : cfg.dem.pressures_kPa) ss.pressures_Pa.push_back(p * 1e3);
-  ss.E_Pa = params.E.mean_Pa;
-  ss.poisson = params.poisson;
-  ss.mu = params.mu;
-  ss.density_kg_m3 = params.density_kg_m3;
-  ss.seed = cfg.dem.seed;
-  ss.threads = threads;
   ss.inertial_number = cfg.dem.inertial_number;
   ss.max_steps = cfg.dem.max_steps;
   ss.attempts = cfg.dem.attempts;
   ss.gas_strain_per_step = cfg.dem.gas_strain_per_step;
   ss.psd = cfg.dem.psd;
+  if (!ss.psd.empty()) ss.recipe.grading = formats::read_grading_table(ss.psd.string());
 
   // The DEM stages: "dem" prepares the smooth-law sample through the pressures; "dem_rough"
   // (the calibrated rough law) and "band" (draws of μ) re-equilibrate prepared samples under
@@ -359,10 +330,11 @@ int run_pipeline(const PipelineOptions& o) {
   // everything it depends on, so a rerun skips it and a killed run resumes there.
   auto sample_hash = [&](const pipeline_tool::SampleSettings& set, const std::string& stage, std::size_t k) {
     std::vector<double> upto(set.pressures_Pa.begin(), set.pressures_Pa.begin() + long(k) + 1);
-    return hash_of({stage, set.particles, upto, set.E_Pa, set.poisson, set.mu, set.density_kg_m3, set.seed,
+    const dem::SampleRecipe& r = set.recipe;
+    return hash_of({stage, r.particles, upto, r.E_Pa, r.poisson, r.mu, r.density_kg_m3, r.seed,
                     set.inertial_number, set.max_steps, set.attempts, set.gas_strain_per_step, set.psd.string(),
-                    dem::to_string(set.normal_law.kind), set.normal_law.roughness_m,
-                    set.normal_law.roughness_force_N});
+                    dem::to_string(r.engine.normal_law.kind), dem::normal_law_values(r.engine.normal_law),
+                    r.engine.restitution, r.engine.tangential_damping_ratio});
   };
   struct StartFrom {
     std::string stage;                                   // the samples re-equilibrated
@@ -618,8 +590,22 @@ int run_pipeline(const PipelineOptions& o) {
                                   "roughness_m; roughness_force_N is the grain tests' soft-start force");
     if (R.calibration.parameters.size() > 0 && R.calibration.parameters[0].at_upper_bound)
       cp.provenance.notes.push_back("E sits on the upper bound of the grain tests' range: not a finding");
-    formats::write_dem_params((dir / "params_calibrated.toml").string(), cp);
-    R.calibrated_params_file = "params_calibrated.toml";
+    // A parameter that ends on its bound was stopped there, not found there: the file is
+    // then not a calibration and says so in its name and its first note.
+    std::string on_bound;
+    for (const auto& q : R.calibration.parameters)
+      if (q.at_lower_bound || q.at_upper_bound)
+        on_bound += (on_bound.empty() ? "" : ", ") + q.name + " on its " + (q.at_lower_bound ? "lower" : "upper") +
+                    " bound";
+    const std::string name = on_bound.empty() ? "params_calibrated.toml" : "params_calibrated_at_bound.toml";
+    if (!on_bound.empty())
+      cp.provenance.notes.insert(cp.provenance.notes.begin(),
+                                 "NOT CALIBRATED: " + on_bound + " (the target wants a value outside the range the "
+                                 "grain tests allow); written for inspection, not as a calibrated law");
+    std::error_code ignored;
+    fs::remove(dir / (on_bound.empty() ? "params_calibrated_at_bound.toml" : "params_calibrated.toml"), ignored);
+    formats::write_dem_params((dir / name).string(), cp);
+    R.calibrated_params_file = name;
   }
   clock.done("loop", R.loop_available ? "rough Hertz: n " + std::to_string(R.rough->n_sim).substr(0, 5) +
                                             ", RMS ln G error " + std::to_string(R.rough->rms_log_error).substr(0, 6) +
@@ -632,10 +618,10 @@ int run_pipeline(const PipelineOptions& o) {
   // network), so "add the effect to the contact law, rerun" is what happens.
   if (R.loop_available && cfg.rough_dem) {
     pipeline_tool::SampleSettings rs = ss;
-    rs.E_Pa = R.rough_parameters.E_Pa;
-    rs.normal_law.kind = dem::NormalLawSettings::Kind::rough_hertz;
-    rs.normal_law.roughness_m = R.rough_parameters.roughness_m;
-    rs.normal_law.roughness_force_N = R.rough_parameters.roughness_force_N;
+    rs.recipe.E_Pa = R.rough_parameters.E_Pa;
+    rs.recipe.engine.normal_law = dem::normal_law_settings(
+        "rough_hertz", {{"roughness_m", R.rough_parameters.roughness_m},
+                        {"roughness_force_N", R.rough_parameters.roughness_force_N}});
     int rough_ran = 0;
     const auto t0 = std::chrono::steady_clock::now();
     std::optional<StartFrom> from;
@@ -643,8 +629,8 @@ int run_pipeline(const PipelineOptions& o) {
       // the smooth samples, each re-equilibrated at its p′ with the rough law: the same
       // fabric, so the difference is the law's alone
       from = StartFrom{"dem", [&](std::size_t k) { return sample_hash(ss, "dem", k); },
-                       dem::ContactChange{rs.normal_law, rs.E_Pa, std::nullopt},
-                       hash_of({"rough_hertz", rs.E_Pa, rs.normal_law.roughness_m, rs.normal_law.roughness_force_N})};
+                       dem::ContactChange{rs.recipe.engine.normal_law, rs.recipe.E_Pa, std::nullopt},
+                       hash_of({"rough_hertz", rs.recipe.E_Pa, dem::normal_law_values(rs.recipe.engine.normal_law)})};
     }
     R.rough_dem_start = cfg.rough_dem_start;
     R.rough_samples = run_samples(rs, "dem_rough", rough_ran, from);

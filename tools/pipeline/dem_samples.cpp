@@ -3,12 +3,9 @@
 #include <cmath>
 
 #include "data_formats/state/dem_state.hpp"
-#include "data_formats/state/grading_table.hpp"
 #include "dem_core/gmax/linear_response.hpp"
 #include "dem_core/prepare/contact_change.hpp"
-#include "dem_core/prepare/grading.hpp"
 #include "dem_core/prepare/isotropic_compression.hpp"
-#include "dem_core/prepare/loose_gas.hpp"
 #include "dem_core/prepare/system_state.hpp"
 
 namespace graincal::pipeline_tool {
@@ -89,9 +86,9 @@ SampleAtPressure equilibrate(std::optional<dem::System>& sys, const SampleSettin
   rep["steps_per_attempt"] = o.max_steps;
   rep["missed_attempts"] = misses;
   formats::DemState st = dem::checkpoint_state(*sys);
-  st.seed = o.seed;
+  st.seed = o.recipe.seed;
   formats::write_dem_state(file.string(), st);
-  sys.emplace(dem::system_from_state(formats::read_dem_state(file.string()), o.threads));
+  sys.emplace(dem::system_from_state(formats::read_dem_state(file.string()), o.recipe.engine.threads));
   return freeze(*sys, o.pressures_Pa[k], std::move(rep), r.void_ratio);
 }
 
@@ -192,17 +189,9 @@ std::vector<SampleAtPressure> prepare_samples(
   if (first == np) return out;
   std::optional<dem::System> sys;
   if (first > 0) {
-    sys.emplace(dem::system_from_state(formats::read_dem_state(state_file(state_dir, first - 1).string()), o.threads));
+    sys.emplace(dem::system_from_state(formats::read_dem_state(state_file(state_dir, first - 1).string()), o.recipe.engine.threads));
   } else {
-    const formats::GradingTable grading =
-        o.psd.empty() ? dem::default_grading() : formats::read_grading_table(o.psd.string());
-    const auto diameters = dem::sample_diameters(grading, o.particles, o.seed);
-    dem::LooseGas gas = dem::make_loose_gas(diameters, 0.3, o.seed);
-    dem::EngineSettings engine;
-    engine.threads = o.threads;
-    engine.normal_law = o.normal_law;
-    sys.emplace(gas.cell, std::move(gas.particles),
-                std::vector<dem::Material>{dem::Material{o.E_Pa, o.poisson, o.mu, o.density_kg_m3}}, engine);
+    sys.emplace(dem::prepare_sample(o.recipe));
   }
   for (std::size_t k = first; k < np; ++k) {
     out[k] = equilibrate(sys, o, k, state_file(state_dir, k), progress);
@@ -226,7 +215,7 @@ std::vector<SampleAtPressure> reequilibrate_samples(
     formats::DemState st = formats::read_dem_state(state_file(from_dir, k).string());
     dem::apply_contact_change(st, change);
     std::optional<dem::System> sys;
-    sys.emplace(dem::system_from_state(st, o.threads));
+    sys.emplace(dem::system_from_state(st, o.recipe.engine.threads));
     out[k] = equilibrate(sys, o, k, state_file(state_dir, k), progress);
     done(k, out[k]);
   }

@@ -23,21 +23,18 @@
 #include "dem_core/contact/normal_law_settings.hpp"
 #include "dem_core/gmax/contact_network.hpp"
 #include "dem_core/prepare/contact_change.hpp"
+#include "dem_core/prepare/sample_recipe.hpp"
 
 namespace graincal::pipeline_tool {
 
 struct SampleSettings {
-  std::size_t particles = 1000;
+  dem::SampleRecipe recipe;  // what the sample is made of (dem_core/prepare/sample_recipe.hpp)
   std::vector<double> pressures_Pa;
-  double E_Pa = 70e9, poisson = 0.12, mu = 0.25, density_kg_m3 = 2650.0;
-  std::uint64_t seed = 1;
-  int threads = 0;
   double inertial_number = 8e-4;
   long max_steps = 3'000'000;  // per attempt
   int attempts = 1;            // compress_isotropic calls per pressure until ready
   double gas_strain_per_step = 1e-5;
-  std::filesystem::path psd;  // empty: default grading
-  dem::NormalLawSettings normal_law;  // the engine's normal law (hertz or rough_hertz), every pair
+  std::filesystem::path psd;  // the grading file the recipe's grading was read from (empty: default grading)
 };
 
 struct SampleAtPressure {

@@ -167,6 +167,14 @@ std::string render_boxes(const std::vector<double>& x, const std::vector<std::ar
   return "";
 }
 
+// A log's diagnosis verdict in a word or a line: white, explained by X, explained only by
+// an implausible X (check the apparatus), unexplained structure; "-" without a diagnosis.
+std::string diagnosis_verdict(const json& d) {
+  if (!d.is_object() || !d.value("usable", false)) return "-";
+  if (d.contains("verdict_text")) return d.value("verdict_text", std::string("-"));
+  return d.value("unexplained_structure", false) ? "unexplained structure" : "white";  // a diagnosis before verdicts
+}
+
 void note_plot(const std::string& msg, const std::string& what) {
   if (!msg.empty()) std::fprintf(stderr, "graincal pipeline: plot %s: %s\n", what.c_str(), msg.c_str());
 }
@@ -202,6 +210,7 @@ json results_json(const PipelineResults& r) {
     if (l.diagnosis.is_object()) {
       e["effects_found"] = l.diagnosis.value("effects_found", json::array());
       e["unexplained_structure"] = l.diagnosis.value("unexplained_structure", false);
+      e["verdict"] = diagnosis_verdict(l.diagnosis);
       e["error_before"] = l.diagnosis.value("error_before", json());
       e["error_after"] = l.diagnosis.value("error_after", json());
     }
@@ -443,7 +452,7 @@ void write_results(const PipelineResults& r) {
     report::Section s;
     s.title = "Grain tests: fits and diagnosis";
     report::Table t{"Per log", {"log", "test", "E (GPa)", "delta0 (um)", "F_y (N)", "mu", "effects found",
-                                "RMSE before (N)", "RMSE after (N)"}, {}, "pipeline.json"};
+                                "RMSE before (N)", "RMSE after (N)", "verdict"}, {}, "pipeline.json"};
     for (const auto& l : r.logs) {
       const json& d = l.diagnosis.is_object() ? l.diagnosis : l.fit;
       std::string eff;
@@ -455,7 +464,7 @@ void write_results(const PipelineResults& r) {
       const auto ra = l.diagnosis.contains("error_after") ? l.diagnosis["error_after"].value("rmse_N", NAN) : NAN;
       t.rows.push_back({l.name, l.test, fmt(pvalue(d, "E_Pa") / 1e9), fmt(pvalue(d, "plastic_offset_m") * 1e6),
                         fmt(pvalue(d, "soft_start_force_N")), fmt(pvalue(d, "mu")), eff.empty() ? "-" : eff, fmt(rb),
-                        fmt(ra)});
+                        fmt(ra), diagnosis_verdict(l.diagnosis)});
       // fit plot (when fitted in this run, or already there from the run that fitted)
       const std::string fit_png = "plots/" + l.name + ".fit.png";
       if (l.normal && l.normal->summary.usable) note_plot(plot::plot_normal_fit(*l.normal, dir / fit_png, l.name), fit_png);
