@@ -121,7 +121,6 @@ Family run_family(const char* name, MakeConfig make, Extra extra) {
   return family;
 }
 
-std::string nothing_else(const VirtualRun&, const Config&, const SegmentationReport&) { return ""; }
 
 // A log without the family's feature must not carry its warning (false alarms).
 std::string no_false_alarms(const SegmentationReport& r) {

@@ -99,8 +99,10 @@ std::string calibration_reading(const PipelineResults& r) {
                                    : "") + ". ";
   }
   if (std::isfinite(r.asperity_offset_m) && r.asperity_offset_m > 0)
-    t += "The grain tests' asperity offset is " + fmt(r.asperity_offset_m * 1e6) + " um (" +
-         fmt(r.asperity_offset_m / std::max(d.value, 1e-30), 3) + "x the calibrated roughness)";
+    t += "The grain tests' asperity offset is " + fmt(r.asperity_offset_m * 1e6) + " um" +
+         (d.at_lower_bound || !(d.value > 0)
+              ? std::string(" (the calibration uses none of it)")
+              : " (" + fmt(r.asperity_offset_m / d.value, 3) + "x the calibrated roughness)");
   if (std::isfinite(r.reversible_fraction))
     t += "; on unloading " + fmt(100 * r.reversible_fraction, 3) +
          " % of it comes back, so the grain tests support an elastic roughness of about " +
@@ -431,10 +433,14 @@ void write_results(const PipelineResults& r) {
       s.paragraphs.push_back("Left out of params.toml: " + name + " (neither a usable fit nor a usable diagnosis).");
     if (!r.loop_available) s.paragraphs.push_back("Sample-scale loop unavailable: " + r.loop_unavailable_reason);
     if (r.loop_available) s.paragraphs.push_back("Reading of the calibration: " + calibration_reading(r));
+    const bool on_bound = r.calibrated_params_file.find("_at_bound") != std::string::npos;
     if (!r.calibrated_params_file.empty())
-      s.paragraphs.push_back("The calibrated law is written to " + r.calibrated_params_file +
-                             " beside this page: graincal dem prepare --params " + r.calibrated_params_file +
-                             " runs it in graincal's DEM (the LAMMPS, LIGGGHTS and YADE decks have no rough law).");
+      s.paragraphs.push_back(
+          (on_bound ? "NOT a calibrated law: a parameter ended on its bound, so the result is written to " +
+                          r.calibrated_params_file + " beside this page for inspection only (its first note says which)."
+                    : "The calibrated law is written to " + r.calibrated_params_file +
+                          " beside this page: graincal dem prepare --params " + r.calibrated_params_file +
+                          " runs it in graincal's DEM (the LAMMPS, LIGGGHTS and YADE decks have no rough law)."));
     if (r.band_draws >= 2)
       s.paragraphs.push_back(
           "The G_max band draws E (" + r.band_mode + ")" +
