@@ -62,7 +62,7 @@ TEST(CliRejectedLogs, DiagnoseCountsALogWithNoLoadingBranchAsRejected) {
   const auto r = run_graincal("diagnose " + kBench + "LBS-N01.csv " + flat.string() + " --no-plot --out " +
                               (d / "out").string());
   EXPECT_EQ(r.exit_code, 1) << r.output;
-  EXPECT_NE(r.output.find(flat.string() + ": cannot diagnose: no loading branch"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(flat.string() + ":0:0: cannot diagnose: no loading branch"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("1 of 2 files rejected"), std::string::npos) << r.output;
   // the other log is diagnosed, and the rejected one's JSON says why (as fit's does)
   EXPECT_TRUE(load(d / "out/LBS-N01.diagnosis.json")["usable"].get<bool>());

@@ -2,6 +2,7 @@
 
 #include <new>
 #include <ostream>
+#include <string>
 
 namespace graincal::cli {
 
@@ -19,7 +20,10 @@ int run_log_batch(const std::vector<std::string>& paths, const ReadOptions& opti
       errors << path << ":0:0: out of memory while reading or processing the log; expected a log that fits in memory\n";
       ++rejected;
     } catch (const std::exception& e) {
-      errors << path << ":0:0: " << e.what() << "\n";
+      // A message that already names the file is not prefixed with it a second time.
+      std::string what = e.what();
+      if (what.rfind(path + ": ", 0) == 0) what.erase(0, path.size() + 2);
+      errors << path << ":0:0: " << what << "\n";
       ++rejected;
     }
   }
