@@ -6,6 +6,8 @@
 // finite difference, a state file that keeps the law, and a dense packing whose linear-
 // response G_max is softer at low p′ with rough Hertz than with smooth Hertz and rises
 // faster with p′ (n up), as the contact law does.
+#include <string>
+#include <unistd.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -188,7 +190,7 @@ TEST(DemNormalLaw, SettingsAreValidatedAndKeptInTheStateFile) {
   EXPECT_THROW(pair_at_overlap(1e-6, rough_law(1e-6, 0.0)), std::invalid_argument);
   EXPECT_THROW(normal_law_kind("jkr"), std::invalid_argument);
   const System sys = pair_at_overlap(2e-6, rough_law());
-  const auto path = std::filesystem::temp_directory_path() / "graincal_test_normal_law_state.h5";
+  const auto path = std::filesystem::temp_directory_path() / ("graincal_test_normal_law_state_" + std::to_string(::getpid()) + ".h5");
   formats::write_dem_state(path.string(), to_state(sys));
   const System back = system_from_state(formats::read_dem_state(path.string()));
   std::filesystem::remove(path);

@@ -1,6 +1,8 @@
 // End to end: `graincal fit` on the bench logs (three file variants) writes fit.json with
 // the documented keys and values that match truth.json; `graincal ranges` aggregates them;
 // a log that cannot be fitted gets a message and a non-zero exit.
+#include <string>
+#include <unistd.h>
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -29,7 +31,7 @@ nlohmann::json load(const fs::path& p) {
 }
 
 fs::path fresh_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("graincal_test_fit_cli_" + name);
+  const fs::path d = fs::temp_directory_path() / ("graincal_test_fit_cli_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

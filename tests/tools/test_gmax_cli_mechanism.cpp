@@ -7,6 +7,7 @@
 // test checks its value); once the 128 limit contacts slide, nothing resists the shear. The
 // same lattice with the pre-shear reversed unloads elastically and is not a mechanism: it
 // gets its G_max and exit 0, so the test can tell "mechanism" from "the command fails".
+#include <unistd.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -81,7 +82,7 @@ std::string write_lattice_state(const std::filesystem::path& path, double sign) 
 }  // namespace
 
 TEST(GmaxCliMechanism, PreShearedLatticeStateIsReportedAsAMechanismWithNoNumberAndExit3) {
-  const auto dir = std::filesystem::temp_directory_path() / "graincal_test_gmax_cli_mechanism";
+  const auto dir = std::filesystem::temp_directory_path() / ("graincal_test_gmax_cli_mechanism_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   const std::string mech = write_lattice_state(dir / "lattice_mechanism.h5", +1.0);

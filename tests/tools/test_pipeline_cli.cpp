@@ -19,6 +19,7 @@
 //    the mean of the middle two).
 // And a real kill: SIGKILL during the DEM stage (after the first pressure's checkpoint),
 // rerun, and the result equals an uninterrupted run's bit for bit.
+#include <string>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -116,7 +117,7 @@ nlohmann::json read_json(const fs::path& p) {
 }  // namespace
 
 TEST(PipelineCli, ClosesTheLoopDrawsTheBandAndWritesASelfContainedReport) {
-  const fs::path work = fs::temp_directory_path() / "graincal_pipeline_cli_test";
+  const fs::path work = fs::temp_directory_path() / ("graincal_pipeline_cli_test_" + std::to_string(::getpid()));
   fs::remove_all(work);
   const fs::path out = work / "out";
   const std::string exe = GRAINCAL_EXE;
@@ -317,7 +318,7 @@ TEST(PipelineCli, ClosesTheLoopDrawsTheBandAndWritesASelfContainedReport) {
 }
 
 TEST(PipelineCli, ARerunSkipsUnchangedStagesAndANewPressureIsPreparedAlone) {
-  const fs::path work = fs::temp_directory_path() / "graincal_pipeline_cli_resume";
+  const fs::path work = fs::temp_directory_path() / ("graincal_pipeline_cli_resume_" + std::to_string(::getpid()));
   fs::remove_all(work);
   const fs::path out = work / "out";
   const std::string exe = GRAINCAL_EXE;
@@ -400,7 +401,7 @@ TEST(PipelineCli, ACorrectedRadiusFitsAgainThoughTheLogBytesAreTheSame) {
 }
 
 TEST(PipelineCli, ABadConfigSaysWhereAndWhat) {
-  const fs::path work = fs::temp_directory_path() / "graincal_pipeline_cli_bad";
+  const fs::path work = fs::temp_directory_path() / ("graincal_pipeline_cli_bad_" + std::to_string(::getpid()));
   fs::create_directories(work);
   std::ofstream(work / "bad.toml") << "[logs]\nfiles = []\n[target]\nkind = \"hardin\"\nA = 6908\nB = 2.17\nn = 0.5\n"
                                    << "[dem]\npressures_kPa = [100]\n";
@@ -412,7 +413,7 @@ TEST(PipelineCli, ABadConfigSaysWhereAndWhat) {
 }
 
 TEST(PipelineCli, AKilledRunResumesFromTheCheckpointAndEqualsAnUninterruptedOne) {
-  const fs::path work = fs::temp_directory_path() / "graincal_pipeline_cli_kill";
+  const fs::path work = fs::temp_directory_path() / ("graincal_pipeline_cli_kill_" + std::to_string(::getpid()));
   fs::remove_all(work);
   const fs::path cfg = write_resume_config(work);
   const fs::path whole = work / "whole", killed = work / "killed";

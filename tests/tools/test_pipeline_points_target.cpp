@@ -5,6 +5,7 @@
 // (computed here), the errors and exponents follow from it, and a Hardin target with its
 // default constants would give other numbers. The report is then rendered in headless
 // Chromium: its five sections, every figure drawn (the screenshot is not blank).
+#include <unistd.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -49,7 +50,7 @@ nlohmann::json read_json(const fs::path& p) {
 }  // namespace
 
 TEST(PipelinePointsTarget, TheComparisonUsesTheMeasuredPointsAndTheReportRenders) {
-  const fs::path work = fs::temp_directory_path() / "graincal_pipeline_points_target";
+  const fs::path work = fs::temp_directory_path() / ("graincal_pipeline_points_target_" + std::to_string(::getpid()));
   fs::remove_all(work);
   fs::create_directories(work);
   const fs::path cfg = work / "points.toml", out = work / "out";
