@@ -390,8 +390,12 @@ void write_results(const PipelineResults& r) {
     s.paragraphs.push_back("Config " + r.config_file + "; " + std::to_string(r.logs.size()) + " apparatus logs; DEM " +
                            std::to_string(r.particles) + " spheres at " + std::to_string(r.samples.size()) +
                            " pressures. Every number on this page is in pipeline.json.");
-    report::Table t{"Sample-scale loop", {"quantity", "smooth Hertz-Mindlin", "rough Hertz (calibrated)", "target"}, {},
-                    "pipeline.json"};
+    const bool stopped_on_bound = r.calibrated_params_file.find("_at_bound") != std::string::npos;
+    report::Table t{"Sample-scale loop",
+                    {"quantity", "smooth Hertz-Mindlin",
+                     stopped_on_bound ? "rough Hertz (stopped on a bound: not calibrated)" : "rough Hertz (calibrated)",
+                     "target"},
+                    {}, "pipeline.json"};
     t.rows.push_back({"RMS ln G_max error", fmt(r.smooth.rms_log_error),
                       r.loop_available ? fmt(r.rough->rms_log_error) : "unavailable", "0"});
     t.rows.push_back({"exponent n", fmt(r.smooth.n_sim), r.loop_available ? fmt(r.rough->n_sim) : "unavailable",
