@@ -151,10 +151,16 @@ PipelineConfig parse_pipeline_config(const std::string& text, const std::filesys
   if (!dt.get("pressures_kPa")) r.fail(dt.source(), "dem.pressures_kPa", "missing (at least 2 pressures, kPa)");
   c.dem.pressures_kPa = r.numbers(*dt.get("pressures_kPa"), "dem.pressures_kPa");
   increasing_positive(r, *dt.get("pressures_kPa"), "dem.pressures_kPa", c.dem.pressures_kPa, 2);
+  // The upper limit is what the engine is built and tested for, so that a typo (1e9 for
+  // 1e5) is refused here rather than failing to allocate stages later.
+  constexpr int64_t kMaxParticles = 10'000'000;
   auto count = [&](const char* key, std::size_t& out, std::size_t lo) {
     if (auto* n = dt.get(key)) {
       const int64_t v = r.integer(*n, std::string("dem.") + key);
-      if (v < int64_t(lo)) r.fail(n->source(), std::string("dem.") + key, "must be at least " + std::to_string(lo));
+      if (v < int64_t(lo) || v > kMaxParticles)
+        r.fail(n->source(), std::string("dem.") + key,
+               "must be between " + std::to_string(lo) + " and " + std::to_string(kMaxParticles) + ", got " +
+                   std::to_string(v));
       out = std::size_t(v);
     }
   };
@@ -165,7 +171,13 @@ PipelineConfig parse_pipeline_config(const std::string& text, const std::filesys
     if (v < 0) r.fail(n->source(), "dem.seed", "must not be negative");
     c.dem.seed = std::uint64_t(v);
   }
-  if (auto* n = dt.get("threads")) c.dem.threads = int(r.integer(*n, "dem.threads"));
+  if (auto* n = dt.get("threads")) {
+    // 0 is every core; more threads than a few times the cores only oversubscribes them.
+    const int64_t v = r.integer(*n, "dem.threads");
+    if (v < 0 || v > 1024)
+      r.fail(n->source(), "dem.threads", "must be between 0 (every core) and 1024, got " + std::to_string(v));
+    c.dem.threads = int(v);
+  }
   if (auto* n = dt.get("density_kg_m3")) {
     c.dem.density_kg_m3 = r.number(*n, "dem.density_kg_m3");
     if (!(c.dem.density_kg_m3 > 0)) r.fail(n->source(), "dem.density_kg_m3", "must be positive");

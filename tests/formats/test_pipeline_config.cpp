@@ -72,6 +72,13 @@ TEST(PipelineConfig, ErrorsNameLineColumnAndKey) {
   EXPECT_NE(error_of(kLogs + kTarget + kDem + "[calibration]\nrough_dem_start = \"lab\"\n")
                 .find("calibration.rough_dem_start: expected \"prepared\" or \"gas\""),
             std::string::npos);
+  // absurd sizes are refused at the first read, naming the key and the range
+  EXPECT_NE(error_of(kLogs + kTarget + kDem + "particles = 1000000000\n").find("dem.particles: must be between 20 and"),
+            std::string::npos);
+  EXPECT_NE(error_of(kLogs + kTarget + kDem + "threads = -3\n").find("dem.threads: must be between 0"), std::string::npos);
+  EXPECT_NE(error_of(kLogs + kTarget + kDem + "threads = 100000\n").find("dem.threads: must be between 0"),
+            std::string::npos);
+  EXPECT_EQ(error_of(kLogs + kTarget + kDem + "threads = 0\nparticles = 13000\n"), "");
   EXPECT_NE(error_of(kLogs + kTarget + kDem + "[uncertainty]\nfriction = \"yes\"\n")
                 .find("uncertainty.friction: expected true or false"),
             std::string::npos);

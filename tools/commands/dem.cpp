@@ -551,7 +551,7 @@ Action configure_dem(CLI::App& app) {
   p->add_option("--mu-prep", prep.mu_prep, "friction during preparation (default: --mu)");
   p->add_option("--seed", prep.seed, "seed of the grading shuffle and the gas")->capture_default_str();
   p->add_option("--psd", prep.psd, "grading table: size_mm percent_passing per line")->check(CLI::ExistingFile);
-  p->add_option("--threads", prep.threads, "OpenMP threads (0: all)")->capture_default_str();
+  p->add_option("--threads", prep.threads, "OpenMP threads, 0 (all) .. 1024")->capture_default_str()->check(CLI::Range(0, 1024));
   p->add_option("--inertial-number", prep.inertial_number, "servo rate cap as inertial number (< 1e-3)")->capture_default_str();
   p->add_option("--max-steps", prep.max_steps, "step budget per stage")->capture_default_str();
   p->add_option("--out", prep.out, "state file (HDF5); where it is the checkpoint of this command stopped by a signal, the run resumes from it")->required();
@@ -559,7 +559,7 @@ Action configure_dem(CLI::App& app) {
   CLI::App* b = app.add_subcommand("bench", "Run N steps on a state; print one JSON line");
   b->add_option("state", bench.state, "state file")->required()->check(CLI::ExistingFile);
   b->add_option("--steps", bench.steps, "steps to time")->capture_default_str();
-  b->add_option("--threads", bench.threads, "OpenMP threads (0: as stored / all)")->capture_default_str();
+  b->add_option("--threads", bench.threads, "OpenMP threads, 0 (as stored / all) .. 1024")->capture_default_str()->check(CLI::Range(0, 1024));
   b->add_option("--checkpoint", bench.checkpoint, "write the state here at the end or on SIGINT/SIGTERM");
   CLI::App* e = app.add_subcommand("export-lammps", "Write a LAMMPS data file + input deck for a state");
   e->add_option("state", exp.state, "state file")->required()->check(CLI::ExistingFile);

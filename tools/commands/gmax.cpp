@@ -420,7 +420,7 @@ Action configure_gmax(CLI::App& app) {
   app.add_flag("--stick", o.stick, "no sliding at any contact (mu -> infinity)");
   app.add_option("--particles", o.particles, "spheres in the sample prepared from --params")->capture_default_str();
   app.add_option("--seed", o.seed, "seed of the sample")->capture_default_str();
-  app.add_option("--threads", o.threads, "OpenMP threads of the probe")->capture_default_str();
+  app.add_option("--threads", o.threads, "OpenMP threads of the probe, 0 (as stored / all) .. 1024")->capture_default_str()->check(CLI::Range(0, 1024));
   app.add_option("--probe-strain", o.probe_strain, "axial strain of each probe ramp")->capture_default_str();
   app.add_option("--probe-steps", o.probe_steps, "steps per probe ramp")->capture_default_str();
   app.add_option("--label", o.label, "label of this set in --table/--hardin-table rows");

@@ -739,7 +739,7 @@ Action configure_pipeline(CLI::App& sub) {
   sub.add_option("--out", o->out, "output folder: store.h5, params.toml, pipeline.json, index.html")->required();
   sub.add_flag("--full", o->full, "use dem.particles_full spheres (default 13000) instead of dem.particles");
   sub.add_flag("--force", o->force, "rerun every stage even when its inputs have not changed");
-  sub.add_option("--threads", o->threads, "OpenMP threads of the DEM (default: the config's dem.threads)");
+  sub.add_option("--threads", o->threads, "OpenMP threads of the DEM, 0 (all) .. 1024 (default: the config's dem.threads)")->check(CLI::Range(0, 1024));
   return [o]() -> int {
     try {
       return run_pipeline(*o);
