@@ -237,12 +237,7 @@ void add_initial_tangential_stiffness(fit::FitSummary& s, const effects::Data& d
   }
   const double dof = double(s.goodness.n_points) - double(s.goodness.n_parameters);
   fit::add_derived_parameter(s, "kt0_N_per_m", "N/m", kt0, grad, cov, dof);
-  auto& k = s.parameters.back();
-  const double rel_N = N > 0 ? N_stderr / N : 0.0;
-  k.std_error = std::sqrt(k.std_error * k.std_error + kt0 * kt0 * rel_N * rel_N);
-  const double t = fit::t_quantile_975(dof);
-  k.ci95_low = kt0 - t * k.std_error;
-  k.ci95_high = kt0 + t * k.std_error;
+  fit::add_proportional_input_error(s.parameters.back(), N > 0 ? N_stderr / N : 0.0, dof);
 }
 
 }  // namespace

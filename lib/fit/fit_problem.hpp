@@ -154,6 +154,15 @@ void fill_uncertainty(FitSummary& summary, const std::vector<int>& free_index, c
 void add_derived_parameter(FitSummary& summary, const std::string& name, const std::string& unit, double value,
                            const Eigen::VectorXd& gradient_free, const Eigen::MatrixXd& covariance, double dof);
 
+// A derived parameter proportional to a measured input held fixed in the fit (k_t0 ∝ N):
+// the input's relative error adds (k · σ_x/x)² to its variance, and its interval follows.
+inline void add_proportional_input_error(FittedParameter& k, double relative_error, double dof) {
+  k.std_error = std::sqrt(k.std_error * k.std_error + k.value * k.value * relative_error * relative_error);
+  const double t = t_quantile_975(dof);
+  k.ci95_low = k.value - t * k.std_error;
+  k.ci95_high = k.value + t * k.std_error;
+}
+
 template <class Model>
 class FitProblem {
  public:

@@ -239,12 +239,7 @@ FitSummary fit_legs(const std::vector<ShearLeg>& legs, double N, double N_stderr
   grad(1) = -kt0 / ds;
   const double dof = double(summary.goodness.n_points) - double(summary.goodness.n_parameters);
   add_derived_parameter(summary, "kt0_N_per_m", "N/m", kt0, grad, cov, dof);
-  auto& k = summary.parameters.back();
-  const double rel_N = N_stderr / N;
-  k.std_error = std::sqrt(k.std_error * k.std_error + kt0 * kt0 * rel_N * rel_N);
-  const double t = t_quantile_975(dof);
-  k.ci95_low = kt0 - t * k.std_error;
-  k.ci95_high = kt0 + t * k.std_error;
+  add_proportional_input_error(summary.parameters.back(), N_stderr / N, dof);
   summary.goodness.residual_unit = "N";
   summary.goodness.noise_sigma = force_sigma;
   summary.goodness.noise_source =
